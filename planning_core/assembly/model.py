@@ -1,0 +1,154 @@
+"""In-memory assembly model: parts, meshes, labels.
+
+Frame and units: every mesh is in the *assembly frame*, metres, +z up (gravity -z).
+Importers (``planning_core.assembly.io``) normalise units and the up axis before a
+:class:`Assembly` is built; nothing downstream converts again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+import trimesh
+
+Float3 = npt.NDArray[np.float64]
+"""A 3-vector in the assembly frame (metres)."""
+Transform = npt.NDArray[np.float64]
+"""A 4x4 homogeneous transform (metres)."""
+
+
+class PartKind(StrEnum):
+    BASE = "base"
+    FASTENER = "fastener"
+    REGULAR = "regular"
+
+
+class FastenerType(StrEnum):
+    SCREW = "screw"
+    BOLT = "bolt"
+    NUT = "nut"
+    WASHER = "washer"
+    RIVET = "rivet"
+    CLIP = "clip"
+
+
+class Tool(StrEnum):
+    GRIPPER = "gripper"  # parallel two-finger gripper
+    SUCTION = "suction"  # vacuum cup
+    DRIVER = "driver"  # air screwdriver / nut runner
+
+
+LabelSource = Literal["manifest", "inferred", "override"]
+
+
+@dataclass
+class Label:
+    """What a part is and which tool removes it, with the reason it was chosen."""
+
+    kind: PartKind
+    tool: Tool
+    fastener_type: FastenerType | None = None
+    reason: str = ""
+    source: LabelSource = "inferred"
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "kind": self.kind.value,
+            "tool": self.tool.value,
+            "fastener_type": self.fastener_type.value if self.fastener_type else None,
+            "reason": self.reason,
+            "source": self.source,
+        }
+
+
+@dataclass
+class Part:
+    """One rigid part of the product.
+
+    ``mesh`` is already placed in the assembly frame (metres, +z up); ``transform`` is
+    the placement the CAD file gave the part's own geometry (after unit/up-axis
+    normalisation), kept for round-tripping and display.
+    """
+
+    index: int
+    name: str
+    mesh: trimesh.Trimesh
+    label: Label
+    transform: Transform = field(default_factory=lambda: np.eye(4))
+
+    @property
+    def is_fastener(self) -> bool:
+        return self.label.kind is PartKind.FASTENER
+
+    @property
+    def bounds(self) -> npt.NDArray[np.float64]:
+        """(2, 3) axis-aligned bounds, metres."""
+        return np.asarray(self.mesh.bounds, dtype=float)
+
+    @property
+    def volume(self) -> float:
+        """Volume in m^3; the convex hull's when the mesh is not watertight."""
+        if self.mesh.is_watertight and self.mesh.volume > 0:
+            return float(self.mesh.volume)
+        try:
+            return float(self.mesh.convex_hull.volume)
+        except Exception:  # degenerate (flat) parts have no hull volume
+            return 0.0
+
+    @property
+    def centroid(self) -> Float3:
+        """Centre of mass estimate (uniform density; hull centroid when open), metres."""
+        if self.mesh.is_watertight and self.mesh.volume > 0:
+            return np.asarray(self.mesh.center_mass, dtype=float)
+        try:
+            return np.asarray(self.mesh.convex_hull.center_mass, dtype=float)
+        except Exception:
+            return np.asarray(self.mesh.bounds.mean(axis=0), dtype=float)
+
+
+@dataclass
+class Assembly:
+    """A product to disassemble.
+
+    ``base`` indexes the fixture-held chassis (kind ``base``); ``targets`` index the
+    parts to recover in selective disassembly (may be empty). ``source`` records the
+    file it came from and ``unit_scale`` the factor applied to reach metres.
+    """
+
+    name: str
+    parts: list[Part]
+    base: int
+    targets: list[int] = field(default_factory=list)
+    source: str = ""
+    unit_scale: float = 1.0
+    up_axis: str = "+z"
+    notes: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.parts)
+
+    @property
+    def names(self) -> list[str]:
+        return [p.name for p in self.parts]
+
+    def index_of(self, name: str) -> int:
+        for p in self.parts:
+            if p.name == name:
+                return p.index
+        raise KeyError(name)
+
+    @property
+    def bounds(self) -> npt.NDArray[np.float64]:
+        """(2, 3) bounds of the whole product, metres."""
+        b = np.array([p.bounds for p in self.parts])
+        return np.array([b[:, 0].min(axis=0), b[:, 1].max(axis=0)])
+
+    @property
+    def scale(self) -> float:
+        """Diagonal of the product's bounding box, metres."""
+        b = self.bounds
+        return float(np.linalg.norm(b[1] - b[0]))

@@ -1,0 +1,122 @@
+"""Typed results of the motion level.
+
+Frames: the *cell frame* (world) has its origin on the rotary-stage axis at the stage's
+top surface, +z up. The product sits on the stage; at stage angle 0 and zero offset the
+assembly frame is placed by ``CellConfig.product_pose``. Joint values are radians,
+times seconds, lengths metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from planning_core.assembly.model import Tool
+
+
+@dataclass(frozen=True)
+class JointWaypoint:
+    t_s: float  # time from the start of the task
+    q: tuple[float, ...]  # joint values, radians, in URDF joint order
+
+
+@dataclass
+class TaskMotion:
+    """The motion of one removal step (stage 3 of its job).
+
+    ``reason`` is None when the task was planned; otherwise it says why not (no IK,
+    no grasp, no path...) and ``trajectory`` is empty. No fake path is ever produced.
+    """
+
+    step: int
+    part: int
+    name: str
+    arm: int  # 0-based
+    tool: Tool
+    stage_angle_rad: float
+    stage_offset_m: tuple[float, float, float]
+    grasp_pose: list[list[float]] | None  # 4x4 TCP pose in the cell frame
+    trajectory: list[JointWaypoint]
+    duration_s: float  # motion time + tool operation time
+    operation_s: float
+    path_length_rad: float = 0.0
+    camera: str | None = None  # camera the fastener head faces, for fasteners
+    reason: str | None = None
+    planning_time_s: float = 0.0
+
+    @property
+    def planned(self) -> bool:
+        return self.reason is None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "step": self.step,
+            "part": self.part,
+            "name": self.name,
+            "arm": self.arm,
+            "tool": self.tool.value,
+            "stage_angle_rad": self.stage_angle_rad,
+            "stage_offset_m": list(self.stage_offset_m),
+            "grasp_pose": self.grasp_pose,
+            "trajectory": [{"t_s": w.t_s, "q": list(w.q)} for w in self.trajectory],
+            "duration_s": self.duration_s,
+            "operation_s": self.operation_s,
+            "path_length_rad": self.path_length_rad,
+            "camera": self.camera,
+            "reason": self.reason,
+            "planning_time_s": self.planning_time_s,
+        }
+
+
+@dataclass(frozen=True)
+class ToolChange:
+    step: int  # happens before this removal step
+    arm: int
+    from_tool: Tool | None
+    to_tool: Tool
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class PoseAdjustment:
+    step: int  # happens before this removal step
+    from_angle_rad: float
+    to_angle_rad: float
+    duration_s: float
+
+
+@dataclass
+class MotionPlan:
+    tasks: list[TaskMotion]
+    tool_changes: list[ToolChange]
+    pose_adjustments: list[PoseAdjustment]
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def failed(self) -> list[TaskMotion]:
+        return [t for t in self.tasks if not t.planned]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "motions": [t.to_dict() for t in self.tasks],
+            "tool_changes": [
+                {
+                    "step": c.step,
+                    "arm": c.arm,
+                    "from_tool": c.from_tool.value if c.from_tool else None,
+                    "to_tool": c.to_tool.value,
+                    "duration_s": c.duration_s,
+                }
+                for c in self.tool_changes
+            ],
+            "pose_adjustments": [
+                {
+                    "step": a.step,
+                    "from_angle_rad": a.from_angle_rad,
+                    "to_angle_rad": a.to_angle_rad,
+                    "duration_s": a.duration_s,
+                }
+                for a in self.pose_adjustments
+            ],
+            "stats": self.stats,
+        }

@@ -1,0 +1,98 @@
+"""Scheduling problem and result (paper §IV-E).
+
+A *job* is one removal step. It has up to three stages: S1 tool change on its arm
+(optional), S2 pose adjustment of the rotary stage (optional), S3 disassembly on its
+arm. Resources are named ``Arm{k}_S1``, ``ExternalAxis_S2``, ``Arm{k}_S3`` with
+``k`` 1-based. Times are seconds in the API and integer milliseconds in the CP model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+TaskKind = Literal["tool_change", "pose_adjustment", "disassembly"]
+
+
+def resource_name(stage: int, arm: int | None) -> str:
+    """Resource of a stage: arm is 0-based; stage 2 has no arm."""
+    if stage == 2:
+        return "ExternalAxis_S2"
+    assert arm is not None
+    return f"Arm{arm + 1}_S{stage}"
+
+
+@dataclass(frozen=True)
+class Job:
+    step: int  # position in the removal order (0 = first removed)
+    part: int
+    name: str
+    arm: int  # 0-based
+    disassembly_s: float
+    tool_change_s: float | None = None  # None: no tool change before this job
+    pose_adjust_s: float | None = None  # None: stage angle unchanged
+
+
+@dataclass
+class ScheduleProblem:
+    jobs: list[Job]
+    n_arms: int = 2
+    # Paper's future work: let S3 tasks of different arms overlap when their parts do
+    # not interact. ``independent`` lists step pairs (a, b) with a < b allowed to overlap.
+    allow_parallel_s3: bool = False
+    independent: set[tuple[int, int]] = field(default_factory=set)
+    time_limit_s: float = 10.0
+    second_pass_time_limit_s: float = 5.0
+    workers: int = 2
+
+
+@dataclass(frozen=True)
+class ScheduledTask:
+    id: str
+    job: int  # step index
+    part: int
+    name: str
+    stage: Literal[1, 2, 3]
+    kind: TaskKind
+    resource: str
+    start_s: float
+    end_s: float
+
+
+@dataclass
+class Schedule:
+    tasks: list[ScheduledTask]
+    makespan_s: float
+    solver_status: str  # OPTIMAL | FEASIBLE | INFEASIBLE | UNKNOWN | MODEL_INVALID
+    lower_bound_s: float
+    gap: float
+    solve_time_s: float
+    tool_changes: int
+    pose_adjustments: int
+    second_pass_status: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "makespan_s": self.makespan_s,
+            "solver_status": self.solver_status,
+            "lower_bound_s": self.lower_bound_s,
+            "gap": self.gap,
+            "solve_time_s": self.solve_time_s,
+            "tool_changes": self.tool_changes,
+            "pose_adjustments": self.pose_adjustments,
+            "second_pass_status": self.second_pass_status,
+            "tasks": [
+                {
+                    "id": t.id,
+                    "job": t.job,
+                    "part": t.part,
+                    "name": t.name,
+                    "stage": t.stage,
+                    "kind": t.kind,
+                    "resource": t.resource,
+                    "start_s": t.start_s,
+                    "end_s": t.end_s,
+                }
+                for t in self.tasks
+            ],
+        }

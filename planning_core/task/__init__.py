@@ -1,0 +1,1 @@
+"""Task level: arm assignment for a fixed removal order (paper §IV-C)."""
