@@ -1,0 +1,330 @@
+"""``disasm``: plan disassembly in-process, or run the service.
+
+Subcommands: ``analyze``, ``sequence``, ``motion``, ``plan``, ``compare``, ``generate``,
+``samples``, ``serve``, ``worker``, ``openapi``. ``PATH`` is a CAD file (STEP, GLB/glTF,
+OBJ), a ZIP or a folder of per-part meshes, or ``sample:NAME`` for a bundled generated
+product (``disasm samples`` lists them). Options that are not flags can be given as a
+JSON file (``--options FILE``, the same document as the REST API's job options).
+Exit codes: 0 success, 1 planning failed at some level, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from planning_core.errors import DisasmError, InputError
+
+log = logging.getLogger("disasm")
+
+
+# --------------------------------------------------------------------------- inputs
+def _load_assembly(path: str, manifest: str | None) -> Any:
+    if path.startswith("sample:"):
+        from planning_core.samples import SAMPLES
+
+        name = path.split(":", 1)[1]
+        if name not in SAMPLES:
+            raise InputError(
+                f"unknown sample {name!r}; available: {', '.join(sorted(SAMPLES))}",
+                code="unknown-sample",
+                field="PATH",
+            )
+        return SAMPLES[name]()
+    from planning_core.assembly import load_assembly
+
+    return load_assembly(Path(path), manifest=Path(manifest) if manifest else None)
+
+
+def _load_cell(cell: str | None, no_stage: bool) -> Any:
+    from planning_core.cell import default_cell, load_cell
+
+    config = load_cell(Path(cell)) if cell else default_cell(rotary_stage=not no_stage)
+    if no_stage and config.stage.enabled:
+        config = config.model_copy(deep=True)
+        config.stage.enabled = False
+    return config
+
+
+def _options(args: argparse.Namespace) -> Any:
+    from planning_core.options import PlanOptions
+
+    raw: dict[str, Any] = {}
+    if getattr(args, "options", None):
+        try:
+            raw = json.loads(Path(args.options).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InputError(
+                f"cannot read options file: {exc}", code="invalid-options", file=args.options
+            ) from exc
+    try:
+        opts = PlanOptions.model_validate(raw)
+    except Exception as exc:  # pydantic.ValidationError
+        raise InputError(f"invalid options: {exc}", code="invalid-options", file=args.options) from exc
+    if getattr(args, "seed", None) is not None:
+        opts.seed = args.seed
+    if getattr(args, "init", None):
+        opts.sequence.init = args.init
+    if getattr(args, "generations", None) is not None:
+        opts.sequence.generations = args.generations
+    if getattr(args, "population", None) is not None:
+        opts.sequence.population = args.population
+    if getattr(args, "target", None):
+        opts.targets = list(args.target)
+    if getattr(args, "targets_only", False):
+        opts.sequence.targets_only = True
+    if getattr(args, "no_rotary_stage", False):
+        opts.rotary_stage = False
+    return opts
+
+
+def _emit(doc: Any, as_json: bool, text: str) -> None:
+    if as_json:
+        json.dump(doc, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(text.rstrip() + "\n")
+
+
+class _ProgressBar:
+    """A one-line progress bar on stderr (only when it is a terminal, else level lines)."""
+
+    def __init__(self) -> None:
+        self._tty = sys.stderr.isatty()
+        self._level = ""
+        self._t0 = time.perf_counter()
+
+    def __call__(self, event: Any) -> None:
+        if self._tty:
+            filled = int(event.percent / 2.5)
+            sys.stderr.write(
+                f"\r[{'#' * filled}{'.' * (40 - filled)}] {event.percent:5.1f}% {event.level:<9}"
+                f" {time.perf_counter() - self._t0:6.1f}s"
+            )
+            if event.percent >= 100:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+        elif event.level != self._level or event.level_percent >= 100:
+            self._level = event.level
+            sys.stderr.write(
+                f"{time.perf_counter() - self._t0:7.1f}s {event.percent:5.1f}% {event.message}\n"
+            )
+
+
+# --------------------------------------------------------------------------- commands
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from planning_core.structure import analyze
+    from planning_core.structure.summary import summary_text
+
+    assembly = _load_assembly(args.path, args.manifest)
+    analysis = analyze(assembly)
+    _emit(analysis.to_json(), args.json, summary_text(analysis))
+    return 0
+
+
+def _run_levels(args: argparse.Namespace, upto: str) -> Any:
+    """Run the pipeline up to (and including) level ``upto`` and return the Plan."""
+    from planning_core.pipeline import plan
+
+    assembly = _load_assembly(args.path, args.manifest)
+    cell = _load_cell(getattr(args, "cell", None), getattr(args, "no_rotary_stage", False))
+    return plan(assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto)
+
+
+def cmd_sequence(args: argparse.Namespace) -> int:
+    from planning_core.document import sequence_text
+
+    result = _run_levels(args, "sequence")
+    doc = result.to_json()
+    _emit(
+        {k: doc[k] for k in ("status", "failure", "sequence", "pareto_front", "history", "left_in_place")},
+        args.json,
+        sequence_text(result),
+    )
+    return 0 if result.status == "succeeded" else 1
+
+
+def cmd_motion(args: argparse.Namespace) -> int:
+    from planning_core.document import motion_text
+
+    result = _run_levels(args, "motion")
+    doc = result.to_json()
+    _emit(
+        {k: doc[k] for k in ("status", "failure", "sequence", "allocation", "motions", "tool_changes")},
+        args.json,
+        motion_text(result),
+    )
+    return 0 if result.status == "succeeded" else 1
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from planning_core.document import plan_text, write_outputs
+
+    result = _run_levels(args, "schedule")
+    out = Path(args.out)
+    files = write_outputs(result, out)
+    sys.stdout.write(plan_text(result) + "\n")
+    sys.stdout.write("wrote " + ", ".join(str(f) for f in files) + "\n")
+    return 0 if result.status == "succeeded" else 1
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from planning_core.document import compare_text
+    from planning_core.pipeline import plan
+
+    assembly = _load_assembly(args.path, args.manifest)
+    with_stage = _load_cell(args.cell, False)
+    results = {}
+    for label, stage in (("without rotary stage", False), ("with rotary stage", True)):
+        opts = _options(args)
+        opts.rotary_stage = stage
+        cell = with_stage.model_copy(deep=True)
+        cell.stage.enabled = stage and with_stage.stage.enabled
+        sys.stderr.write(f"planning {label}\n")
+        results[label] = plan(assembly, cell, opts, progress=_ProgressBar())
+    sys.stdout.write(compare_text(results) + "\n")
+    return 0 if all(r.status == "succeeded" for r in results.values()) else 1
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from planning_core.samples import SAMPLES, export_assembly, generate_product
+
+    if args.name:
+        if args.name not in SAMPLES:
+            raise InputError(f"unknown sample {args.name!r}", code="unknown-sample", field="name")
+        assembly = SAMPLES[args.name]()
+    else:
+        assembly = generate_product(args.parts, seed=args.seed)
+    out = export_assembly(assembly, Path(args.out))
+    sys.stdout.write(f"wrote {len(assembly.parts)} parts to {out}\n")
+    return 0
+
+
+def cmd_samples(args: argparse.Namespace) -> int:
+    from planning_core.samples import SAMPLES
+
+    for name in sorted(SAMPLES):
+        sys.stdout.write(f"sample:{name}\n")
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    from app.serve import run_server
+
+    run_server(args.host, args.port, with_worker=not args.no_worker)
+    return 0
+
+
+def cmd_worker(args: argparse.Namespace) -> int:
+    from worker.main import run_worker
+
+    run_worker(concurrency=args.concurrency)
+    return 0
+
+
+def cmd_openapi(args: argparse.Namespace) -> int:
+    from app.openapi_export import export
+
+    export(Path(args.out))
+    return 0
+
+
+# --------------------------------------------------------------------------- parser
+def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
+    p.add_argument("path", metavar="PATH", help="CAD file, ZIP, folder of part meshes, or sample:NAME")
+    p.add_argument("--manifest", metavar="FILE", help="JSON manifest (units, up axis, base, targets, labels)")
+    p.add_argument("--seed", type=int, help="random seed (default 0)")
+    p.add_argument("--options", metavar="FILE", help="JSON planning options (as the REST API's)")
+    p.add_argument("--target", action="append", metavar="NAME", help="part to recover (repeatable)")
+    if cell:
+        p.add_argument("--cell", metavar="FILE", help="cell configuration JSON/YAML (default: built-in)")
+        p.add_argument("--no-rotary-stage", action="store_true", help="plan without the rotary stage")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="disasm", description=__doc__.split("\n\n")[0])
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("analyze", help="structural analysis: contacts, blocking, fasteners, CCC graph")
+    p.add_argument("path", metavar="PATH")
+    p.add_argument("--manifest", metavar="FILE")
+    p.add_argument("--json", action="store_true", help="full JSON instead of the summary")
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("sequence", help="structure -> sequence (NSGA-III)")
+    _common(p)
+    p.add_argument("--init", choices=["ccc", "cc", "random"])
+    p.add_argument("--generations", type=int)
+    p.add_argument("--population", type=int)
+    p.add_argument("--targets-only", action="store_true", help="stop once every target is out")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sequence)
+
+    p = sub.add_parser("motion", help="structure -> sequence -> task -> motion")
+    _common(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_motion)
+
+    p = sub.add_parser("plan", help="the whole hierarchy; writes plan.json, schedule.json, gantt.svg/png")
+    _common(p)
+    p.add_argument("--out", default="out", metavar="DIR")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("compare", help="plan with and without the rotary stage, side by side")
+    _common(p)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("generate", help="write a generated sample product (STL per part + manifest)")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--name", help="a bundled sample (see `disasm samples`)")
+    g.add_argument("--parts", type=int, help="generate an enclosure product of about N parts")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("samples", help="list bundled sample products")
+    p.set_defaults(func=cmd_samples)
+
+    p = sub.add_parser("serve", help="run the REST API (and a local worker) on this machine")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--no-worker", action="store_true", help="API only; run `disasm worker` separately")
+    p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("worker", help="run a planning worker against the configured broker")
+    p.add_argument("--concurrency", type=int, default=None)
+    p.set_defaults(func=cmd_worker)
+
+    p = sub.add_parser("openapi", help="export the OpenAPI document")
+    p.add_argument("--out", default="openapi/openapi.json")
+    p.set_defaults(func=cmd_openapi)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.WARNING - 10 * min(args.verbose, 2),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        sys.stderr.write(f"disasm: error: {exc}\n")
+        return 2
+    except DisasmError as exc:
+        sys.stderr.write(f"disasm: {exc}\n")
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write("disasm: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,336 @@
+"""The plan document: the JSON a plan is published as, its schema, and text summaries.
+
+The document is described by the pydantic models below; ``openapi/plan.schema.json``
+is generated from :class:`PlanDocument` (``python -m planning_core.document``) and a test
+fails when the two drift. Conventions: seconds, metres, radians; ``sequence`` is in
+removal order (first removed first); arm indices are 0-based with the arm's name given.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+if TYPE_CHECKING:
+    from planning_core.pipeline import Plan
+
+SCHEMA_VERSION = 1
+
+
+class _Doc(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+
+class SequenceStepDoc(_Doc):
+    step: int = Field(description="0 = first part removed")
+    part: int = Field(description="part id (index in the assembly)")
+    name: str = Field(description="part name as in the CAD file")
+    kind: str
+    tool: str = Field(description="gripper | suction | driver")
+    direction: list[float] = Field(description="unit removal direction, assembly frame (+z up)")
+
+
+class LeftInPlaceDoc(_Doc):
+    part: int
+    name: str
+    reason: str
+
+
+class AllocationStepDoc(_Doc):
+    step: int
+    part: int
+    name: str
+    arm: int = Field(description="0-based arm index")
+    arm_name: str
+    tool: str
+
+
+class AllocationDoc(_Doc):
+    steps: list[AllocationStepDoc]
+    objectives: dict[str, float]
+    tool_changes: int
+    method: str
+
+
+class WaypointDoc(_Doc):
+    t_s: float
+    q: list[float] = Field(description="joint values, radians, URDF joint order")
+
+
+class MotionDoc(_Doc):
+    step: int
+    part: int
+    name: str
+    arm: int
+    tool: str
+    stage_angle_rad: float
+    stage_offset_m: list[float]
+    grasp_pose: list[list[float]] | None = Field(description="4x4 TCP pose, cell frame")
+    trajectory: list[WaypointDoc]
+    duration_s: float
+    camera: str | None = None
+    reason: str | None = Field(None, description="why no motion could be planned (null: planned)")
+
+
+class ScheduleTaskDoc(_Doc):
+    id: str
+    job: int = Field(description="removal step of the job")
+    part: int
+    name: str
+    stage: Literal[1, 2, 3] = Field(description="1 tool change, 2 pose adjustment, 3 disassembly")
+    kind: Literal["tool_change", "pose_adjustment", "disassembly"]
+    resource: str = Field(description="Arm{k}_S1 | ExternalAxis_S2 | Arm{k}_S3")
+    start_s: float
+    end_s: float
+
+
+class ScheduleDoc(_Doc):
+    makespan_s: float
+    solver_status: str
+    lower_bound_s: float
+    gap: float
+    solve_time_s: float
+    tool_changes: int
+    pose_adjustments: int
+    tasks: list[ScheduleTaskDoc]
+
+
+class FrontMemberDoc(_Doc):
+    order: list[int]
+    objectives: dict[str, float]
+
+
+class FailureDoc(_Doc):
+    level: str
+    reason: str
+
+
+class PlanDocument(_Doc):
+    """A disassembly plan as published by the CLI (plan.json) and the REST API."""
+
+    schema_version: Literal[1] = SCHEMA_VERSION
+    status: Literal["succeeded", "failed"]
+    failure: FailureDoc | None
+    levels_run: list[str]
+    assembly: dict[str, Any]
+    cell: dict[str, Any]
+    options: dict[str, Any]
+    seed: int
+    structure: dict[str, Any] | None = Field(description="structural analysis summary")
+    sequence: list[SequenceStepDoc] | None
+    left_in_place: list[LeftInPlaceDoc]
+    unreachable_targets: list[dict[str, Any]]
+    pareto_front: list[FrontMemberDoc]
+    history: list[dict[str, Any]]
+    objectives: dict[str, float] | None
+    allocation: AllocationDoc | None
+    motions: list[MotionDoc] | None
+    tool_changes: list[dict[str, Any]] | None
+    pose_adjustments: list[dict[str, Any]] | None
+    schedule: ScheduleDoc | None
+    timings: dict[str, float]
+    versions: dict[str, str]
+
+
+def plan_document(plan: Plan) -> dict[str, Any]:
+    """Build the JSON-ready plan document (validated against :class:`PlanDocument` in tests)."""
+    from planning_core.structure.summary import summary
+
+    a = plan.assembly
+    s = plan.structure
+    seq = plan.sequence
+    names = [p.name for p in a.parts]
+    doc: dict[str, Any] = {
+        "schema_version": SCHEMA_VERSION,
+        "status": plan.status if plan.status in ("succeeded", "failed") else "failed",
+        "failure": (
+            {"level": plan.failed_level, "reason": plan.failure_reason} if plan.status == "failed" else None
+        ),
+        "levels_run": list(plan.levels_run),
+        "assembly": {
+            "name": a.name,
+            "source": a.source,
+            "parts": len(a.parts),
+            "base": {"part": a.base, "name": names[a.base]},
+            "targets": [{"part": t, "name": names[t]} for t in a.targets],
+            "unit_scale": a.unit_scale,
+            "notes": list(a.notes),
+        },
+        "cell": {
+            "name": plan.cell.name,
+            "arms": [arm.name for arm in plan.cell.arms],
+            "rotary_stage": plan.cell.stage.enabled,
+        },
+        "options": plan.options.model_dump(mode="json"),
+        "seed": plan.options.seed,
+        "structure": summary(s) if s is not None else None,
+        "sequence": None,
+        "left_in_place": [],
+        "unreachable_targets": [],
+        "pareto_front": [],
+        "history": [],
+        "objectives": None,
+        "allocation": None,
+        "motions": None,
+        "tool_changes": None,
+        "pose_adjustments": None,
+        "schedule": None,
+        "timings": {k: round(v, 4) for k, v in plan.timings.items()},
+        "versions": dict(plan.versions),
+    }
+    if s is not None and seq is not None:
+        sj = seq.to_json(s.part_names, s.directions)
+        doc["sequence"] = [
+            {
+                "step": st["step"],
+                "part": st["part"],
+                "name": st["name"],
+                "kind": s.kinds[st["part"]].value,
+                "tool": s.tools[st["part"]].value,
+                "direction": st["direction"],
+            }
+            for st in sj["sequence"]
+        ]
+        doc["left_in_place"] = sj["left_in_place"]
+        doc["unreachable_targets"] = sj["unreachable_targets"]
+        doc["pareto_front"] = [{"order": f["order"], "objectives": f["objectives"]} for f in sj["front"]]
+        doc["history"] = sj["history"]
+        doc["objectives"] = sj["objectives"]
+        doc["sequence_summary"] = {
+            "removed": sj["removed"],
+            "init_method": sj["init_method"],
+            "evaluations": sj["evaluations"],
+            "choice_rule": sj["choice_rule"],
+        }
+    if plan.allocation is not None and seq is not None and s is not None:
+        aj = plan.allocation.to_json(seq.chosen.order, s.part_names)
+        for step in aj["steps"]:
+            step["arm_name"] = plan.cell.arms[step["arm"]].name
+        doc["allocation"] = aj
+    if plan.motion is not None:
+        mj = plan.motion.to_json()
+        doc["motions"] = mj["motions"]
+        doc["tool_changes"] = mj["tool_changes"]
+        doc["pose_adjustments"] = mj["pose_adjustments"]
+        doc["motion_stats"] = mj["stats"]
+    if plan.schedule is not None:
+        doc["schedule"] = plan.schedule.to_json()
+    return doc
+
+
+def write_outputs(plan: Plan, out: Path) -> list[Path]:
+    """Write plan.json, schedule.json and the Gantt chart (SVG + PNG) into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    files = [out / "plan.json"]
+    files[0].write_text(json.dumps(plan.to_json(), indent=1))
+    if plan.schedule is not None:
+        from planning_core.schedule import render_gantt
+
+        files.append(out / "schedule.json")
+        files[-1].write_text(json.dumps(plan.schedule_json(), indent=1))
+        render_gantt(
+            plan.schedule,
+            svg_path=out / "gantt.svg",
+            png_path=out / "gantt.png",
+            title=f"{plan.assembly.name} — {plan.cell.name}"
+            + ("" if plan.cell.stage.enabled else " (no rotary stage)"),
+        )
+        files += [out / "gantt.svg", out / "gantt.png"]
+    return files
+
+
+# ----------------------------------------------------------------------------- text
+def _failure_line(plan: Plan) -> str:
+    if plan.status == "failed":
+        return f"FAILED at {plan.failed_level}: {plan.failure_reason}"
+    return "status: succeeded (" + ", ".join(plan.levels_run) + ")"
+
+
+def sequence_text(plan: Plan) -> str:
+    lines = [_failure_line(plan)]
+    s, seq = plan.structure, plan.sequence
+    if s is None or seq is None:
+        return "\n".join(lines)
+    n = s.n
+    lines.append(
+        f"removes {len(seq.chosen.steps)} of {n} parts (init {seq.init_method}, "
+        f"{seq.evaluations} evaluations, {seq.elapsed_s:.1f} s); objectives "
+        + ", ".join(f"{k} {v:.3f}" for k, v in seq.chosen.objectives.to_dict().items())
+    )
+    axis = ["+x", "-x", "+y", "-y", "+z", "-z"]
+    for k, st in enumerate(seq.chosen.steps):
+        d = s.directions[st.direction]
+        dname = next(
+            (
+                axis[i]
+                for i, v in enumerate([(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)])
+                if abs(d[0] - v[0]) + abs(d[1] - v[1]) + abs(d[2] - v[2]) < 1e-6
+            ),
+            "[" + ", ".join(f"{x:.2f}" for x in d) + "]",
+        )
+        lines.append(f"{k + 1:4d}. {s.part_names[st.part]:<40} {s.kinds[st.part].value:<9} {dname}")
+    for p in seq.left_in_place:
+        lines.append(f"  left in place: {s.part_names[p.part]}: {p.reason}")
+    for t in seq.unreachable_targets:
+        lines.append(f"  target not reachable: {s.part_names[t]}")
+    return "\n".join(lines)
+
+
+def motion_text(plan: Plan) -> str:
+    lines = [sequence_text(plan)]
+    if plan.motion is None:
+        return "\n".join(lines)
+    m = plan.motion
+    planned = [t for t in m.tasks if t.planned]
+    lines.append(
+        f"motion: {len(planned)}/{len(m.tasks)} removals planned, {len(m.tool_changes)} tool changes, "
+        f"{len(m.pose_adjustments)} pose adjustments"
+    )
+    for t in m.tasks:
+        arm = plan.cell.arms[t.arm].name
+        if t.planned:
+            lines.append(
+                f"  {t.step + 1:4d}. {t.name:<36} {arm:<10} {t.tool.value:<8} "
+                f"stage {t.stage_angle_rad * 57.29578:5.0f} deg  {t.duration_s:6.2f} s"
+            )
+        else:
+            lines.append(f"  {t.step + 1:4d}. {t.name:<36} {arm:<10} NOT PLANNED: {t.reason}")
+    return "\n".join(lines)
+
+
+def plan_text(plan: Plan) -> str:
+    lines = [motion_text(plan)]
+    if plan.schedule is not None:
+        sc = plan.schedule
+        lines.append(
+            f"schedule: makespan {sc.makespan_s:.1f} s ({sc.solver_status}, lower bound "
+            f"{sc.lower_bound_s:.1f} s, gap {100 * sc.gap:.1f} %), {sc.tool_changes} tool changes, "
+            f"{sc.pose_adjustments} pose adjustments, solved in {sc.solve_time_s:.2f} s"
+        )
+    lines.append("timings: " + ", ".join(f"{k} {v:.1f} s" for k, v in plan.timings.items()))
+    return "\n".join(lines)
+
+
+def compare_text(results: dict[str, Plan]) -> str:
+    head = f"{'':<24}{'makespan [s]':>14}{'tool changes':>14}{'pose adj.':>11}{'removed':>9}{'status':>12}"
+    rows = [head]
+    for label, p in results.items():
+        sc = p.schedule
+        removed = len(p.sequence.chosen.steps) if p.sequence else 0
+        rows.append(
+            f"{label:<24}{(f'{sc.makespan_s:.1f}' if sc else '-'):>14}{(sc.tool_changes if sc else '-'):>14}"
+            f"{(sc.pose_adjustments if sc else '-'):>11}{removed:>9}{p.status:>12}"
+        )
+    return "\n".join(rows)
+
+
+def export_schema(path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(PlanDocument.model_json_schema(), indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    export_schema(Path("openapi/plan.schema.json"))

@@ -1,0 +1,190 @@
+"""Adapters between :class:`~planning_core.options.PlanOptions` and each level's own API.
+
+Each ``run_<level>(plan, progress, cancel)`` reads what the earlier levels left on the
+:class:`~planning_core.pipeline.Plan`, runs its level, stores the result and raises
+:class:`~planning_core.errors.LevelFailure` when the level cannot produce anything usable.
+Kept apart from ``pipeline`` so the chaining logic stays readable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planning_core.errors import LevelFailure
+
+if TYPE_CHECKING:
+    from planning_core.pipeline import Plan
+
+Progress = Callable[..., None]
+Cancel = Callable[[], bool]
+
+
+def _cell_runtime(plan: Plan) -> Any:
+    """The kinematic cell model, built once per plan (URDFs are cached per file)."""
+    cached = getattr(plan, "_cell_runtime", None)
+    if cached is None:
+        from planning_core.cell import Cell
+
+        cached = Cell.build(plan.cell)
+        plan._cell_runtime = cached  # type: ignore[attr-defined]
+    return cached
+
+
+def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
+    from planning_core.structure import analyze
+
+    plan.structure = analyze(plan.assembly, progress=progress, cancel=cancel)
+
+
+def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
+    from planning_core.motion import reachability
+    from planning_core.sequence import SequenceOptions, plan_sequence
+    from planning_core.task import make_allocation_evaluator
+
+    structure = plan.structure
+    assert structure is not None
+    cell = _cell_runtime(plan)
+    reach = reachability(plan.assembly, structure, cell)
+    plan.reachable = reach.matrix
+    plan.reachability_reasons = {
+        f"{structure.part_names[p]}@{plan.cell.arms[a].name}": why for (p, a), why in reach.reasons.items()
+    }
+    o = plan.options.sequence
+    evaluator = make_allocation_evaluator(
+        part_tools=structure.tools,
+        centroids=structure.centroids,
+        reachable=reach.matrix,
+        n_arms=len(plan.cell.arms),
+        initial_tools=_initial_tools(plan),
+        method="greedy",
+    )
+    plan.sequence = plan_sequence(
+        structure,
+        SequenceOptions(
+            init=o.init,
+            population=o.population,
+            generations=o.generations,
+            seed=plan.options.seed,
+            time_budget_s=o.time_budget_s,
+            stagnation_generations=o.stagnation_generations,
+            targets_only=o.targets_only,
+        ),
+        allocation=evaluator,
+        reachable=reach.matrix,
+        n_arms=len(plan.cell.arms),
+        progress=progress,
+        cancel=cancel,
+    )
+    if not plan.sequence.chosen.steps:
+        raise LevelFailure("sequence", "no part can be removed: " + _left_reasons(plan))
+
+
+def _initial_tools(plan: Plan) -> list[Any]:
+    out: list[Any] = []
+    for arm in plan.cell.arms:
+        out.append(plan.cell.tool(arm.initial_tool).kind if arm.initial_tool else None)
+    return out
+
+
+def _left_reasons(plan: Plan) -> str:
+    assert plan.sequence is not None and plan.structure is not None
+    names = plan.structure.part_names
+    return "; ".join(f"{names[p.part]}: {p.reason}" for p in plan.sequence.left_in_place[:5])
+
+
+def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
+    from planning_core.task import TaskOptions, optimise_allocation
+    from planning_core.task.objectives import TaskContext
+
+    assert plan.structure is not None and plan.sequence is not None
+    structure = plan.structure
+    order = plan.sequence.chosen.order
+    ctx = TaskContext.build(
+        order,
+        structure.tools,
+        structure.centroids,
+        reachable=plan.reachable,
+        n_arms=len(plan.cell.arms),
+        initial_tools=_initial_tools(plan),
+    )
+    o = plan.options.task
+    plan.allocation = optimise_allocation(
+        ctx,
+        TaskOptions(
+            population=o.population,
+            generations=o.generations,
+            seed=plan.options.seed,
+            time_budget_s=o.time_budget_s,
+        ),
+        tools_by_step=[structure.tools[p] for p in order],
+        progress=progress,
+        cancel=cancel,
+    )
+
+
+def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
+    from planning_core.motion import MotionOptions, plan_motions
+
+    assert plan.structure is not None and plan.sequence is not None and plan.allocation is not None
+    o = plan.options.motion
+    plan.motion = plan_motions(
+        plan.assembly,
+        plan.structure,
+        plan.sequence.chosen.steps,
+        plan.allocation,
+        _cell_runtime(plan),
+        MotionOptions(
+            seed=plan.options.seed,
+            rrt_time_s=o.rrt_time_s,
+            offset_attempts=o.offset_attempts,
+            grasp_candidates=o.grasp_candidates,
+        ),
+        progress=progress,
+        cancel=cancel,
+    )
+    if plan.motion.tasks and all(not t.planned for t in plan.motion.tasks):
+        first = plan.motion.tasks[0]
+        raise LevelFailure("motion", f"no removal could be planned; first: {first.name}: {first.reason}")
+
+
+def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
+    from planning_core.schedule import problem_from_motion, solve
+
+    assert plan.sequence is not None and plan.allocation is not None and plan.motion is not None
+    assert plan.structure is not None
+    o = plan.options.schedule
+    problem = problem_from_motion(
+        plan.sequence.chosen.steps,
+        plan.allocation,
+        plan.motion,
+        plan.structure.part_names,
+        allow_parallel_s3=o.allow_parallel_s3,
+        independent=_independent_steps(plan) if o.allow_parallel_s3 else None,
+        time_limit_s=o.time_limit_s,
+    )
+    problem.second_pass_time_limit_s = o.second_pass_time_limit_s
+    plan.schedule_problem = problem
+    progress(0.1, {"jobs": len(problem.jobs)})
+    schedule = solve(problem)
+    plan.schedule = schedule
+    if schedule.solver_status not in ("OPTIMAL", "FEASIBLE"):
+        raise LevelFailure("schedule", f"CP-SAT found no schedule (status {schedule.solver_status})")
+
+
+def _independent_steps(plan: Plan) -> set[tuple[int, int]]:
+    """Step pairs whose parts do not interact: no contact, connection or blocking between them."""
+    assert plan.structure is not None and plan.sequence is not None
+    s = plan.structure
+    rel = s.contact | s.connection | s.connection.T | s.blocking.any(axis=0) | s.blocking.any(axis=0).T
+    order = plan.sequence.chosen.order
+    out: set[tuple[int, int]] = set()
+    o = np.asarray(order)
+    sub = rel[np.ix_(o, o)]
+    for a in range(len(order)):
+        for b in range(a + 1, len(order)):
+            if not sub[a, b]:
+                out.add((a, b))
+    return out

@@ -1,0 +1,57 @@
+"""User-facing planning options (the ``options`` object of a job), as pydantic models.
+
+These are what the CLI flags and the REST API's ``POST /v1/jobs`` body map to. Each
+level translates its section into its own options dataclass inside
+:func:`planning_core.pipeline.plan`, so the levels stay independent of this schema.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class SequenceSection(_Section):
+    init: Literal["ccc", "cc", "random"] = "ccc"
+    population: int = Field(100, ge=4, le=2000)
+    generations: int = Field(100, ge=0, le=10000)
+    time_budget_s: float | None = Field(None, gt=0)
+    stagnation_generations: int | None = Field(None, ge=1)
+    targets_only: bool = Field(False, description="stop once every target part is out")
+
+
+class TaskSection(_Section):
+    population: int = Field(60, ge=4, le=2000)
+    generations: int = Field(60, ge=0, le=10000)
+    time_budget_s: float | None = Field(None, gt=0)
+
+
+class MotionSection(_Section):
+    rrt_time_s: float = Field(0.5, gt=0, le=60, description="RRT-Connect budget per query")
+    offset_attempts: int = Field(4, ge=0, le=50, description="stage offsets tried when no path")
+    grasp_candidates: int = Field(16, ge=1, le=500)
+
+
+class ScheduleSection(_Section):
+    time_limit_s: float = Field(10.0, gt=0, le=600)
+    second_pass_time_limit_s: float = Field(5.0, ge=0, le=600)
+    allow_parallel_s3: bool = Field(False, description="paper's future work: overlap independent S3")
+
+
+class PlanOptions(_Section):
+    """Options of one planning run. Defaults reproduce the paper's setting."""
+
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    rotary_stage: bool | None = Field(
+        None, description="None: as the cell says; false: plan as if the cell had no rotary stage"
+    )
+    targets: list[str] | None = Field(None, description="part names to recover; None: the assembly's")
+    sequence: SequenceSection = Field(default_factory=lambda: SequenceSection())
+    task: TaskSection = Field(default_factory=lambda: TaskSection())
+    motion: MotionSection = Field(default_factory=lambda: MotionSection())
+    schedule: ScheduleSection = Field(default_factory=lambda: ScheduleSection())
