@@ -1,1 +1,22 @@
-"""planning_core.cell."""
+"""planning_core.cell: the disassembly cell -- configuration, default cells, arm kinematics and collision.
+
+Typical use::
+
+    from planning_core.cell import Cell, default_cell, load_cell, validate_cell
+
+    config = default_cell()                 # or load_cell("my_cell.yaml")
+    cell = Cell.build(config)               # loads URDFs (cached), validates, raises InputError
+    arm = cell.arms[0]
+    T = arm.fk(arm.home_q)                  # 4x4 flange pose, cell frame
+    q = arm.ik(T, seed=arm.home_q, rng=np.random.default_rng(0))
+
+Frames: cell frame origin on the rotary-stage axis at the stage top, +z up; metres, radians, s.
+"""
+
+from planning_core.cell.config import CellConfig
+from planning_core.cell.defaults import default_cell
+from planning_core.cell.load import dump_cell, load_cell
+from planning_core.cell.runtime import ArmModel, Cell
+from planning_core.cell.validate import validate_cell
+
+__all__ = ["ArmModel", "Cell", "CellConfig", "default_cell", "dump_cell", "load_cell", "validate_cell"]

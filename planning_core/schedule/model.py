@@ -44,6 +44,16 @@ class ScheduleProblem:
     time_limit_s: float = 10.0
     second_pass_time_limit_s: float = 5.0
     workers: int = 2
+    # Added by H7 (optional, defaults keep the paper's model exactly):
+    # ``ordered_setups`` (ours, off by default): S1 of a job starts only after the previous
+    # S3 on its arm ended and S2 of a job only after every earlier S3 ended, so a tool is
+    # not swapped / the stage not turned before an earlier job used the old tool / angle.
+    # The paper's list alone allows the earliest-start pass to move setups earlier.
+    ordered_setups: bool = False
+    # Removal steps left out of the problem (motion failed), with the reason, and notes
+    # on setups carried over from them to the next planned job.
+    excluded: list[tuple[int, str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
 
 @dataclass(frozen=True)

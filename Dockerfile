@@ -1,0 +1,29 @@
+# disasm service image: the API and the workers run the same image with different commands.
+FROM python:3.11-slim-bookworm
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    DISASM_DATA_DIR=/data
+
+# libgl/libglib: trimesh/embree/matplotlib runtime needs; no compilers in the final image.
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends libgl1 libglib2.0-0 libgomp1 \
+ && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /app
+COPY pyproject.toml README.md ./
+COPY planning_core ./planning_core
+COPY app ./app
+COPY worker ./worker
+COPY disasm_cli ./disasm_cli
+COPY migrations ./migrations
+COPY alembic.ini ./
+RUN pip install .
+
+RUN useradd --create-home --uid 10001 disasm && mkdir -p /data && chown disasm /data
+USER disasm
+VOLUME ["/data"]
+EXPOSE 8000
+
+CMD ["uvicorn", "--factory", "app.main:create_app", "--host", "0.0.0.0", "--port", "8000"]

@@ -1,0 +1,1 @@
+"""The disasm REST service (FastAPI). Planning itself runs in ``worker`` processes, never here."""

@@ -1,0 +1,10 @@
+"""Version 1 of the API, mounted under ``/v1``."""
+
+from fastapi import APIRouter
+
+from app.api.v1 import assemblies, cells, jobs
+
+router = APIRouter(prefix="/v1")
+router.include_router(assemblies.router)
+router.include_router(cells.router)
+router.include_router(jobs.router)

@@ -1,0 +1,153 @@
+"""``/v1/assemblies``: upload a CAD assembly (multipart), read it, patch labels/base/targets."""
+
+from __future__ import annotations
+
+import json
+import logging
+from typing import Annotated, Any
+
+from fastapi import APIRouter, File, Form, Header, Response, UploadFile
+from pydantic import ValidationError
+from sqlalchemy.exc import IntegrityError
+
+from app import idempotency
+from app.api.v1.common import problems
+from app.auth import Ctx, TenantId
+from app.db.models import AssemblyRow, new_id, utcnow
+from app.problems import ProblemError, ProblemItem, from_validation_error, not_found
+from app.schemas.assemblies import AssemblyOut, AssemblyPatch
+from app.services import assemblies as service
+from app.storage import TooLarge
+from planning_core.assembly.manifest import Manifest
+
+log = logging.getLogger(__name__)
+router = APIRouter(prefix="/assemblies", tags=["assemblies"])
+ENDPOINT = "POST /v1/assemblies"
+
+
+def _parse_manifest(ctx: Ctx, text: str | None) -> dict[str, Any] | None:
+    if text is None or not text.strip():
+        return None
+    if len(text.encode()) > ctx.settings.max_manifest_bytes:
+        raise ProblemError(
+            413,
+            "manifest-too-large",
+            f"The manifest is larger than {ctx.settings.max_manifest_bytes} bytes.",
+            [ProblemItem(field="manifest", code="manifest-too-large", message="too large")],
+        )
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ProblemError(
+            422,
+            "invalid-manifest",
+            f"The manifest is not valid JSON: {err.msg} (line {err.lineno}, column {err.colno}).",
+            [ProblemItem(field="manifest", code="invalid-json", message=err.msg)],
+        ) from None
+    if not isinstance(data, dict):
+        raise ProblemError(
+            422,
+            "invalid-manifest",
+            "The manifest must be a JSON object.",
+            [ProblemItem(field="manifest", code="invalid-manifest", message="not an object")],
+        )
+    try:
+        Manifest.model_validate(data)
+    except ValidationError as err:
+        raise from_validation_error(err, field_prefix="manifest") from None
+    return data
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=AssemblyOut,
+    responses=problems(409, 413),
+    summary="Upload an assembly (CAD file or ZIP of per-part files, optional manifest JSON)",
+)
+def create_assembly(
+    ctx: Ctx,
+    tenant: TenantId,
+    response: Response,
+    file: Annotated[
+        UploadFile, File(description="STEP/STP, GLB/glTF, OBJ, or a ZIP of per-part STL/OBJ/PLY")
+    ],
+    manifest: Annotated[
+        str | None, Form(description="manifest JSON (units, up_axis, base, labels, ...)")
+    ] = None,
+    name: Annotated[str | None, Form(max_length=300, description="display name; default: file name")] = None,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key")] = None,
+) -> AssemblyOut:
+    key = idempotency.check_key(idempotency_key)
+    manifest_data = _parse_manifest(ctx, manifest)
+    file_name = service.safe_file_name(file.filename)
+    try:
+        sha, size = ctx.store.save_fileobj(file.file, ctx.settings.max_upload_bytes)
+    except TooLarge:
+        raise service.upload_too_large(ctx.settings.max_upload_bytes) from None
+    digest = idempotency.body_hash(
+        {"file": sha, "file_name": file_name, "manifest": manifest_data, "name": name}
+    )
+    if key is not None:
+        with ctx.sessions() as s:
+            rec = idempotency.lookup(s, tenant, ENDPOINT, key, digest)
+            if rec is not None:
+                return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
+
+    summary = service.run_import(ctx, sha, file_name, manifest_data, {})
+    row = AssemblyRow(
+        id=new_id("asm"),
+        tenant_id=tenant,
+        name=name or summary["name"] or file_name,
+        file_name=file_name,
+        file_sha256=sha,
+        file_bytes=size,
+        manifest=manifest_data,
+        overrides={},
+        summary=summary,
+    )
+    try:
+        with ctx.sessions() as s, s.begin():
+            s.add(row)
+            if key is not None:
+                idempotency.remember(s, tenant, ENDPOINT, key, digest, 201, row.id)
+    except IntegrityError:
+        # A concurrent request with the same Idempotency-Key won: answer as its replay.
+        with ctx.sessions() as s:
+            rec = idempotency.lookup(s, tenant, ENDPOINT, key or "", digest)
+        if rec is None:
+            raise
+        return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
+    response.headers["Location"] = f"/v1/assemblies/{row.id}"
+    log.info("assembly %s stored for tenant %s (%d parts)", row.id, tenant, len(summary["parts"]))
+    return service.to_out(row)
+
+
+@router.get("/{assembly_id}", response_model=AssemblyOut, responses=problems(404))
+def get_assembly(ctx: Ctx, tenant: TenantId, assembly_id: str) -> AssemblyOut:
+    with ctx.sessions() as s:
+        row = service.get_owned(s, tenant, assembly_id)
+        return service.to_out(row)
+
+
+@router.patch(
+    "/{assembly_id}",
+    response_model=AssemblyOut,
+    responses=problems(404),
+    summary="Override part labels, the base part or the target parts",
+)
+def patch_assembly(ctx: Ctx, tenant: TenantId, assembly_id: str, body: AssemblyPatch) -> AssemblyOut:
+    with ctx.sessions() as s:
+        row = service.get_owned(s, tenant, assembly_id)
+        overrides = service.merge_overrides(row.overrides or {}, body)
+        sha, file_name, manifest_data = row.file_sha256, row.file_name, row.manifest
+    summary = service.run_import(ctx, sha, file_name, manifest_data, overrides, field_prefix=None)
+    with ctx.sessions() as s, s.begin():
+        row = service.get_owned(s, tenant, assembly_id)
+        row.overrides = overrides
+        row.summary = summary
+        row.updated_at = utcnow()
+    return service.to_out(row)
+
+
+__all__ = ["not_found", "router"]

@@ -1,0 +1,169 @@
+"""``/v1/jobs``: submit, list, poll, cancel planning jobs and download their documents."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Header, Query, Request, Response
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+
+from app import idempotency
+from app.api.v1.common import document_response, problems
+from app.auth import Ctx, TenantId
+from app.db.models import JobEvent
+from app.problems import ProblemError, ProblemItem
+from app.schemas.jobs import JobCreate, JobEventOut, JobEvents, JobOut, JobPage, JobStatus
+from app.services import jobs as service
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+ENDPOINT = "POST /v1/jobs"
+JSON = "application/json"
+
+
+@router.post("", status_code=202, response_model=JobOut, responses=problems(404))
+def create_job(
+    ctx: Ctx,
+    tenant: TenantId,
+    response: Response,
+    body: JobCreate,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key")] = None,
+) -> JobOut:
+    key = idempotency.check_key(idempotency_key)
+    digest = idempotency.body_hash(body.model_dump(mode="json"))
+    replay_id: str | None = None
+    status = 202
+    try:
+        with ctx.sessions() as s, s.begin():
+            rec = idempotency.lookup(s, tenant, ENDPOINT, key, digest) if key else None
+            if rec is not None:
+                replay_id, status = rec.resource_id, rec.status_code
+            else:
+                row = service.new_job(s, tenant, body)
+                if key is not None:
+                    idempotency.remember(s, tenant, ENDPOINT, key, digest, 202, row.id)
+                s.flush()
+                out = service.to_out(row)
+    except IntegrityError:
+        with ctx.sessions() as s:
+            rec = idempotency.lookup(s, tenant, ENDPOINT, key or "", digest)
+        if rec is None:
+            raise
+        replay_id, status = rec.resource_id, rec.status_code
+    if replay_id is not None:
+        with ctx.sessions() as s:
+            out = service.to_out(service.get_owned(s, tenant, replay_id))
+    else:
+        service.publish(ctx, out.id)
+    response.status_code = status
+    response.headers["Location"] = f"/v1/jobs/{out.id}"
+    return out
+
+
+@router.get("", response_model=JobPage, responses=problems())
+def list_jobs(
+    ctx: Ctx,
+    tenant: TenantId,
+    status: Annotated[JobStatus | None, Query(description="only jobs with this status")] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> JobPage:
+    if limit > ctx.settings.page_size_max:
+        raise ProblemError(
+            422,
+            "page-too-large",
+            f"limit may be at most {ctx.settings.page_size_max}.",
+            [ProblemItem(field="limit", code="page-too-large", message="too large")],
+        )
+    with ctx.sessions() as s:
+        rows, total = service.list_jobs(s, tenant, status, limit, offset)
+        return JobPage(items=[service.to_out(r) for r in rows], total=total, limit=limit, offset=offset)
+
+
+@router.get("/{job_id}", response_model=JobOut, responses=problems(404))
+def get_job(ctx: Ctx, tenant: TenantId, job_id: str) -> JobOut:
+    with ctx.sessions() as s:
+        return service.to_out(service.get_owned(s, tenant, job_id))
+
+
+@router.delete(
+    "/{job_id}",
+    status_code=202,
+    response_model=JobOut,
+    responses=problems(404, 409),
+    summary="Cancel a job (queued: at once; running: within seconds)",
+)
+def cancel_job(ctx: Ctx, tenant: TenantId, job_id: str) -> JobOut:
+    with ctx.sessions() as s, s.begin():
+        return service.to_out(service.cancel(s, tenant, job_id))
+
+
+@router.get("/{job_id}/events", response_model=JobEvents, responses=problems(404))
+def job_events(
+    ctx: Ctx, tenant: TenantId, job_id: str, limit: Annotated[int, Query(ge=1, le=1000)] = 200
+) -> JobEvents:
+    with ctx.sessions() as s:
+        service.get_owned(s, tenant, job_id)
+        rows = s.scalars(
+            select(JobEvent).where(JobEvent.job_id == job_id).order_by(JobEvent.id.desc()).limit(limit)
+        )
+        items = [JobEventOut.model_validate(r, from_attributes=True) for r in rows]
+    return JobEvents(items=items[::-1])
+
+
+_DOC: dict[int | str, dict[str, Any]] = {
+    200: {"content": {JSON: {}}, "description": "the document; ETag set"},
+    304: {"description": "not modified (If-None-Match)"},
+}
+
+
+@router.get("/{job_id}/plan", responses={**_DOC, **problems(404, 409)}, response_class=Response)
+def job_plan(ctx: Ctx, tenant: TenantId, job_id: str, request: Request) -> Response:
+    """The whole plan document (also for failed jobs that got as far as a partial plan)."""
+    with ctx.sessions() as s:
+        res = service.result_of(s, tenant, job_id, "plan")
+        return document_response(request, res.plan, res.plan_sha256, JSON)
+
+
+@router.get("/{job_id}/schedule", responses={**_DOC, **problems(404, 409)}, response_class=Response)
+def job_schedule(ctx: Ctx, tenant: TenantId, job_id: str, request: Request) -> Response:
+    with ctx.sessions() as s:
+        res = service.result_of(s, tenant, job_id, "schedule")
+        assert res.schedule is not None and res.schedule_sha256 is not None
+        return document_response(request, res.schedule, res.schedule_sha256, JSON)
+
+
+@router.get("/{job_id}/schedule/problem", responses={**_DOC, **problems(404, 409)}, response_class=Response)
+def job_schedule_problem(ctx: Ctx, tenant: TenantId, job_id: str, request: Request) -> Response:
+    """The scheduling problem (jobs, stage durations) the schedule solves, for independent checks."""
+    with ctx.sessions() as s:
+        res = service.result_of(s, tenant, job_id, "schedule")
+        if res.schedule_problem is None:
+            raise ProblemError(409, "not-ready", "This job stored no scheduling problem.")
+        return document_response(request, res.schedule_problem, res.schedule_sha256 or "", JSON)
+
+
+@router.get(
+    "/{job_id}/gantt.svg",
+    responses={200: {"content": {"image/svg+xml": {}}}, 304: {}, **problems(404, 409)},
+    response_class=Response,
+)
+def job_gantt_svg(ctx: Ctx, tenant: TenantId, job_id: str, request: Request) -> Response:
+    with ctx.sessions() as s:
+        res = service.result_of(s, tenant, job_id, "schedule")
+        if res.gantt_svg is None:
+            raise ProblemError(409, "not-ready", "This job has no Gantt chart.")
+        return document_response(request, res.gantt_svg, f"{res.schedule_sha256}-svg", "image/svg+xml")
+
+
+@router.get(
+    "/{job_id}/gantt.png",
+    responses={200: {"content": {"image/png": {}}}, 304: {}, **problems(404, 409)},
+    response_class=Response,
+)
+def job_gantt_png(ctx: Ctx, tenant: TenantId, job_id: str, request: Request) -> Response:
+    with ctx.sessions() as s:
+        res = service.result_of(s, tenant, job_id, "schedule")
+        if res.gantt_png is None:
+            raise ProblemError(409, "not-ready", "This job has no Gantt chart.")
+        return document_response(request, res.gantt_png, f"{res.schedule_sha256}-png", "image/png")

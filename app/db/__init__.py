@@ -1,0 +1,1 @@
+"""Persistence: SQLAlchemy 2 models and engine/session factories. The database is the source of truth."""

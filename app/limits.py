@@ -1,0 +1,63 @@
+"""Request body cap (pure ASGI): a body larger than the cap is answered 413, whatever the route does.
+
+Clients that send ``Content-Length`` are refused before anything is read; chunked bodies are
+counted while they stream (Starlette spools multipart files to disk, never wholly to memory).
+"""
+
+from __future__ import annotations
+
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from app.problems import ProblemError, ProblemItem, problem_response
+
+
+def _too_large(limit: int) -> ProblemError:
+    return ProblemError(
+        413,
+        "upload-too-large",
+        f"The request body is larger than the limit of {limit} bytes.",
+        [ProblemItem(field="file", code="upload-too-large", message=f"more than {limit} bytes")],
+    )
+
+
+class BodySizeLimit:
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        length = dict(scope.get("headers") or []).get(b"content-length")
+        if length is not None and length.isdigit() and int(length) > self.max_bytes:
+            await problem_response(None, _too_large(self.max_bytes))(scope, receive, send)
+            return
+        seen = 0
+        exceeded = False
+        started = False
+
+        async def limited_receive() -> Message:
+            nonlocal seen, exceeded
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_bytes:
+                    exceeded = True
+                    # Pretend the client went away: the app stops reading and answers something
+                    # we replace below.
+                    return {"type": "http.disconnect"}
+            return message
+
+        async def guarded_send(message: Message) -> None:
+            nonlocal started
+            if exceeded:
+                if not started and message["type"] == "http.response.start":
+                    started = True
+                    await problem_response(None, _too_large(self.max_bytes))(scope, receive, send)
+                return
+            await send(message)
+
+        await self.app(scope, limited_receive, guarded_send)
+        if exceeded and not started:
+            await problem_response(None, _too_large(self.max_bytes))(scope, receive, send)

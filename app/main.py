@@ -1,0 +1,74 @@
+"""The FastAPI application: ``create_app(settings)``.
+
+The app only stores and serves: CAD import runs in a small process pool, planning runs in
+Celery workers (``worker``). Every error is an RFC 9457 problem (``app.problems``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from app import metrics as metrics_mod
+from app import problems
+from app.api import health
+from app.api.v1 import router as v1_router
+from app.auth import ensure_first_tenant
+from app.context import ServiceContext
+from app.limits import BodySizeLimit
+from app.settings import Settings
+from planning_core import __version__
+
+log = logging.getLogger(__name__)
+
+DESCRIPTION = """Plans the disassembly of a CAD assembly in a two-arm cell with a rotary stage:
+post an assembly, start a job, poll it, download the plan, schedule and Gantt chart.
+Units: metres, seconds, radians. Authenticate with `X-API-Key`. Errors are RFC 9457
+`application/problem+json` documents naming the offending field, part or file."""
+
+
+def bootstrap(ctx: ServiceContext) -> None:
+    """First tenant and key; a generated key is logged exactly once (when it is created)."""
+    if ctx.settings.auth_disabled:
+        log.warning("AUTHENTICATION DISABLED (DISASM_AUTH_DISABLED=true): development mode only")
+    try:
+        key = ensure_first_tenant(ctx.sessions, ctx.settings)
+    except Exception:
+        log.exception("could not initialise the first tenant (has 'alembic upgrade head' run?)")
+        return
+    if key is not None:
+        log.warning("generated the API key of tenant 'default' (shown once, store it): %s", key)
+
+
+def create_app(settings: Settings | None = None, context: ServiceContext | None = None) -> FastAPI:
+    """Build the API. ``context`` lets tests share one; otherwise it is built from ``settings``."""
+    settings = settings or Settings()
+    ctx = context or ServiceContext.build(settings)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        bootstrap(ctx)
+        yield
+        if context is None:
+            ctx.close()
+
+    app = FastAPI(
+        title="disasm planning service",
+        version=__version__,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+    )
+    app.state.ctx = ctx
+    app.state.metrics = metrics_mod.Metrics(ctx.sessions)
+    problems.install(app)
+    metrics_mod.install(app, app.state.metrics)
+    # multipart overhead on top of the file cap (manifest, boundaries)
+    app.add_middleware(
+        BodySizeLimit, max_bytes=settings.max_upload_bytes + settings.max_manifest_bytes + 64 * 1024
+    )
+    app.include_router(health.router)
+    app.include_router(v1_router)
+    return app

@@ -1,0 +1,1 @@
+"""Service logic behind the thin route handlers (database + file store + broker)."""

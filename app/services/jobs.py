@@ -1,0 +1,167 @@
+"""Job logic: submission (row first, then the broker message), status, cancellation, results."""
+
+from __future__ import annotations
+
+import logging
+
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from app.context import ServiceContext
+from app.db.models import JobEvent, JobRow, ResultRow, new_id, utcnow
+from app.problems import ProblemError, ProblemItem, not_found
+from app.schemas.jobs import JobCreate, JobLinks, JobOut
+from app.services import assemblies, cells
+
+log = logging.getLogger(__name__)
+
+
+def get_owned(s: Session, tenant_id: str, job_id: str) -> JobRow:
+    row = s.get(JobRow, job_id)
+    if row is None or row.tenant_id != tenant_id:
+        raise not_found("job", job_id)
+    return row
+
+
+def to_out(row: JobRow) -> JobOut:
+    base = f"/v1/jobs/{row.id}"
+    return JobOut(
+        id=row.id,
+        status=row.status,  # type: ignore[arg-type]
+        assembly_id=row.assembly_id,
+        cell_id=row.cell_id,
+        level=row.level,
+        percent=row.percent,
+        level_percent=row.level_percent,
+        message=row.message,
+        error=row.error,  # type: ignore[arg-type]
+        cancel_requested=row.cancel_requested,
+        attempts=row.attempts,
+        seed=row.seed,
+        options=row.options,
+        versions=row.versions,
+        created_at=row.created_at,
+        started_at=row.started_at,
+        heartbeat_at=row.heartbeat_at,
+        finished_at=row.finished_at,
+        links=JobLinks(
+            self=base,
+            plan=f"{base}/plan",
+            schedule=f"{base}/schedule",
+            gantt_svg=f"{base}/gantt.svg",
+            gantt_png=f"{base}/gantt.png",
+            events=f"{base}/events",
+        ),
+    )
+
+
+def new_job(s: Session, tenant_id: str, body: JobCreate) -> JobRow:
+    """Validate the references and options against the stored assembly; add the job row."""
+    asm = assemblies.get_owned(s, tenant_id, body.assembly_id, field="assembly_id")
+    cell_id, cell_config = cells.resolve(s, tenant_id, body.cell_id, field="cell_id")
+    names = {p["name"] for p in asm.summary["parts"]}
+    for i, target in enumerate(body.options.targets or []):
+        if target not in names:
+            raise ProblemError(
+                422,
+                "unknown-part",
+                f"Target part {target!r} is not in assembly {asm.id}.",
+                [
+                    ProblemItem(
+                        field=f"options.targets.{i}", part=target, code="unknown-part", message="no such part"
+                    )
+                ],
+            )
+    now = utcnow()
+    row = JobRow(
+        id=new_id("job"),
+        tenant_id=tenant_id,
+        assembly_id=asm.id,
+        cell_id=cell_id,
+        cell_config=cell_config,
+        options=body.options.model_dump(mode="json"),
+        seed=body.options.seed,
+        status="queued",
+        percent=0.0,
+        level_percent=0.0,
+        cancel_requested=False,
+        attempts=0,
+        created_at=now,
+        enqueued_at=now,
+    )
+    s.add(row)
+    s.flush()  # the event references the job: insert the job first
+    s.add(JobEvent(job_id=row.id, at=now, kind="queued"))
+    return row
+
+
+def publish(ctx: ServiceContext, job_id: str) -> None:
+    """Send the job to the broker. A failure is logged, not raised: the job row is committed and
+    the reconciler re-sends jobs that stay queued (the database is the source of truth)."""
+    from worker.celery_app import publish_job
+
+    try:
+        publish_job(ctx.celery, ctx.settings, job_id)
+    except Exception:
+        log.warning("could not publish job %s now; the reconciler will send it", job_id, exc_info=True)
+
+
+def list_jobs(
+    s: Session, tenant_id: str, status: str | None, limit: int, offset: int
+) -> tuple[list[JobRow], int]:
+    q = select(JobRow).where(JobRow.tenant_id == tenant_id)
+    c = select(func.count()).select_from(JobRow).where(JobRow.tenant_id == tenant_id)
+    if status is not None:
+        q = q.where(JobRow.status == status)
+        c = c.where(JobRow.status == status)
+    rows = list(s.scalars(q.order_by(JobRow.created_at.desc(), JobRow.id).limit(limit).offset(offset)))
+    return rows, int(s.scalar(c) or 0)
+
+
+def cancel(s: Session, tenant_id: str, job_id: str) -> JobRow:
+    """Queued -> cancelled at once; running -> cancel requested (the worker stops within seconds)."""
+    row = get_owned(s, tenant_id, job_id)
+    now = utcnow()
+    done = s.execute(
+        update(JobRow)
+        .where(JobRow.id == job_id, JobRow.status == "queued")
+        .values(
+            status="cancelled",
+            cancel_requested=True,
+            finished_at=now,
+            error={"code": "cancelled", "message": "cancelled by the user before it started"},
+        )
+    ).rowcount  # type: ignore[attr-defined]
+    if not done:
+        done = s.execute(
+            update(JobRow)
+            .where(JobRow.id == job_id, JobRow.status == "running")
+            .values(cancel_requested=True)
+        ).rowcount  # type: ignore[attr-defined]
+    if done:
+        s.add(JobEvent(job_id=job_id, at=now, kind="cancel-requested"))
+    s.flush()
+    s.refresh(row)
+    if not done and row.status in ("succeeded", "failed"):
+        raise ProblemError(
+            409,
+            "job-finished",
+            f"Job {job_id} already ended {row.status}; there is nothing to cancel.",
+            [ProblemItem(field="job_id", code="job-finished", message=row.status)],
+        )
+    return row
+
+
+def result_of(s: Session, tenant_id: str, job_id: str, what: str) -> ResultRow:
+    """The stored result row; 409 when the job has no such document (yet)."""
+    row = get_owned(s, tenant_id, job_id)
+    res = s.scalars(select(ResultRow).where(ResultRow.job_id == job_id)).first()
+    missing = res is None or (what != "plan" and res.schedule is None)
+    if missing:
+        if row.status in ("queued", "running"):
+            detail = f"Job {job_id} is {row.status}; its {what} is not ready yet."
+        else:
+            detail = f"Job {job_id} ended {row.status} and has no {what}."
+        raise ProblemError(409, "not-ready", detail, [ProblemItem(code="not-ready", message=row.status)])
+    assert res is not None
+    return res

@@ -1,0 +1,148 @@
+"""Service settings, read from ``DISASM_*`` environment variables (pydantic-settings).
+
+Every field carries a description: the README's settings table is generated from them
+(``python -c "from app.settings import settings_table; print(settings_table())"``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+MB = 1024 * 1024
+
+
+class Settings(BaseSettings):
+    """Configuration of the API and of the workers (both read the same variables)."""
+
+    model_config = SettingsConfigDict(env_prefix="DISASM_", extra="ignore")
+
+    data_dir: Path = Field(
+        Path("./disasm-data"),
+        description="Directory for the default SQLite database, the file store and the embedded broker.",
+    )
+    database_url: str | None = Field(
+        None,
+        description="SQLAlchemy URL of the database, e.g. postgresql+psycopg://user@host/db; "
+        "default: SQLite file disasm.db in the data directory.",
+    )
+    broker_url: str | None = Field(
+        None,
+        description="Celery broker URL, e.g. redis://localhost:6379/0; default: an embedded "
+        "filesystem broker in the data directory (single machine only, see README for its limits).",
+    )
+    storage_dir: Path | None = Field(
+        None, description="Content-addressed store of uploaded CAD files; default: <data_dir>/files."
+    )
+    queue: str = Field("disasm.plan", description="Broker queue the planning tasks are sent to.")
+
+    # authentication
+    api_key: str | None = Field(
+        None,
+        description="API key of the first tenant; when unset and no tenant exists, one is generated "
+        "and logged once at startup.",
+    )
+    auth_disabled: bool = Field(
+        False, description="Development mode: no X-API-Key needed, every request acts as tenant 'default'."
+    )
+
+    # input limits
+    max_upload_bytes: int = Field(200 * MB, gt=0, description="Largest accepted upload (CAD file or ZIP).")
+    max_manifest_bytes: int = Field(1 * MB, gt=0, description="Largest accepted manifest JSON.")
+    max_parts: int = Field(2000, gt=0, description="Most parts an uploaded assembly may have.")
+    max_faces: int = Field(3_000_000, gt=0, description="Most triangles an uploaded assembly may have.")
+    import_processes: int = Field(
+        1, ge=1, description="Processes the API uses to read uploaded CAD (kept out of its request threads)."
+    )
+    import_timeout_s: float = Field(300.0, gt=0, description="Longest time reading one upload may take.")
+    max_cell_bytes: int = Field(1 * MB, gt=0, description="Largest accepted cell configuration body.")
+
+    # jobs
+    job_soft_time_limit_s: float = Field(
+        1800.0, gt=0, description="Soft time limit of one planning job; the job ends failed."
+    )
+    job_hard_time_limit_s: float = Field(
+        1900.0, gt=0, description="Hard time limit: the worker process running the job is killed."
+    )
+    job_max_attempts: int = Field(
+        3, ge=1, description="Runs of one job (worker deaths included) before it is marked failed."
+    )
+    heartbeat_interval_s: float = Field(2.0, gt=0, description="How often a running job's heartbeat is set.")
+    heartbeat_stale_s: float = Field(
+        20.0, gt=0, description="A running job whose heartbeat is older than this is taken over."
+    )
+    requeue_queued_after_s: float = Field(
+        120.0,
+        gt=0,
+        description="A job still queued this long after it was last sent to the broker is sent again "
+        "(covers a broker that lost its messages, e.g. a Redis restart).",
+    )
+    reconcile_interval_s: float = Field(5.0, gt=0, description="Period of the reconciler in every worker.")
+    cancel_poll_s: float = Field(0.5, gt=0, description="How often a running job re-reads its cancel flag.")
+    progress_write_s: float = Field(
+        0.5, gt=0, description="Least interval between two progress writes of one job (level changes always)."
+    )
+    worker_concurrency: int | None = Field(
+        None, ge=1, description="Planning processes per worker; default: the number of CPU cores."
+    )
+
+    # service
+    page_size_max: int = Field(200, ge=1, description="Largest page of GET /v1/jobs.")
+    log_level: str = Field("INFO", description="Log level of the API and the workers.")
+
+    @model_validator(mode="after")
+    def _limits_order(self) -> Settings:
+        if self.job_hard_time_limit_s <= self.job_soft_time_limit_s:
+            raise ValueError("job_hard_time_limit_s must be larger than job_soft_time_limit_s")
+        return self
+
+    # -- derived values ----------------------------------------------------------------
+    @property
+    def resolved_database_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'disasm.db').resolve()}"
+
+    @property
+    def resolved_storage_dir(self) -> Path:
+        return (self.storage_dir or self.data_dir / "files").resolve()
+
+    @property
+    def embedded_broker(self) -> bool:
+        return not self.broker_url
+
+    @property
+    def resolved_broker_url(self) -> str:
+        return self.broker_url or "filesystem://"
+
+    @property
+    def broker_transport_options(self) -> dict[str, object]:
+        """Transport options; the visibility timeout stays above the hard time limit."""
+        if self.embedded_broker:
+            folder = (self.data_dir / "broker").resolve()
+            return {
+                "data_folder_in": str(folder / "out"),
+                "data_folder_out": str(folder / "out"),
+                "processed_folder": str(folder / "processed"),
+                "store_processed": False,
+            }
+        return {"visibility_timeout": int(self.job_hard_time_limit_s * 1.5) + 60}
+
+    def ensure_dirs(self) -> None:
+        """Create the data, store and (embedded) broker directories."""
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self.resolved_storage_dir.mkdir(parents=True, exist_ok=True)
+        if self.embedded_broker:
+            for key in ("data_folder_in", "processed_folder"):
+                Path(str(self.broker_transport_options[key])).mkdir(parents=True, exist_ok=True)
+
+
+def settings_table() -> str:
+    """Markdown table of every setting: variable, default, description (for the README)."""
+    rows = ["| variable | default | description |", "|---|---|---|"]
+    for name, info in Settings.model_fields.items():
+        default = info.default
+        rows.append(f"| `DISASM_{name.upper()}` | `{default}` | {info.description} |")
+    return "\n".join(rows)

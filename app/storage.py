@@ -1,0 +1,82 @@
+"""Content-addressed file store on disk: ``<root>/<sha[:2]>/<sha256>``.
+
+Uploads are streamed to a temporary file while hashing, with a hard size cap, then moved
+into place atomically; the same content is stored once. Files are read-only once stored.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+from typing import BinaryIO
+
+CHUNK = 1024 * 1024
+
+
+class TooLarge(Exception):
+    """The stream exceeded the size cap (the partial file has been removed)."""
+
+    def __init__(self, limit: int) -> None:
+        super().__init__(f"more than {limit} bytes")
+        self.limit = limit
+
+
+class FileStore:
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self._tmp = self.root / "tmp"
+
+    def path(self, sha256: str) -> Path:
+        if len(sha256) != 64 or any(c not in "0123456789abcdef" for c in sha256):
+            raise ValueError(f"not a sha256 digest: {sha256!r}")
+        return self.root / sha256[:2] / sha256
+
+    def exists(self, sha256: str) -> bool:
+        return self.path(sha256).is_file()
+
+    def save_fileobj(self, src: BinaryIO, max_bytes: int) -> tuple[str, int]:
+        """Copy ``src`` in chunks into the store; returns (sha256, size). Raises :class:`TooLarge`."""
+        self._tmp.mkdir(parents=True, exist_ok=True)
+        digest = hashlib.sha256()
+        size = 0
+        fd, tmp_name = tempfile.mkstemp(dir=self._tmp, prefix="upload-")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                while chunk := src.read(CHUNK):
+                    size += len(chunk)
+                    if size > max_bytes:
+                        raise TooLarge(max_bytes)
+                    digest.update(chunk)
+                    fh.write(chunk)
+            return self._commit(Path(tmp_name), digest.hexdigest()), size
+        except BaseException:
+            Path(tmp_name).unlink(missing_ok=True)
+            raise
+
+    def save_bytes(self, data: bytes) -> str:
+        """Store ``data`` (small documents); returns its sha256."""
+        self._tmp.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(dir=self._tmp, prefix="bytes-")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        return self._commit(Path(tmp_name), hashlib.sha256(data).hexdigest())
+
+    def _commit(self, tmp: Path, sha256: str) -> str:
+        target = self.path(sha256)
+        if target.is_file():
+            tmp.unlink(missing_ok=True)  # already stored: content addressing dedups
+            return sha256
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.chmod(tmp, 0o444)
+        os.replace(tmp, target)
+        return sha256
+
+    def materialise(self, sha256: str, file_name: str, directory: Path) -> Path:
+        """Make the blob visible under its original ``file_name`` in ``directory`` (importers
+        choose the format by extension). Uses a symlink; the blob itself is never modified."""
+        safe = Path(file_name).name or "upload.bin"
+        link = Path(directory) / safe
+        link.symlink_to(self.path(sha256))
+        return link

@@ -1,0 +1,176 @@
+"""Per-run caches shared by the reachability check and the motion planner.
+
+Built once per (assembly, cell) and reused across steps: part BVHs, the static world, the
+arm colliders, the per-arm RRT-Connect planners, fastener heads and part extents.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+import trimesh
+
+from planning_core.assembly.model import Assembly, PartKind, Tool
+from planning_core.motion.grasps import AnalyticGraspSampler, GraspSampler, GraspTarget
+from planning_core.motion.options import MotionOptions
+from planning_core.motion.planner import RRTConnect
+from planning_core.motion.scene import (
+    ArmCollider,
+    Carried,
+    CollisionWorld,
+    PartGeometries,
+    SceneWorlds,
+    TaskScene,
+    ToolSpec,
+    product_objects,
+)
+from planning_core.motion.stage import CAMERA_FASTENERS, FastenerHead, fastener_head
+
+if TYPE_CHECKING:
+    from planning_core.structure.model import StructureAnalysis
+    from planning_core.cell.runtime import Cell
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass
+class MotionContext:
+    assembly: Assembly
+    structure: StructureAnalysis
+    cell: Cell
+    options: MotionOptions
+    sampler: GraspSampler
+    parts: PartGeometries
+    static: CollisionWorld
+    colliders: list[ArmCollider]
+    rrt: list[RRTConnect]
+    heads: dict[int, FastenerHead] = field(default_factory=dict)
+    tools: dict[str, ToolSpec] = field(default_factory=dict)
+    margin: float = 0.0
+
+    @staticmethod
+    def build(
+        assembly: Assembly,
+        structure: StructureAnalysis,
+        cell: Cell,
+        options: MotionOptions,
+        sampler: GraspSampler | None = None,
+        margin: float | None = None,
+    ) -> MotionContext:
+        """Caches for one run; ``margin`` (default ``options.clearance_m``) grows the moving
+        arm's links and tools; the re-check passes 0 to use the nominal geometry."""
+        margin = options.clearance_m if margin is None else margin
+        static = CollisionWorld(list(cell.static_objects))
+        ctx = MotionContext(
+            assembly=assembly,
+            structure=structure,
+            cell=cell,
+            options=options,
+            sampler=sampler
+            or AnalyticGraspSampler(
+                surface_samples=options.surface_samples,
+                antipodal_cone_rad=options.antipodal_cone_rad,
+                suction_flatness_m=options.suction_flatness_m,
+                approach_rotations=options.approach_rotations,
+            ),
+            parts=PartGeometries(assembly),
+            static=static,
+            colliders=[ArmCollider(a, margin) for a in cell.arms],
+            rrt=[RRTConnect(a.lower, a.upper) for a in cell.arms],
+            margin=margin,
+        )
+        for p in assembly.parts:
+            axis = structure.fastener_axes[p.index]
+            if (
+                p.label.kind is PartKind.FASTENER
+                and np.all(np.isfinite(axis))
+                and (structure.tools[p.index] is Tool.DRIVER or p.label.fastener_type in CAMERA_FASTENERS)
+            ):
+                ctx.heads[p.index] = fastener_head(np.asarray(p.mesh.vertices, dtype=float), axis)
+        return ctx
+
+    def tool(self, name: str) -> ToolSpec:
+        if name not in self.tools:
+            self.tools[name] = ToolSpec.of(self.cell, name, self.margin)
+        return self.tools[name]
+
+    def needs_camera(self, part: int) -> bool:
+        label = self.assembly.parts[part].label
+        return part in self.heads and label.fastener_type in CAMERA_FASTENERS
+
+    def extent_along(self, part: int, direction: FloatArray) -> float:
+        """Length (m) of the part along a unit direction (assembly frame)."""
+        v = np.asarray(self.assembly.parts[part].mesh.vertices, dtype=float) @ direction
+        return float(v.max() - v.min())
+
+    def part_mesh(self, part: int, T: FloatArray) -> trimesh.Trimesh:
+        """The part's mesh placed in the cell frame by the product transform ``T``."""
+        m = self.assembly.parts[part].mesh.copy()
+        m.apply_transform(T)
+        return m
+
+    def target(self, part: int, direction: int, T: FloatArray) -> GraspTarget:
+        R, t = T[:3, :3], T[:3, 3]
+        head = self.heads.get(part)
+        axis = self.structure.fastener_axes[part]
+        return GraspTarget(
+            index=part,
+            name=self.assembly.parts[part].name,
+            tool=self.structure.tools[part],
+            removal_dir=R @ self.structure.directions[direction],
+            fastener_axis=None if head is None else R @ axis,
+            head_point=None if head is None else R @ head.point + t,
+            head_radius=0.0 if head is None else head.radius,
+        )
+
+    def worlds(
+        self,
+        remaining: list[int],
+        T: FloatArray,
+        arm: int,
+        arm_q: list[FloatArray] | None,
+        sliding: list[int] | None = None,
+    ) -> SceneWorlds:
+        """The fixed worlds of a step: static cell + remaining parts (placed by ``T``) + the
+        other arms frozen at ``arm_q`` (None: no other arms); with ``sliding`` also the worlds
+        without those parts (and without the static cell) used during the extraction."""
+        others = (
+            []
+            if arm_q is None
+            else [ob for b, col in enumerate(self.colliders) if b != arm for ob in col.frozen_objects(arm_q[b])]
+        )
+        static = list(self.cell.static_objects)
+        world = CollisionWorld(static + product_objects(self.parts, remaining, T) + others)
+        if sliding is None:
+            return SceneWorlds(world)
+        keep = [j for j in remaining if j not in set(sliding)]
+        rest = product_objects(self.parts, keep, T) + others
+        return SceneWorlds(world, CollisionWorld(static + rest), CollisionWorld(rest))
+
+    def scene(
+        self,
+        arm: int,
+        tool: str,
+        worlds: SceneWorlds,
+        carried: tuple[int, FloatArray] | None = None,
+    ) -> TaskScene:
+        """Validity checker of ``arm`` with ``tool``; ``carried`` = (part, flange -> assembly)."""
+        c = None
+        if carried is not None:
+            part, in_flange = carried
+            verts = np.asarray(self.assembly.parts[part].mesh.vertices, dtype=float)
+            lo, hi = verts.min(axis=0), verts.max(axis=0)
+            centre = 0.5 * (lo + hi)
+            radius = float(np.linalg.norm(verts - centre, axis=1).max()) + 1e-3
+            c = Carried(part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=(centre, radius))
+        return TaskScene(self.colliders[arm], worlds, self.tool(tool), c)
+
+    def sliding_neighbours(self, part: int, direction: int, remaining: list[int]) -> list[int]:
+        """Remaining parts touching ``part`` that do not block it along ``direction``: it may
+        slide along them during the extraction (see :mod:`planning_core.motion.scene`)."""
+        s = self.structure
+        return [j for j in remaining if s.contact[part, j] and not s.blocking[direction, part, j]]
+

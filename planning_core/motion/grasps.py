@@ -1,0 +1,243 @@
+"""Grasp candidates per tool, behind a :class:`GraspSampler` protocol.
+
+Grasp frame (cell frame, metres): a grasp is the 4x4 *TCP pose* at which the tool holds
+the part. Its +z axis is the **approach** direction (the tool moves along +z to reach the
+grasp, and backs off along -z); for the parallel gripper its +x axis is the closing axis
+(the line between the two finger contacts).
+
+Analytic samplers (the paper uses GraspGen, a learned GPU model; a learned sampler can
+replace :class:`AnalyticGraspSampler` by implementing the protocol):
+
+* parallel gripper: antipodal pairs; a surface point p with outward normal n, a ray from p
+  along -n to the opposite surface q with normal n_q, ``n . n_q <= -cos(cone)`` and the
+  width |p - q| within the finger opening range; the approach is perpendicular to the
+  closing axis, as close as possible to the reverse removal direction (the tool comes from
+  the side the part leaves toward), rotated about the closing axis for alternatives;
+* suction: flat-patch seals; a point whose tangent plane coincides with the surface on a
+  ring of the cup's radius (rays along -n land within ``suction_flatness_m``), normal facing
+  out of the product (toward the removal direction), approach = -n;
+* driver: coaxial approach onto the fastener head, approach = fastener axis (head -> tip),
+  TCP at the head centre, rotated about the axis; only when the head fits the bit.
+
+Every returned grasp has its tool geometry collision-free against ``obstacles`` (the
+remaining parts and the cell's static objects).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+import trimesh
+
+from planning_core.assembly.model import Tool
+from planning_core.cell.config import ToolConfig
+from planning_core.motion.scene import CollisionWorld, ToolSpec
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Grasp:
+    tcp: FloatArray  # 4x4 TCP pose, cell frame; +z = approach
+    tool: Tool
+    width_m: float  # finger opening / cup diameter / head diameter
+    score: float  # higher is better
+
+
+@dataclass(frozen=True)
+class GraspTarget:
+    """What a sampler needs to know about the part (cell frame)."""
+
+    index: int
+    name: str
+    tool: Tool
+    removal_dir: FloatArray  # unit vector the part leaves along
+    fastener_axis: FloatArray | None = None  # head -> tip, for fasteners
+    head_point: FloatArray | None = None
+    head_radius: float = 0.0
+
+
+class GraspSampler(Protocol):
+    def sample(
+        self,
+        part: GraspTarget,
+        mesh: trimesh.Trimesh,
+        obstacles: list[CollisionWorld],
+        tool: tuple[ToolConfig, ToolSpec],
+        rng: np.random.Generator,
+        k: int,
+    ) -> list[Grasp]:
+        """Up to ``k`` collision-free grasps, best first (mesh and obstacles in the cell frame)."""
+        ...
+
+
+def frame_from_z(z: FloatArray, x_hint: FloatArray, origin: FloatArray) -> FloatArray:
+    """4x4 pose with +z along ``z`` and +x as close as possible to ``x_hint``."""
+    z = z / np.linalg.norm(z)
+    x = x_hint - (x_hint @ z) * z
+    if np.linalg.norm(x) < 1e-6:
+        x = np.cross(z, [1.0, 0.0, 0.0])
+        if np.linalg.norm(x) < 1e-6:
+            x = np.cross(z, [0.0, 1.0, 0.0])
+    x = x / np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, origin
+    return T
+
+
+def _rotate(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
+    """Rodrigues rotation of ``v`` about unit ``axis``."""
+    c, s = np.cos(angle), np.sin(angle)
+    return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1 - c)
+
+
+def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+    """``n`` area-weighted surface points and their face normals (seeded)."""
+    areas = np.asarray(mesh.area_faces, dtype=float)
+    if len(areas) == 0 or areas.sum() <= 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    faces = rng.choice(len(areas), size=n, p=areas / areas.sum())
+    r = rng.random((n, 2))
+    flip = r.sum(axis=1) > 1
+    r[flip] = 1 - r[flip]
+    tri = np.asarray(mesh.triangles)[faces]
+    pts = tri[:, 0] + r[:, :1] * (tri[:, 1] - tri[:, 0]) + r[:, 1:] * (tri[:, 2] - tri[:, 0])
+    return pts, np.asarray(mesh.face_normals)[faces]
+
+
+def _collision_free(tcp: FloatArray, spec: ToolSpec, obstacles: list[CollisionWorld]) -> bool:
+    obj = spec.object_at_tcp(tcp)
+    return not any(w.collides(obj) for w in obstacles)
+
+
+class AnalyticGraspSampler:
+    """Antipodal / flat-patch / coaxial grasps from the part's mesh (see module doc)."""
+
+    def __init__(
+        self,
+        surface_samples: int = 160,
+        antipodal_cone_rad: float = 0.26,
+        suction_flatness_m: float = 0.0015,
+        approach_rotations: int = 4,
+    ) -> None:
+        self.surface_samples = surface_samples
+        self.cone = antipodal_cone_rad
+        self.flatness = suction_flatness_m
+        self.rotations = approach_rotations
+
+    def sample(
+        self,
+        part: GraspTarget,
+        mesh: trimesh.Trimesh,
+        obstacles: list[CollisionWorld],
+        tool: tuple[ToolConfig, ToolSpec],
+        rng: np.random.Generator,
+        k: int,
+    ) -> list[Grasp]:
+        cfg, spec = tool
+        if cfg.kind is Tool.GRIPPER:
+            cands = self._antipodal(part, mesh, cfg, rng)
+        elif cfg.kind is Tool.SUCTION:
+            cands = self._suction(part, mesh, cfg, rng)
+        else:
+            cands = self._coaxial(part, mesh, cfg, rng)
+        cands.sort(key=lambda g: -g.score)
+        out: list[Grasp] = []
+        for g in cands:
+            if _collision_free(g.tcp, spec, obstacles):
+                out.append(g)
+                if len(out) >= k:
+                    break
+        return out
+
+    # -- parallel gripper ------------------------------------------------------------------
+    def _antipodal(
+        self, part: GraspTarget, mesh: trimesh.Trimesh, cfg: ToolConfig, rng: np.random.Generator
+    ) -> list[Grasp]:
+        pts, nrm = sample_surface(mesh, self.surface_samples, rng)
+        if len(pts) == 0:
+            return []
+        eps = 1e-5
+        loc, ray_idx, tri_idx = mesh.ray.intersects_location(pts - nrm * eps, -nrm, multiple_hits=True)
+        if len(loc) == 0:
+            return []
+        # keep, per ray, the first hit beyond a minimal thickness
+        d = np.einsum("ij,ij->i", loc - pts[ray_idx], -nrm[ray_idx])
+        ok = d > max(cfg.min_opening_m, 1e-4)
+        best: dict[int, int] = {}
+        for h in np.flatnonzero(ok):
+            r = int(ray_idx[h])
+            if r not in best or d[h] < d[best[r]]:
+                best[r] = int(h)
+        cos_cone = np.cos(self.cone)
+        removal = part.removal_dir / np.linalg.norm(part.removal_dir)
+        out: list[Grasp] = []
+        for r, h in best.items():
+            width = float(d[h])
+            n_q = np.asarray(mesh.face_normals[tri_idx[h]])
+            if width > cfg.max_opening_m or float(nrm[r] @ n_q) > -cos_cone:
+                continue
+            x = -nrm[r]  # closing axis p -> q
+            centre = 0.5 * (pts[r] + loc[h])
+            base = -removal - (-removal @ x) * x  # approach from the removal side
+            if np.linalg.norm(base) < 1e-3:
+                base = np.cross(x, [0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.cross(x, [1.0, 0.0, 0.0])
+            base = base / np.linalg.norm(base)
+            for j in range(self.rotations):
+                ang = (j + 1) // 2 * (np.pi / 6) * (1 if j % 2 else -1)  # 0, +30, -30, +60 ...
+                z = _rotate(base, x, float(ang))
+                align = float(-z @ removal)
+                score = align + 0.2 * (1.0 - width / cfg.max_opening_m)
+                T = frame_from_z(z, x, centre)
+                out.append(Grasp(T, Tool.GRIPPER, width, score))
+        return out
+
+    # -- suction ---------------------------------------------------------------------------
+    def _suction(
+        self, part: GraspTarget, mesh: trimesh.Trimesh, cfg: ToolConfig, rng: np.random.Generator
+    ) -> list[Grasp]:
+        pts, nrm = sample_surface(mesh, self.surface_samples, rng)
+        removal = part.removal_dir / np.linalg.norm(part.removal_dir)
+        facing = nrm @ removal
+        keep = facing > 0.3  # the cup pulls along -approach = n: it must face the removal side
+        pts, nrm, facing = pts[keep], nrm[keep], facing[keep]
+        if len(pts) == 0:
+            return []
+        radius = 0.5 * cfg.max_opening_m
+        m = 8
+        ring_ang = np.linspace(0, 2 * np.pi, m, endpoint=False)
+        out: list[Grasp] = []
+        lift = 0.01
+        for p, n, f in zip(pts, nrm, facing, strict=True):
+            T = frame_from_z(-n, np.array([1.0, 0.0, 0.0]), p)
+            ring = p + radius * (np.outer(np.cos(ring_ang), T[:3, 0]) + np.outer(np.sin(ring_ang), T[:3, 1]))
+            origins = ring + n * lift
+            loc, ray_idx, _ = mesh.ray.intersects_location(origins, np.tile(-n, (m, 1)), multiple_hits=False)
+            if len(loc) < m:
+                continue  # the ring leaves the part: patch smaller than the cup
+            dist = np.einsum("ij,j->i", loc - origins[ray_idx], -n)
+            if np.any(np.abs(dist - lift) > self.flatness):
+                continue
+            for j in range(self.rotations):
+                Tj = frame_from_z(-n, _rotate(T[:3, 0], -n, j * np.pi / max(self.rotations, 1)), p)
+                out.append(Grasp(Tj, Tool.SUCTION, cfg.max_opening_m, float(f)))
+        return out
+
+    # -- driver ----------------------------------------------------------------------------
+    def _coaxial(
+        self, part: GraspTarget, mesh: trimesh.Trimesh, cfg: ToolConfig, rng: np.random.Generator
+    ) -> list[Grasp]:
+        if part.fastener_axis is None or part.head_point is None:
+            return []
+        if 2.0 * part.head_radius > cfg.max_opening_m:
+            return []
+        axis = part.fastener_axis / np.linalg.norm(part.fastener_axis)
+        phase = float(rng.random()) * np.pi
+        out = []
+        for j in range(self.rotations):
+            x = _rotate(frame_from_z(axis, np.array([1.0, 0.0, 0.0]), part.head_point)[:3, 0], axis, phase + j * np.pi / self.rotations)
+            out.append(Grasp(frame_from_z(axis, x, part.head_point), Tool.DRIVER, 2 * part.head_radius, 1.0 - 0.01 * j))
+        return out

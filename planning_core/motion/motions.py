@@ -1,0 +1,484 @@
+"""The motion level: per removal step, stage angle, grasp, IK, RRT-Connect, timing.
+
+For each step (in removal order, first removed first) with its assigned arm and tool:
+
+1. stage angle (and removal direction among the part's currently free ones), see
+   :mod:`planning_core.motion.stage`; the fastener-head camera rule is hard, the
+   "turn toward the arm" rule orders the candidates;
+2. grasp candidates of the tool, collision-free against the remaining parts and the cell;
+3. IK at pre-grasp, grasp and lifted poses; straight approach (pre-grasp -> grasp) and
+   extraction (grasp -> lifted, along the removal direction) by IK every
+   ``cartesian_step_m`` and densely checked in joint space between samples; RRT-Connect
+   from the arm's current configuration to the pre-grasp and from the lifted configuration
+   to the drop-off, carrying the part (see :mod:`planning_core.motion.scene` for what is
+   checked and the documented contact exceptions);
+4. with no path at the nominal stage pose, ``offset_attempts`` random translational stage
+   offsets (``|offset| <= stage.max_offset_m``, seeded) are tried and the shortest feasible
+   candidate (joint-space path length) is kept;
+5. the joint path is time-parameterised rest-to-rest per segment (joint speed and
+   acceleration limits of the arm) with a dwell of the tool's operation time at the grasp.
+
+Trajectory of a task (``TaskMotion.trajectory``): current configuration -> pre-grasp ->
+grasp (dwell ``operation_s``) -> lifted -> drop-off; it ends at the drop-off, where the arm
+stays until its next task. Tool changes are a documented estimate: a straight joint-space
+round trip current configuration -> tool-station docking configuration -> back, time-
+parameterised, plus the station's ``change_time_s``. A step that cannot be planned keeps
+its part counted as removed for the following steps (the sequence level decided the
+order), gets ``reason`` and no trajectory.
+
+``MotionPlan.stats`` holds counts (``ik``, ``grasps``, ``paths``: attempts / successes),
+``offsets_used``, planning time per task and, per task, ``phases``: the waypoint index
+ranges of ``approach`` (to the pre-grasp), ``insert``, ``extract`` and ``retreat``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from planning_core.assembly.model import Assembly, Tool
+from planning_core.errors import InputError, PlanningCancelled
+from planning_core.motion.context import MotionContext
+from planning_core.motion.grasps import Grasp, GraspSampler
+from planning_core.motion.model import JointWaypoint, MotionPlan, PoseAdjustment, TaskMotion, ToolChange
+from planning_core.motion.options import MotionOptions
+from planning_core.motion.scene import TaskScene
+from planning_core.motion.stage import ANGLE_EPS, rank_stage_choices
+from planning_core.motion.timing import path_length, time_path, travel_time
+
+if TYPE_CHECKING:
+    from planning_core.sequence.result import RemovalStep
+    from planning_core.task.model import Allocation
+    from planning_core.structure.model import StructureAnalysis
+    from planning_core.cell.runtime import Cell
+
+FloatArray = npt.NDArray[np.float64]
+Progress = Callable[[float, dict[str, Any]], None]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Counters:
+    ik_attempts: int = 0
+    ik_success: int = 0
+    grasp_attempts: int = 0  # sampler calls
+    grasp_success: int = 0  # sampler calls returning >= 1 collision-free grasp
+    path_attempts: int = 0
+    path_success: int = 0
+    offsets_used: list[list[float]] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "ik": {"attempts": self.ik_attempts, "success": self.ik_success},
+            "grasps": {"attempts": self.grasp_attempts, "success": self.grasp_success},
+            "paths": {"attempts": self.path_attempts, "success": self.path_success},
+            "offsets_used": self.offsets_used,
+        }
+
+
+@dataclass
+class Candidate:
+    """A feasible motion for one step at one stage pose."""
+
+    angle: float
+    offset: FloatArray
+    direction: int
+    camera: str | None
+    grasp: Grasp
+    segments: list[FloatArray]  # approach (RRT edges...), insert, extract, retreat (RRT edges...)
+    phase_segments: dict[str, tuple[int, int]]  # segment index ranges per phase
+    length: float
+
+
+def _ik(ctx: MotionContext, arm: int, flange: FloatArray, seed: FloatArray, rng: np.random.Generator, c: Counters) -> FloatArray | None:
+    c.ik_attempts += 1
+    q = ctx.cell.arms[arm].ik(flange, seed=seed, rng=rng, attempts=ctx.options.ik_attempts)
+    if q is not None:
+        c.ik_success += 1
+    return q
+
+
+@dataclass
+class PhaseChecker:
+    """A :class:`TaskScene` in one phase (free or carrying) as the planner's checker."""
+
+    scene: TaskScene
+    carrying: bool
+    step: float
+
+    @property
+    def checks(self) -> int:
+        return self.scene.checks
+
+    def valid(self, q: FloatArray) -> bool:
+        return self.scene.valid(q, carrying=self.carrying)
+
+    def segment(self, a: FloatArray, b: FloatArray) -> bool:
+        return self.scene.segment_valid(a, b, self.step, carrying=self.carrying)
+
+
+def _cartesian(
+    ctx: MotionContext,
+    arm: int,
+    scene: TaskScene,
+    tcp_from: FloatArray,
+    tcp_to: FloatArray,
+    q_from: FloatArray,
+    rng: np.random.Generator,
+    c: Counters,
+    carrying: bool,
+    ignore_until_m: float = 0.0,
+) -> tuple[FloatArray | None, str]:
+    """Straight TCP line (fixed orientation) as a dense joint polyline, or None and why.
+
+    IK every ``cartesian_step_m`` seeded by the previous sample; a jump larger than
+    ``max_joint_step_rad`` (a branch flip) fails; the joint segments between samples are
+    checked at the validity resolution. When ``carrying`` (the extraction), the carried part
+    may slide along its non-blocking neighbours, and touch static objects for the first
+    ``ignore_until_m`` (see :mod:`planning_core.motion.scene`).
+    """
+    o = ctx.options
+    spec = scene.tool
+    dist = float(np.linalg.norm(tcp_to[:3, 3] - tcp_from[:3, 3]))
+    n = max(1, int(np.ceil(dist / o.cartesian_step_m)))
+    qs = [np.asarray(q_from, dtype=float)]
+    for i in range(1, n + 1):
+        s = i / n
+        T = tcp_from.copy()
+        T[:3, 3] = tcp_from[:3, 3] + s * (tcp_to[:3, 3] - tcp_from[:3, 3])
+        q = _ik(ctx, arm, spec.flange_from_tcp(T), qs[-1], rng, c)
+        if q is None:
+            return None, f"no IK {s * dist * 1000:.0f} mm along the straight segment"
+        if float(np.max(np.abs(q - qs[-1]))) > o.max_joint_step_rad:
+            return None, "joint jump (branch flip) along the straight segment"
+        a = qs[-1]
+        m = max(2, int(np.ceil(float(np.max(np.abs(q - a))) / o.validity_resolution_rad)))
+        Q = a + np.linspace(0.0, 1.0, m + 1)[1:, None] * (q - a)
+        near_start = carrying and s * dist <= ignore_until_m
+        if not scene.valid_many(Q, carrying=carrying, ignore_neighbours=carrying, ignore_static=near_start):
+            return None, f"collision {s * dist * 1000:.0f} mm along the straight segment"
+        qs.append(q)
+    return np.asarray(qs), "ok"
+
+
+class MotionPlanner:
+    """Plans the steps of one sequence; holds the caches and the running cell state."""
+
+    def __init__(self, ctx: MotionContext, rng: np.random.Generator) -> None:
+        self.ctx = ctx
+        self.rng = rng
+        self.c = Counters()
+
+    # ------------------------------------------------------------------------------------
+    def attempt(
+        self,
+        part: int,
+        direction: int,
+        angle: float,
+        offset: FloatArray,
+        camera: str | None,
+        arm: int,
+        tool: str,
+        remaining: list[int],
+        arm_q: list[FloatArray],
+    ) -> tuple[Candidate | None, str]:
+        ctx, o, rng, c = self.ctx, self.ctx.options, self.rng, self.c
+        cell = ctx.cell
+        T = cell.product_transform(angle, offset)
+        neighbours = ctx.sliding_neighbours(part, direction, remaining)
+        worlds = ctx.worlds(remaining, T, arm, arm_q, sliding=neighbours)
+        cfg = cell.config.tool(tool)
+        spec = ctx.tool(tool)
+        c.grasp_attempts += 1
+        grasps = ctx.sampler.sample(
+            ctx.target(part, direction, T), ctx.part_mesh(part, T), [worlds.world], (cfg, spec), rng, o.grasp_candidates
+        )
+        if not grasps:
+            return None, "grasp: no collision-free grasp"
+        c.grasp_success += 1
+        removal_c = T[:3, :3] @ ctx.structure.directions[direction]
+        lift = min(o.max_extraction_m, ctx.extent_along(part, ctx.structure.directions[direction]) + o.extraction_margin_m)
+        free_scene = ctx.scene(arm, tool, worlds)
+        free = PhaseChecker(free_scene, False, o.validity_resolution_rad)
+        q0 = arm_q[arm]
+        drop = cell.dropoff_pose(arm)
+        last = "IK: no solution at the grasp"
+        for g in grasps[: o.grasp_tries]:
+            q_g = _ik(ctx, arm, spec.flange_from_tcp(g.tcp), q0, rng, c)
+            if q_g is None:
+                last = "IK: no solution at the grasp"
+                continue
+            pre = g.tcp.copy()
+            pre[:3, 3] -= o.pregrasp_backoff_m * g.tcp[:3, 2]
+            q_pre = _ik(ctx, arm, spec.flange_from_tcp(pre), q_g, rng, c)
+            if q_pre is None:
+                last = "IK: no solution at the pre-grasp"
+                continue
+            if not free_scene.valid(q_pre):
+                last = "collision: arm at the pre-grasp"
+                continue
+            insert, why = _cartesian(ctx, arm, free_scene, pre, g.tcp, q_pre, rng, c, carrying=False)
+            if insert is None:
+                last = f"approach: {why}"
+                continue
+            q_g = insert[-1]
+            in_flange = np.linalg.inv(cell.arms[arm].fk(q_g)) @ T
+            carry_scene = ctx.scene(arm, tool, worlds, carried=(part, in_flange))
+            lifted = g.tcp.copy()
+            lifted[:3, 3] += lift * removal_c
+            extract, why = _cartesian(
+                ctx, arm, carry_scene, g.tcp, lifted, q_g, rng, c, carrying=True, ignore_until_m=o.contact_ignore_m
+            )
+            if extract is None:
+                last = f"extraction: {why}"
+                continue
+            q_drop = _ik(ctx, arm, drop, extract[-1], rng, c)
+            if q_drop is None:
+                last = "IK: no solution at the drop-off"
+                continue
+            c.path_attempts += 1
+            to_pre, why = ctx.rrt[arm].plan(q0, q_pre, free, rng, o.rrt_max_checks, o.rrt_time_s)
+            if to_pre is None:
+                last = f"path to the pre-grasp: {why}"
+                continue
+            c.path_success += 1
+            c.path_attempts += 1
+            carry = PhaseChecker(carry_scene, True, o.validity_resolution_rad)
+            to_drop, why = ctx.rrt[arm].plan(extract[-1], q_drop, carry, rng, o.rrt_max_checks, o.rrt_time_s)
+            if to_drop is None:
+                last = f"path to the drop-off: {why}"
+                continue
+            c.path_success += 1
+            segments: list[FloatArray] = [to_pre[i : i + 2] for i in range(len(to_pre) - 1)]
+            n_app = len(segments)
+            segments += [insert, extract]
+            segments += [to_drop[i : i + 2] for i in range(len(to_drop) - 1)]
+            phases = {
+                "approach": (0, n_app),
+                "insert": (n_app, n_app + 1),
+                "extract": (n_app + 1, n_app + 2),
+                "retreat": (n_app + 2, len(segments)),
+            }
+            length = sum(path_length(s) for s in segments)
+            return Candidate(angle, offset, direction, camera, g, segments, phases, length), "ok"
+        return None, last
+
+    # ------------------------------------------------------------------------------------
+    def plan_step(
+        self,
+        k: int,
+        step: RemovalStep,
+        arm: int,
+        tool: str,
+        present: npt.NDArray[np.bool_],
+        arm_q: list[FloatArray],
+        current_angle: float,
+    ) -> tuple[Candidate | None, str]:
+        ctx, o = self.ctx, self.ctx.options
+        s = ctx.structure
+        part = step.part
+        free = s.free_directions(part, present)
+        dirs = [step.direction] + [d for d in free if d != step.direction]
+        head = ctx.heads.get(part) if ctx.needs_camera(part) else None
+        point = s.centroids[part] if head is None else head.point
+        choices, stage_reasons = rank_stage_choices(
+            ctx.cell, arm, s.directions, dirs, point, current_angle, o, head
+        )
+        if not choices:
+            return None, "stage: " + "; ".join(stage_reasons)
+        remaining = [int(j) for j in np.flatnonzero(present) if j != part]
+        stage = ctx.cell.config.stage
+        may_offset = ctx.cell.stage_enabled and stage.max_offset_m > 0 and o.offset_attempts > 0
+        failures: list[str] = []
+        tried: set[tuple[float, int]] = set()
+        for ch in choices:
+            if (ch.angle, ch.direction) in tried:
+                continue
+            tried.add((ch.angle, ch.direction))
+            cand, why = self.attempt(part, ch.direction, ch.angle, np.zeros(3), ch.camera, arm, tool, remaining, arm_q)
+            if cand is not None:
+                return cand, "ok"
+            failures.append(f"angle {np.rad2deg(ch.angle):.0f} deg, direction {ch.direction}: {why}")
+            log.debug("step %d part %d: %s", k, part, failures[-1])
+            if may_offset and not why.startswith("grasp"):
+                feasible: list[Candidate] = []
+                for _ in range(o.offset_attempts):
+                    off = self._offset(stage.max_offset_m)
+                    cand, why = self.attempt(part, ch.direction, ch.angle, off, ch.camera, arm, tool, remaining, arm_q)
+                    if cand is not None:
+                        feasible.append(cand)
+                if feasible:
+                    best = min(feasible, key=lambda c: c.length)
+                    self.c.offsets_used.append([float(x) for x in best.offset])
+                    return best, "ok"
+                failures.append(f"  + {o.offset_attempts} stage offsets: {why}")
+            if len(failures) >= 8:
+                break
+        return None, "; ".join(stage_reasons + failures)
+
+    def _offset(self, max_offset: float) -> FloatArray:
+        """Random horizontal stage offset, uniform in a disc of radius ``max_offset``."""
+        r = max_offset * float(np.sqrt(self.rng.random()))
+        a = float(self.rng.random()) * 2 * np.pi
+        return np.array([r * np.cos(a), r * np.sin(a), 0.0])
+
+
+def _tool_change_time(ctx: MotionContext, arm: int, q: FloatArray, station_change_s: float) -> float:
+    """Estimate: straight joint-space round trip to the docking configuration + change time."""
+    a = ctx.cell.arms[arm]
+    q_dock = a.ik(ctx.cell.tool_station_pose(arm), seed=q, rng=np.random.default_rng(0), attempts=8)
+    if q_dock is None:  # validated cells have a reachable station; be explicit if not
+        raise InputError(
+            f"tool station of arm {a.name!r} is not reachable", code="unreachable-tool-station", field=f"arms[{arm}]"
+        )
+    return 2.0 * travel_time(q, q_dock, a.max_velocity, a.max_acceleration) + station_change_s
+
+
+def plan_motions(
+    assembly: Assembly,
+    structure: StructureAnalysis,
+    steps: list[RemovalStep],
+    allocation: Allocation,
+    cell: Cell,
+    options: MotionOptions | None = None,
+    progress: Progress | None = None,
+    cancel: Callable[[], bool] | None = None,
+    sampler: GraspSampler | None = None,
+) -> MotionPlan:
+    """Motions of every removal step (see the module docstring).
+
+    ``steps`` are in removal order (first removed first) and ``allocation.arms[k]`` /
+    ``allocation.tools[k]`` give step ``k``'s arm and tool kind. Frames: cell frame (see
+    :mod:`planning_core.motion.model`). Deterministic for a given ``options.seed``.
+    """
+    options = options or MotionOptions()
+    if len(allocation.arms) != len(steps) or len(allocation.tools) != len(steps):
+        raise InputError("allocation and steps differ in length", code="allocation-mismatch", field="allocation")
+    n_arms = len(cell.arms)
+    for k, a in enumerate(allocation.arms):
+        if not 0 <= a < n_arms:
+            raise InputError(f"step {k}: arm {a} does not exist (cell has {n_arms})", code="unknown-arm")
+    t_start = time.perf_counter()
+    ctx = MotionContext.build(assembly, structure, cell, options, sampler)
+    planner = MotionPlanner(ctx, np.random.default_rng(options.seed))
+    present = np.ones(structure.n, dtype=bool)
+    arm_q = [np.asarray(a.home_q, dtype=float) for a in cell.arms]
+    arm_tool: list[str | None] = [a.initial_tool for a in cell.config.arms]
+    angle = 0.0
+    tasks: list[TaskMotion] = []
+    changes: list[ToolChange] = []
+    adjustments: list[PoseAdjustment] = []
+    phases: list[dict[str, tuple[int, int]] | None] = []
+    for k, step in enumerate(steps):
+        if cancel is not None and cancel():
+            raise PlanningCancelled()
+        t0 = time.perf_counter()
+        arm, kind, part = allocation.arms[k], allocation.tools[k], step.part
+        names = cell.tools_for(arm, kind)
+        cfg_tool = cell.config.tool(names[0]) if names else None
+        task = TaskMotion(
+            step=k,
+            part=part,
+            name=assembly.parts[part].name,
+            arm=arm,
+            tool=kind,
+            stage_angle_rad=angle,
+            stage_offset_m=(0.0, 0.0, 0.0),
+            grasp_pose=None,
+            trajectory=[],
+            duration_s=0.0,
+            operation_s=cfg_tool.operation_time_s if cfg_tool else 0.0,
+        )
+        phase: dict[str, tuple[int, int]] | None = None
+        if not names:
+            task.reason = f"tool: arm {cell.arms[arm].name!r} has no {kind.value} tool"
+        else:
+            current = arm_tool[arm]
+            tool = current if current in names else names[0]
+            cfg_tool = cell.config.tool(tool)
+            if current != tool:
+                station = cell.config.arms[arm].tool_station
+                prev = cell.config.tool(current).kind if current else None
+                changes.append(
+                    ToolChange(k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s))
+                )
+                arm_tool[arm] = tool
+            cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
+            if cand is None:
+                task.reason = why
+            else:
+                a = cell.arms[arm]
+                op = cfg_tool.operation_time_s
+                insert_seg = cand.phase_segments["insert"][0]
+                ts, qs = time_path(cand.segments, a.max_velocity, a.max_acceleration, {insert_seg: op})
+                task.trajectory = [JointWaypoint(float(t), tuple(float(x) for x in q)) for t, q in zip(ts, qs, strict=True)]
+                task.duration_s = float(ts[-1]) if len(ts) else op
+                task.operation_s = op
+                task.path_length_rad = cand.length
+                task.stage_offset_m = (float(cand.offset[0]), float(cand.offset[1]), float(cand.offset[2]))
+                task.grasp_pose = [[float(x) for x in row] for row in cand.grasp.tcp]
+                task.camera = cand.camera
+                if abs(cand.angle - angle) > ANGLE_EPS:
+                    adjustments.append(PoseAdjustment(k, angle, cand.angle, cell.config.stage.pose_adjust_time_s))
+                    angle = cand.angle
+                task.stage_angle_rad = cand.angle
+                arm_q[arm] = qs[-1]
+                phase = _waypoint_phases(cand)
+        present[part] = False
+        task.planning_time_s = time.perf_counter() - t0
+        tasks.append(task)
+        phases.append(phase)
+        if progress is not None:
+            progress((k + 1) / max(len(steps), 1), {"step": k, "planned": sum(t.planned for t in tasks), "failed": sum(not t.planned for t in tasks)})
+    times = np.array([t.planning_time_s for t in tasks]) if tasks else np.zeros(1)
+    stats: dict[str, Any] = planner.c.to_dict()
+    stats.update(
+        {
+            "planned": sum(t.planned for t in tasks),
+            "failed": sum(not t.planned for t in tasks),
+            "tool_changes": len(changes),
+            "pose_adjustments": len(adjustments),
+            "planning_time_s": time.perf_counter() - t_start,
+            "planning_time_per_task_s": {
+                "median": float(np.median(times)),
+                "p95": float(np.percentile(times, 95)),
+                "max": float(times.max()),
+            },
+            "phases": [None if p is None else {k: list(v) for k, v in p.items()} for p in phases],
+            "seed": options.seed,
+        }
+    )
+    return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
+
+
+def _waypoint_phases(cand: Candidate) -> dict[str, tuple[int, int]]:
+    """Waypoint index ranges [first, last] per phase, matching :func:`time_path` output.
+
+    The dwell at the grasp adds one waypoint right after the ``insert`` segment.
+    """
+    out: dict[str, tuple[int, int]] = {}
+    idx = 0  # index of the first vertex of the current segment
+    dwell_after = cand.phase_segments["insert"][0]
+    seg_phase = {}
+    for name, (a, b) in cand.phase_segments.items():
+        for s in range(a, b):
+            seg_phase[s] = name
+    for s, seg in enumerate(cand.segments):
+        end = idx + len(seg) - 1
+        name = seg_phase[s]
+        lo, _ = out.get(name, (idx, end))
+        out[name] = (lo, end)
+        idx = end
+        if s == dwell_after:
+            idx += 1
+    return out
+
+
+__all__ = ["Candidate", "MotionPlanner", "Tool", "plan_motions"]

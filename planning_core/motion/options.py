@@ -1,0 +1,44 @@
+"""Options of the motion level (all lengths metres, angles radians, times seconds)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MotionOptions:
+    """Knobs of :func:`planning_core.motion.plan_motions` and :func:`reachability`.
+
+    Randomness (grasp sampling, stage offsets, RRT-Connect sampling) is drawn from
+    ``numpy.random.default_rng(seed)`` only, so the same input and seed give the same plan.
+    """
+
+    seed: int = 0
+    # --- grasps -------------------------------------------------------------------------
+    grasp_candidates: int = 12  # grasp candidates kept per part (collision-free, best first)
+    grasp_tries: int = 6  # of those, how many go through IK / paths per stage choice
+    surface_samples: int = 160  # surface points drawn per part to look for grasps
+    antipodal_cone_rad: float = 0.26  # ~15 deg: normals anti-parallel within this cone
+    suction_flatness_m: float = 0.0015  # max deviation of the patch from the tangent plane
+    approach_rotations: int = 4  # rotations of a grasp about its contact axis / normal
+    # --- IK and Cartesian segments --------------------------------------------------------
+    pregrasp_backoff_m: float = 0.06  # pre-grasp = grasp moved back along the approach axis
+    extraction_margin_m: float = 0.03  # lift = part extent along the removal direction + this
+    max_extraction_m: float = 0.35
+    cartesian_step_m: float = 0.01  # IK every this much along straight approach / extraction
+    max_joint_step_rad: float = 0.25  # a bigger jump between Cartesian IK samples = wrist flip
+    contact_ignore_m: float = 0.004  # carried part may touch its neighbours for this long
+    ik_attempts: int = 6
+    # --- RRT-Connect (OMPL) ---------------------------------------------------------------
+    rrt_time_s: float = 0.5  # wall-clock cap per query (safety net)
+    rrt_max_checks: int = 4000  # deterministic budget: validity checks per query
+    validity_resolution_rad: float = 0.01  # joint-space collision-check step along edges
+    clearance_m: float = 0.005  # planning margin: link hulls and tool radius grown by this
+    # --- rotary stage ---------------------------------------------------------------------
+    offset_attempts: int = 3  # random stage offsets tried when the nominal pose fails
+    facing_min: float = -0.2  # cos of the angle between removal direction and arm direction
+    # --- reachability ---------------------------------------------------------------------
+    reach_grasp_candidates: int = 6
+    reach_directions: int = 2  # least-blocked directions tried per part
+    # --- dense re-check (tests / validation) ----------------------------------------------
+    recheck_step_rad: float = 0.01

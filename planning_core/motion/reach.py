@@ -1,0 +1,202 @@
+"""Reachability matrix: which arm can remove which part (fast: IK only, no RRT).
+
+Arm ``a`` can remove part ``p`` when, for SOME allowed stage angle (only 0 without the
+stage) and one of the part's least-blocked removal directions:
+
+* the arm has a tool of the part's kind (``structure.tools[p]``);
+* for screws, bolts and nuts the head faces a camera at that angle;
+* the removal direction does not face away from the arm (``MotionOptions.facing_min``):
+  with the stage disabled, parts whose removal side faces away from an arm are unreachable
+  for it;
+* a grasp of that tool is collision-free against the cell and the assembly *minus the parts
+  that must leave before p can leave along that direction* (the parts blocking p along it);
+* IK exists at the pre-grasp and at the grasp, and the arm at the grasp configuration hits
+  neither the cell nor those parts.
+
+Grasps are sampled once per (part, direction, tool) in the product at angle 0 and carried
+along with the stage rotation; only the cell check is redone per angle.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from planning_core.assembly.model import Assembly
+from planning_core.errors import PlanningCancelled
+from planning_core.motion.context import MotionContext
+from planning_core.motion.grasps import Grasp, GraspSampler
+from planning_core.motion.options import MotionOptions
+from planning_core.motion.scene import SceneWorlds
+from planning_core.motion.stage import allowed_angles, arm_facing, facing_camera
+
+if TYPE_CHECKING:
+    from planning_core.structure.model import StructureAnalysis
+    from planning_core.cell.runtime import Cell
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Reachability:
+    """``matrix[p, a]``: arm a can remove part p; ``reasons[(p, a)]`` says why not."""
+
+    matrix: npt.NDArray[np.bool_]
+    reasons: dict[tuple[int, int], str] = field(default_factory=dict)
+    angles: dict[tuple[int, int], float] = field(default_factory=dict)  # a witnessing stage angle
+    elapsed_s: float = 0.0
+
+    def to_json(self, part_names: list[str]) -> dict[str, Any]:
+        return {
+            "matrix": self.matrix.astype(int).tolist(),
+            "unreachable": [
+                {"part": p, "name": part_names[p], "arm": a, "reason": r} for (p, a), r in sorted(self.reasons.items())
+            ],
+            "elapsed_s": self.elapsed_s,
+        }
+
+
+def _least_blocked(structure: StructureAnalysis, part: int, k: int) -> list[int]:
+    """Up to ``k`` directions with the fewest blockers, never one the base blocks (the base
+    stays: a part it blocks cannot leave that way)."""
+    block = structure.blocking[:, part, :].copy()
+    block[:, part] = False
+    counts = block.sum(axis=1)
+    open_dirs = [int(d) for d in np.argsort(counts, kind="stable") if not block[d, structure.base]]
+    return open_dirs[:k]
+
+
+def reachability(
+    assembly: Assembly,
+    structure: StructureAnalysis,
+    cell: Cell,
+    options: MotionOptions | None = None,
+    progress: Callable[[float, dict[str, Any]], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    sampler: GraspSampler | None = None,
+) -> Reachability:
+    """Reachability of every part by every arm (see the module docstring)."""
+    o = options or MotionOptions()
+    t0 = time.perf_counter()
+    ctx = MotionContext.build(assembly, structure, cell, o, sampler)
+    rng = np.random.default_rng(o.seed)
+    n, m = structure.n, len(cell.arms)
+    matrix = np.zeros((n, m), dtype=bool)
+    reasons: dict[tuple[int, int], str] = {}
+    witness: dict[tuple[int, int], float] = {}
+    angles = allowed_angles(cell)
+    T0 = cell.product_transform(0.0)
+    T0_inv = np.linalg.inv(T0)
+    transforms = {a: cell.product_transform(a) for a in angles}
+    for p in range(n):
+        if cancel is not None and cancel():
+            raise PlanningCancelled()
+        if p == structure.base:
+            for a in range(m):
+                reasons[(p, a)] = "base part: held by the fixture, not removed"
+            continue
+        kind = structure.tools[p]
+        dirs = _least_blocked(structure, p, o.reach_directions)
+        if not dirs:
+            for a in range(m):
+                reasons[(p, a)] = "blocked by the base part in every direction"
+            continue
+        grasp_cache: dict[tuple[int, str], list[Grasp]] = {}
+        head = ctx.heads.get(p) if ctx.needs_camera(p) else None
+        point = structure.centroids[p] if head is None else head.point
+        for a in range(m):
+            tools = cell.tools_for(a, kind)
+            if not tools:
+                reasons[(p, a)] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
+                continue
+            arm = cell.arms[a]
+            why = "no allowed stage angle turns the part toward the arm"
+            for angle in angles:
+                T = transforms[angle]
+                R, t = T[:3, :3], T[:3, 3]
+                if head is not None and facing_camera(R @ head.point + t, R @ head.normal, list(cell.config.cameras)) is None:
+                    why = "fastener head faces no camera at any allowed angle"
+                    continue
+                for d in dirs:
+                    if arm_facing(R @ structure.directions[d], R @ point + t, arm.base_transform[:3, 3]) < o.facing_min:
+                        continue
+                    blockers = set(np.flatnonzero(structure.blocking[d, p]).tolist())
+                    others = [j for j in range(n) if j != p and j not in blockers]
+                    tool = tools[0]
+                    key = (d, tool)
+                    if key not in grasp_cache:
+                        # sampled once at angle 0 against the product and the cell (the stage
+                        # body is rotation-symmetric); the cell check is redone per angle
+                        world0 = ctx.worlds(others, T0, a, None).world
+                        grasp_cache[key] = ctx.sampler.sample(
+                            ctx.target(p, d, T0),
+                            ctx.part_mesh(p, T0),
+                            [world0],
+                            (cell.config.tool(tool), ctx.tool(tool)),
+                            rng, o.reach_grasp_candidates,
+                        )
+                    grasps = grasp_cache[key]
+                    if not grasps:
+                        why = f"no collision-free {kind.value} grasp"
+                        continue
+                    ok, why_g = _any_reachable(ctx, a, tool, grasps, T @ T0_inv, others, T, rng)
+                    if ok:
+                        matrix[p, a] = True
+                        witness[(p, a)] = angle
+                        break
+                    why = why_g
+                if matrix[p, a]:
+                    break
+            if not matrix[p, a]:
+                reasons[(p, a)] = why
+        if progress is not None:
+            progress((p + 1) / n, {"part": p, "reachable_pairs": int(matrix.sum())})
+    elapsed = time.perf_counter() - t0
+    log.info("reachability: %d/%d pairs in %.2f s", int(matrix.sum()), n * m, elapsed)
+    return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed)
+
+
+def _any_reachable(
+    ctx: MotionContext,
+    arm: int,
+    tool: str,
+    grasps: list[Grasp],
+    rotate: npt.NDArray[np.float64],
+    others: list[int],
+    T: npt.NDArray[np.float64],
+    rng: np.random.Generator,
+) -> tuple[bool, str]:
+    """First grasp (carried to the stage angle by ``rotate``) the arm reaches collision-free."""
+    o = ctx.options
+    a = ctx.cell.arms[arm]
+    spec = ctx.tool(tool)
+    why = "IK: no solution at the grasp"
+    worlds: SceneWorlds | None = None
+    for g in grasps:
+        tcp = rotate @ g.tcp
+        if ctx.static.collides(spec.object_at_tcp(tcp)):
+            why = "grasp: tool hits the cell"
+            continue
+        q = a.ik(spec.flange_from_tcp(tcp), seed=a.home_q, rng=rng, attempts=o.ik_attempts)
+        if q is None:
+            why = "IK: no solution at the grasp"
+            continue
+        pre = tcp.copy()
+        pre[:3, 3] -= o.pregrasp_backoff_m * tcp[:3, 2]
+        if a.ik(spec.flange_from_tcp(pre), seed=q, rng=rng, attempts=o.ik_attempts) is None:
+            why = "IK: no solution at the pre-grasp"
+            continue
+        if worlds is None:
+            worlds = ctx.worlds(others, T, arm, None)
+        scene = ctx.scene(arm, tool, worlds)
+        if not scene.valid(q):
+            why = "collision: arm at the grasp configuration"
+            continue
+        return True, "ok"
+    return False, why

@@ -1,0 +1,475 @@
+"""Collision scene of one removal step (python-fcl), cell frame.
+
+What can be hit, and by what:
+
+* **fixed** for the whole step: the cell's static objects (stage body, tool stations,
+  camera posts, floor), the *remaining* parts of the product (not yet removed, the moving
+  part excluded) placed by ``Cell.product_transform(angle, offset)``, and the other arms
+  frozen at their current configuration. They live in ``DynamicAABBTreeCollisionManager``s
+  rebuilt per step (the static one once per cell).
+* **moving**: the links of the planning arm, its tool (geometry from ``Cell.tool_geometry``)
+  and, after the grasp, the carried part rigidly attached to the flange.
+
+Allowed contacts (documented exceptions, everything else is a collision):
+
+* an arm link that already touches a static object at the arm's home configuration (the base
+  link on its pedestal / the floor) is not checked against static objects;
+* the tool and the carried part are not checked against the arm's ``flange_links`` (the links
+  they are mounted on) nor against a link the tool already touches at the home configuration
+  (the wrist housing right behind the flange); link pairs outside
+  ``ArmModel.self_collision_pairs`` are not checked for self-collision (chain neighbours,
+  hulls that always overlap);
+* during the straight extraction along the removal direction d, the carried part is not
+  checked against the parts it touches in the assembly that do not block it along d
+  (``contact`` and not ``blocking[d]``): it starts *in contact* with them and may slide
+  along them (a surface BVH reports touching at zero distance as a collision), and the
+  structure level has already verified that translating it along d does not penetrate them.
+  Within the first ``MotionOptions.contact_ignore_m`` of the extraction its contact with the
+  static objects (a part resting on the stage top) is ignored as well. After the extraction
+  (on the way to the drop-off) every contact counts.
+
+Meshes are BVH surfaces: a body fully inside another is not reported (python-fcl), which is
+why the carried part is checked against its neighbours from the first millimetres on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import fcl
+import numpy as np
+import numpy.typing as npt
+import trimesh
+
+if TYPE_CHECKING:
+    from planning_core.assembly.model import Assembly
+    from planning_core.cell.runtime import ArmModel, Cell
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def fcl_transform(T: FloatArray) -> fcl.Transform:
+    return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+
+
+def mesh_bvh(mesh: trimesh.Trimesh) -> fcl.BVHModel:
+    """fcl BVH of a triangle mesh, in the mesh's own frame."""
+    m = fcl.BVHModel()
+    v = np.asarray(mesh.vertices, dtype=float)
+    f = np.asarray(mesh.faces, dtype=np.int32)
+    m.beginModel(len(v), len(f))
+    m.addSubModel(v, f)
+    m.endModel()
+    return m
+
+
+class PartGeometries:
+    """BVHs of the parts of an assembly (assembly frame), built lazily and cached."""
+
+    def __init__(self, assembly: Assembly) -> None:
+        self.assembly = assembly
+        self._bvh: dict[int, fcl.BVHModel] = {}
+
+    def bvh(self, part: int) -> fcl.BVHModel:
+        if part not in self._bvh:
+            self._bvh[part] = mesh_bvh(self.assembly.parts[part].mesh)
+        return self._bvh[part]
+
+
+_REQUEST = fcl.CollisionRequest()
+
+
+class _HitData:
+    """Minimal callback payload (``fcl.CollisionData`` is a slow pure-Python class)."""
+
+    __slots__ = ("hit",)
+
+    def __init__(self) -> None:
+        self.hit = False
+
+
+def _first_hit(o1: fcl.CollisionObject, o2: fcl.CollisionObject, data: _HitData) -> bool:
+    """Manager callback that stops at the first colliding pair (we only need yes / no)."""
+    if fcl.collide(o1, o2, _REQUEST, fcl.CollisionResult()) > 0:
+        data.hit = True
+        return True
+    return False
+
+
+def set_pose(obj: fcl.CollisionObject, T: FloatArray) -> None:
+    obj.setRotation(np.ascontiguousarray(T[:3, :3]))
+    obj.setTranslation(np.ascontiguousarray(T[:3, 3]))
+
+
+class CollisionWorld:
+    """Fixed objects in a broad-phase manager; answers 'does this object hit anything?'."""
+
+    def __init__(self, objects: list[fcl.CollisionObject]) -> None:
+        self.objects = objects
+        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        if objects:
+            self.manager.registerObjects(objects)
+        self.manager.setup()
+
+    def collides(self, obj: fcl.CollisionObject) -> bool:
+        if not self.objects:
+            return False
+        data = _HitData()
+        self.manager.collide(obj, data, _first_hit)
+        return data.hit
+
+
+def product_objects(
+    parts: PartGeometries, indices: list[int] | npt.NDArray[np.int_], product_T: FloatArray
+) -> list[fcl.CollisionObject]:
+    """Collision objects of the given parts placed by the product transform (cell frame)."""
+    tf = fcl_transform(product_T)
+    return [fcl.CollisionObject(parts.bvh(int(i)), tf) for i in indices]
+
+
+@dataclass
+class ToolSpec:
+    """A mounted tool: flange -> TCP, and its collision geometry posed in the flange frame."""
+
+    name: str
+    tcp: FloatArray
+    geometry: fcl.CollisionGeometry
+    geometry_pose: FloatArray
+
+    @staticmethod
+    def of(cell: Cell, name: str, margin: float = 0.0) -> ToolSpec:
+        """The tool of the cell; ``margin`` grows the cylinder's radius (not its length: the
+        tip must reach the part)."""
+        geom, pose = cell.tool_geometry(name)
+        if margin > 0 and isinstance(geom, fcl.Cylinder):
+            cfg = cell.config.tool(name).geometry
+            geom = fcl.Cylinder(cfg.radius_m + margin, cfg.length_m)
+        return ToolSpec(name=name, tcp=np.asarray(cell.tool_tcp(name)), geometry=geom, geometry_pose=np.asarray(pose))
+
+    def flange_from_tcp(self, tcp_pose: FloatArray) -> FloatArray:
+        return tcp_pose @ np.linalg.inv(self.tcp)
+
+    def object_at_tcp(self, tcp_pose: FloatArray) -> fcl.CollisionObject:
+        return fcl.CollisionObject(self.geometry, fcl_transform(self.flange_from_tcp(tcp_pose) @ self.geometry_pose))
+
+
+def _kdop_directions() -> FloatArray:
+    """The 26 directions of the 3x3x3 cube (faces, edges, corners), unit length."""
+    d = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+KDOP_DIRECTIONS = _kdop_directions()
+
+
+def inflated_convex(mesh: trimesh.Trimesh, margin: float) -> fcl.Convex:
+    """A 26-DOP around ``mesh`` grown by ``margin``: conservative and cheap to collide.
+
+    The polytope is the intersection of the half-spaces ``d . x <= max_v(d . v) + margin``
+    over the 26 cube directions; it contains the mesh's convex hull (and every point within
+    ``margin`` of it along those directions) with at most 26 faces, so GJK on it is several
+    times faster than on a URDF link hull of a few hundred vertices.
+    """
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    v = np.asarray(mesh.vertices, dtype=float)
+    offsets = (v @ KDOP_DIRECTIONS.T).max(axis=0) + margin
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))  # strictly inside the polytope
+    halfspaces = np.hstack([KDOP_DIRECTIONS, -offsets[:, None]])
+    pts = HalfspaceIntersection(halfspaces, centre).intersections
+    hull = ConvexHull(pts)
+    tri = hull.simplices.copy()
+    # orient every facet outward (qhull's simplices are unordered; its equations point out)
+    normal = np.cross(pts[tri[:, 1]] - pts[tri[:, 0]], pts[tri[:, 2]] - pts[tri[:, 0]])
+    flip = np.einsum("ij,ij->i", normal, hull.equations[:, :3]) < 0
+    tri[flip] = tri[flip][:, ::-1]
+    faces = np.hstack([np.full((len(tri), 1), 3), tri]).ravel()
+    return fcl.Convex(np.ascontiguousarray(pts, dtype=float), len(tri), faces)
+
+
+def _link_geometries(arm: ArmModel, margin: float) -> list[fcl.CollisionGeometry]:
+    """The arm's link geometries, grown by ``margin`` when the link meshes are available."""
+    meshes = getattr(getattr(arm, "robot", None), "collision_meshes", None)
+    if margin <= 0 or meshes is None or len(meshes) != len(arm.collision_geometries):
+        return list(arm.collision_geometries)
+    return [inflated_convex(m, margin) for m in meshes]
+
+
+def _bounding_sphere(points: FloatArray) -> tuple[FloatArray, float]:
+    """A (not minimal) bounding sphere: box centre, largest distance to it."""
+    c = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    return c, float(np.linalg.norm(points - c, axis=1).max())
+
+
+def _link_spheres(arm: ArmModel, margin: float) -> tuple[FloatArray, FloatArray]:
+    """Bounding spheres (link frame centres, radii) of the collision links, for a cheap
+    pre-test of link pairs; infinite radii (always test) when the meshes are unknown."""
+    meshes = getattr(getattr(arm, "robot", None), "collision_meshes", None)
+    n = len(arm.collision_geometries)
+    if meshes is None or len(meshes) != n:
+        return np.zeros((n, 3)), np.full(n, np.inf)
+    spheres = [_bounding_sphere(np.asarray(m.vertices, dtype=float)) for m in meshes]
+    return np.array([c for c, _ in spheres]), np.array([r + margin + 1e-3 for _, r in spheres])
+
+
+class FastChain:
+    """Forward kinematics of an arm in the cell frame, tuned for the validity checker.
+
+    ``poses(q)`` evaluates one configuration with scalar trigonometry (the batched numpy FK
+    is ~10x slower for a single ``q``); ``batch(Q)`` evaluates many at once through the
+    arm's vectorised chain. Both return the flange pose(s) and the collision-link poses,
+    identical (to rounding) to ``ArmModel.fk`` / ``link_poses``; arm models without a chain
+    description fall back to those methods.
+    """
+
+    def __init__(self, arm: ArmModel) -> None:
+        self.arm = arm
+        robot = getattr(arm, "robot", None)
+        self.robot = robot
+        self.steps = list(getattr(robot, "steps", []) or [])
+        self.link_index = list(getattr(robot, "collision_frame_index", []) or [])
+        self.base = np.asarray(arm.base_transform, dtype=float)
+        self.ok = bool(self.steps) and len(self.link_index) == len(arm.collision_geometries)
+
+    def poses(self, q: FloatArray) -> tuple[FloatArray, list[FloatArray]]:
+        """(flange pose, collision-link poses) at ``q``, cell frame."""
+        if not self.ok:
+            return self.arm.fk(q), self.arm.link_poses(q)
+        frames = [self.base]
+        T = self.base
+        for st in self.steps:
+            T = T @ st.origin
+            if st.q_index >= 0:
+                v = float(q[st.q_index])
+                M = np.eye(4)
+                if st.kind == "prismatic":
+                    M[:3, 3] = v * st.axis
+                else:
+                    x, y, z = st.axis
+                    c, s_ = np.cos(v), np.sin(v)
+                    C = 1.0 - c
+                    M[:3, :3] = (
+                        (c + x * x * C, x * y * C - z * s_, x * z * C + y * s_),
+                        (y * x * C + z * s_, c + y * y * C, y * z * C - x * s_),
+                        (z * x * C - y * s_, z * y * C + x * s_, c + z * z * C),
+                    )
+                T = T @ M
+            frames.append(T)
+        return frames[-1], [frames[i] for i in self.link_index]
+
+    def batch(self, Q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Flange poses (N, 4, 4) and link poses (N, L, 4, 4) for configurations (N, J)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if not self.ok or self.robot is None:
+            return np.asarray(self.arm.fk(Q)), np.asarray(self.arm.link_poses_batch(Q))
+        F = self.base @ self.robot.frames(Q)
+        return F[:, -1], F[:, self.link_index]
+
+
+class ArmCollider:
+    """Collision objects of one arm's moving links, posed from joint values.
+
+    With ``margin > 0`` the link geometries are 26-DOPs grown by that much (planning
+    clearance: states are checked at discrete joint steps, so a zero-clearance plan could
+    graze an obstacle between two checks); frozen copies for the other arms' worlds use the
+    nominal geometry. Links that never move (``ArmModel.base_links``) are not checked here:
+    their contact with the static cell is constant, and the other arms check against them.
+    """
+
+    def __init__(self, arm: ArmModel, margin: float = 0.0) -> None:
+        self.arm = arm
+        self.geometries = _link_geometries(arm, margin)
+        self.chain = FastChain(arm)
+        self.sphere_c, self.sphere_r = _link_spheres(arm, margin)
+        self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g in self.geometries]
+        base = set(getattr(arm, "base_links", [])) or {0}
+        self.moving = [i for i in range(len(self.objects)) if i not in base]
+        flange = set(getattr(arm, "flange_links", [])) or {len(self.objects) - 1}
+        # the tool / carried part are checked against the links not carrying them
+        self.tool_check_links = [i for i in range(len(self.objects)) if i not in flange]
+        self.self_pairs: list[tuple[int, int]] = list(getattr(arm, "self_collision_pairs", []))
+
+    def pose_links(self, link_poses: FloatArray | list[FloatArray]) -> None:
+        for o, T in zip(self.objects, link_poses, strict=True):
+            set_pose(o, T)
+
+    def frozen_objects(self, q: FloatArray) -> list[fcl.CollisionObject]:
+        """Independent copies of all link objects at ``q`` (nominal geometry, another arm's world)."""
+        poses = self.arm.link_poses(np.asarray(q, dtype=float))
+        return [
+            fcl.CollisionObject(g, fcl_transform(T))
+            for g, T in zip(self.arm.collision_geometries, poses, strict=True)
+        ]
+
+
+@dataclass
+class Carried:
+    """The part held by the tool: its BVH and its fixed pose in the flange frame."""
+
+    part: int
+    geometry: fcl.BVHModel
+    in_flange: FloatArray  # 4x4: flange frame -> assembly frame of the product at the grasp
+    sphere: tuple[FloatArray, float] = (np.zeros(3), float("inf"))  # bounding sphere, assembly frame
+
+
+@dataclass
+class SceneWorlds:
+    """The fixed worlds of one step.
+
+    ``world``: static cell + remaining parts + other arms (for links, tool, carried part);
+    ``sliding``: the same without the carried part's sliding neighbours (extraction);
+    ``sliding_no_static``: ``sliding`` without the static cell (first millimetres).
+    """
+
+    world: CollisionWorld
+    sliding: CollisionWorld | None = None
+    sliding_no_static: CollisionWorld | None = None
+
+
+def _van_der_corput(n: int) -> npt.NDArray[np.int_]:
+    """A permutation of range(n) that visits the middle first, then quarters... (bisection)."""
+    if n <= 2:
+        return np.arange(n)
+    keys = []
+    for i in range(n):
+        x, f, k = 0.0, 0.5, i + 1
+        while k:
+            x += f * (k & 1)
+            k >>= 1
+            f *= 0.5
+        keys.append(x)
+    return np.argsort(keys, kind="stable")
+
+
+class TaskScene:
+    """Validity of arm configurations during one step.
+
+    ``valid(q, carrying, ignore_neighbours, ignore_static)``: the arm at ``q`` with its tool
+    (and, when ``carrying``, the grasped part) hits nothing; ``ignore_neighbours`` checks the
+    carried part against ``worlds.sliding`` (extraction), ``ignore_static`` against
+    ``worlds.sliding_no_static`` (first millimetres). ``valid_many`` checks a batch
+    (batched FK, bisection order) and ``segment_valid`` a straight joint-space segment.
+    """
+
+    def __init__(self, collider: ArmCollider, worlds: SceneWorlds, tool: ToolSpec, carried: Carried | None = None) -> None:
+        self.collider = collider
+        self.worlds = worlds
+        self.tool = tool
+        self.carried = carried
+        self.tool_obj = fcl.CollisionObject(tool.geometry, fcl.Transform())
+        self.carried_obj = fcl.CollisionObject(carried.geometry, fcl.Transform()) if carried is not None else None
+        self.checks = 0
+        arm = collider.arm
+        self.lower = np.asarray(arm.lower, dtype=float) - 1e-9
+        self.upper = np.asarray(arm.upper, dtype=float) + 1e-9
+        # one broad-phase manager for the moving links + tool: a single manager-vs-manager
+        # query per state instead of one query per object
+        self.robot_manager = fcl.DynamicAABBTreeCollisionManager()
+        self.robot_manager.registerObjects([collider.objects[i] for i in collider.moving] + [self.tool_obj])
+        self.robot_manager.setup()
+        # links the tool touches at home are its mounting neighbours, not obstacles
+        flange, poses = collider.chain.poses(arm.home_q)
+        collider.pose_links(poses)
+        set_pose(self.tool_obj, flange @ tool.geometry_pose)
+        self.tool_links = np.asarray(
+            [
+                i
+                for i in collider.tool_check_links
+                if fcl.collide(self.tool_obj, collider.objects[i], _REQUEST, fcl.CollisionResult()) == 0
+            ],
+            dtype=int,
+        )
+        pairs = np.asarray(collider.self_pairs, dtype=int).reshape(-1, 2)
+        self._pi, self._pj = pairs[:, 0], pairs[:, 1]
+        self._pr = collider.sphere_r[self._pi] + collider.sphere_r[self._pj]
+        g = tool.geometry
+        r_tool = float(np.hypot(g.radius, g.lz / 2)) + 1e-3 if isinstance(g, fcl.Cylinder) else float("inf")
+        self._tool_sphere = (np.zeros(3), r_tool)  # the cylinder is centred on its pose
+        self._carried_sphere = carried.sphere if carried is not None else (np.zeros(3), float("inf"))
+
+    # ------------------------------------------------------------------------------------
+    def valid(
+        self, q: FloatArray, carrying: bool = False, ignore_neighbours: bool = False, ignore_static: bool = False
+    ) -> bool:
+        q = np.asarray(q, dtype=float)
+        if np.any(q < self.lower) or np.any(q > self.upper):
+            self.checks += 1
+            return False
+        flange, poses = self.collider.chain.poses(q)
+        return self._check(flange[None], np.asarray(poses)[None], carrying, ignore_neighbours, ignore_static)
+
+    def valid_many(
+        self, Q: FloatArray, carrying: bool = False, ignore_neighbours: bool = False, ignore_static: bool = False
+    ) -> bool:
+        """All configurations (N, J) valid? Checked in bisection order (fails fast)."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if len(Q) == 0:
+            return True
+        if np.any(Q < self.lower) or np.any(Q > self.upper):
+            self.checks += 1
+            return False
+        Q = Q[_van_der_corput(len(Q))]
+        flange, poses = self.collider.chain.batch(Q)
+        return self._check(flange, poses, carrying, ignore_neighbours, ignore_static)
+
+    def segment_valid(self, a: FloatArray, b: FloatArray, step: float, carrying: bool = False) -> bool:
+        """Every configuration on a -> b at ``step`` rad (max-norm), ``a`` excluded, ``b`` included."""
+        n = max(2, int(np.ceil(float(np.max(np.abs(b - a))) / step)))
+        s = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        return self.valid_many(a + s * (b - a), carrying=carrying)
+
+    # ------------------------------------------------------------------------------------
+    def _check(
+        self, flange: FloatArray, poses: FloatArray, carrying: bool, ignore_neighbours: bool, ignore_static: bool
+    ) -> bool:
+        col = self.collider
+        objs = col.objects
+        w = self.worlds
+        n = len(flange)
+        tool_T = flange @ self.tool.geometry_pose
+        centres = np.einsum("nlij,lj->nli", poses[:, :, :3, :3], col.sphere_c) + poses[:, :, :3, 3]
+        # bounding-sphere pre-tests, vectorised over the batch
+        self_hit = (
+            np.linalg.norm(centres[:, self._pi] - centres[:, self._pj], axis=2) <= self._pr
+            if len(self._pi)
+            else np.zeros((n, 0), dtype=bool)
+        )
+        links = self.tool_links
+        c_tool = tool_T[:, :3, 3]
+        tool_near = np.linalg.norm(centres[:, links] - c_tool[:, None], axis=2) <= col.sphere_r[links] + self._tool_sphere[1]
+        carry = carrying and self.carried_obj is not None and self.carried is not None
+        if carry:
+            assert self.carried is not None
+            carried_T = flange @ self.carried.in_flange
+            c_loc, r_c = self._carried_sphere
+            c_car = np.einsum("nij,j->ni", carried_T[:, :3, :3], c_loc) + carried_T[:, :3, 3]
+            carried_near = np.linalg.norm(centres[:, links] - c_car[:, None], axis=2) <= col.sphere_r[links] + r_c
+            carried_world = (
+                (w.sliding_no_static if ignore_static else w.sliding) if ignore_neighbours else w.world
+            ) or w.world
+        for k in range(n):
+            self.checks += 1
+            col.pose_links(poses[k])
+            set_pose(self.tool_obj, tool_T[k])
+            self.robot_manager.update()
+            data = _HitData()
+            self.robot_manager.collide(w.world.manager, data, _first_hit)
+            if data.hit:
+                return False
+            for p in np.flatnonzero(self_hit[k]):
+                if fcl.collide(objs[self._pi[p]], objs[self._pj[p]], _REQUEST, fcl.CollisionResult()) > 0:
+                    return False
+            for li in links[tool_near[k]]:
+                if fcl.collide(self.tool_obj, objs[li], _REQUEST, fcl.CollisionResult()) > 0:
+                    return False
+            if carry:
+                o = self.carried_obj
+                assert o is not None
+                set_pose(o, carried_T[k])
+                if carried_world.collides(o):
+                    return False
+                for li in links[carried_near[k]]:
+                    if fcl.collide(o, objs[li], _REQUEST, fcl.CollisionResult()) > 0:
+                        return False
+        return True

@@ -1,0 +1,176 @@
+"""Independent schedule checker, written from the constraint list (not from the CP model).
+
+Rules (paper §IV-E, PLANNING.md §Scheduling), times in seconds:
+
+1. every job has exactly its tasks: S3 always, S1 iff it has a tool change, S2 iff it
+   has a pose adjustment; each on the right resource, with the right kind, part and
+   name, starting at >= 0 and lasting at least the job's duration; no unknown tasks;
+2. intra-job precedence S1 -> S2 -> S3;
+3. one task at a time per resource;
+4. no S2 overlaps any S3;
+5. no S1 overlaps any S2;
+6. S1 and S3 of the same arm never overlap;
+7. S3 in removal order: each S3 ends before the next job's S3 starts; with
+   ``allow_parallel_s3`` only pairs on the same arm, or not listed in ``independent``;
+8. with ``ordered_setups``: S1 after the previous S3 of its arm, S2 after every earlier S3;
+9. the reported makespan is the largest end; the tool-change / pose-adjustment counts
+   match the S1 / S2 tasks.
+
+Plain loops over pairs of intervals: slow (quadratic) but obviously right.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleProblem, resource_name
+
+# Tolerance in seconds: the CP model works in whole milliseconds and rounds durations up,
+# so a valid schedule never needs more than float noise here.
+EPS = 1e-6
+
+_KIND = {1: "tool_change", 2: "pose_adjustment", 3: "disassembly"}
+
+
+def _overlap(a: ScheduledTask, b: ScheduledTask) -> bool:
+    return a.start_s < b.end_s - EPS and b.start_s < a.end_s - EPS
+
+
+def _label(t: ScheduledTask) -> str:
+    return f"{t.id} ({t.resource} {t.start_s:.3f}-{t.end_s:.3f} s)"
+
+
+def _expected(job: Job) -> dict[int, float]:
+    out: dict[int, float] = {}
+    if job.tool_change_s is not None:
+        out[1] = job.tool_change_s
+    if job.pose_adjust_s is not None:
+        out[2] = job.pose_adjust_s
+    out[3] = job.disassembly_s
+    return out
+
+
+def _arm_of(resource: str) -> int | None:
+    """0-based arm of an ``Arm{k}_S{p}`` resource, None for the external axis."""
+    if resource.startswith("Arm") and "_S" in resource:
+        return int(resource[3 : resource.index("_S")]) - 1
+    return None
+
+
+def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
+    """Human-readable violations of ``schedule`` for ``problem``; ``[]`` means valid."""
+    errors: list[str] = []
+    jobs = {j.step: j for j in problem.jobs}
+    tasks: dict[tuple[int, int], ScheduledTask] = {}
+    for t in schedule.tasks:
+        job = jobs.get(t.job)
+        if job is None:
+            errors.append(f"{t.id}: job {t.job} is not in the problem")
+            continue
+        if (t.job, t.stage) in tasks:
+            errors.append(f"{t.id}: job {t.job} has two stage-{t.stage} tasks")
+            continue
+        tasks[(t.job, t.stage)] = t
+
+    # Rule 1: presence, resources, durations.
+    for job in problem.jobs:
+        want = _expected(job)
+        for stage in (1, 2, 3):
+            found = tasks.get((job.step, stage))
+            if stage not in want:
+                if found is not None:
+                    errors.append(
+                        f"{found.id}: job {job.step} has no stage-{stage} work but a task is scheduled"
+                    )
+                continue
+            if found is None:
+                errors.append(f"job {job.step} ({job.name}): stage-{stage} task missing")
+                continue
+            t = found
+            arm = None if stage == 2 else job.arm
+            if t.resource != resource_name(stage, arm):
+                errors.append(f"{_label(t)}: resource should be {resource_name(stage, arm)}")
+            if t.kind != _KIND[stage]:
+                errors.append(f"{_label(t)}: kind {t.kind!r}, expected {_KIND[stage]!r}")
+            if t.part != job.part or t.name != job.name:
+                errors.append(f"{_label(t)}: part {t.part} {t.name!r}, expected {job.part} {job.name!r}")
+            if t.start_s < -EPS:
+                errors.append(f"{_label(t)}: starts before 0")
+            if t.end_s - t.start_s < want[stage] - EPS:
+                errors.append(
+                    f"{_label(t)}: lasts {t.end_s - t.start_s:.6f} s < required {want[stage]:.6f} s"
+                )
+
+    # Rule 2: intra-job precedence.
+    for job in problem.jobs:
+        present = [tasks[(job.step, p)] for p in (1, 2, 3) if (job.step, p) in tasks]
+        for a, b in itertools.pairwise(present):
+            if a.end_s > b.start_s + EPS:
+                errors.append(f"job {job.step}: {_label(a)} must end before {_label(b)} starts")
+
+    all_tasks = list(tasks.values())
+    # Rules 3-6: pairwise exclusions.
+    for x in range(len(all_tasks)):
+        for y in range(x + 1, len(all_tasks)):
+            a, b = all_tasks[x], all_tasks[y]
+            if not _overlap(a, b):
+                continue
+            stages = {a.stage, b.stage}
+            if a.resource == b.resource:
+                errors.append(f"{_label(a)} and {_label(b)} overlap on one resource")
+            elif stages == {2, 3}:
+                errors.append(f"pose adjustment and disassembly overlap: {_label(a)}, {_label(b)}")
+            elif stages == {1, 2}:
+                errors.append(f"tool change and pose adjustment overlap: {_label(a)}, {_label(b)}")
+            elif stages == {1, 3} and _arm_of(a.resource) == _arm_of(b.resource):
+                errors.append(f"tool change and disassembly of one arm overlap: {_label(a)}, {_label(b)}")
+
+    # Rule 7: S3 order.
+    ordered = sorted(problem.jobs, key=lambda j: j.step)
+    s3 = [(j, tasks.get((j.step, 3))) for j in ordered]
+    for x in range(len(s3)):
+        for y in range(x + 1, len(s3)):
+            ja, ta = s3[x]
+            jb, tb = s3[y]
+            if ta is None or tb is None:
+                continue
+            if problem.allow_parallel_s3:
+                free = ja.arm != jb.arm and (ja.step, jb.step) in problem.independent
+                if free:
+                    continue
+            elif y != x + 1:
+                continue  # serial order is transitive: consecutive pairs suffice
+            if ta.end_s > tb.start_s + EPS:
+                errors.append(f"disassembly out of order: {_label(ta)} must end before {_label(tb)} starts")
+
+    # Rule 8: optional ordered setups.
+    if problem.ordered_setups:
+        for y, jb in enumerate(ordered):
+            for x in range(y):
+                ja = ordered[x]
+                ta = tasks.get((ja.step, 3))
+                if ta is None:
+                    continue
+                t1 = tasks.get((jb.step, 1))
+                if t1 is not None and ja.arm == jb.arm:
+                    later_same_arm = any(j.arm == jb.arm for j in ordered[x + 1 : y])
+                    if not later_same_arm and ta.end_s > t1.start_s + EPS:
+                        errors.append(f"tool change {_label(t1)} before the arm finished {_label(ta)}")
+                t2 = tasks.get((jb.step, 2))
+                if t2 is not None and ta.end_s > t2.start_s + EPS:
+                    errors.append(f"pose adjustment {_label(t2)} before {_label(ta)} ended")
+
+    # Rule 9: reported figures.
+    if all_tasks:
+        last = max(t.end_s for t in all_tasks)
+        if abs(schedule.makespan_s - last) > EPS:
+            errors.append(f"makespan {schedule.makespan_s:.6f} s, but the last task ends at {last:.6f} s")
+    elif schedule.makespan_s != 0:
+        errors.append("makespan of an empty schedule must be 0")
+    n1 = sum(1 for t in all_tasks if t.stage == 1)
+    n2 = sum(1 for t in all_tasks if t.stage == 2)
+    if schedule.tool_changes != n1:
+        errors.append(f"tool_changes = {schedule.tool_changes}, but {n1} tool-change tasks")
+    if schedule.pose_adjustments != n2:
+        errors.append(f"pose_adjustments = {schedule.pose_adjustments}, but {n2} pose-adjustment tasks")
+    return errors

@@ -1,0 +1,205 @@
+"""The four sequence objectives and the decoding of a chromosome into a plan.
+
+All four are minimised and lie in [0, 1] **(ours, PLANNING.md §Sequence objectives)**,
+computed on the *decoded prefix* of a chromosome (its longest feasible and stable
+prefix, cut after the last target in selective mode), with ``L`` its length:
+
+* ``f_difficulty = (mean_k c_k + mean_k |c_k - c_{k-1}|) / 2`` with ``c_k`` the removed
+  part's degree of constraint at its step (blocked directions / |D|);
+* ``f_efficiency = (direction changes + tool-type changes) / (2 (L - 1))``; the
+  direction of each step is chosen to minimise the changes (see
+  :func:`~planning_core.sequence.feasibility.choose_directions`);
+* ``f_priority``: weighted mean over targets of ``position / (N - 1)`` (N = non-base
+  parts; the first removal scores 0; a target left in place scores 1); 0 without targets;
+* ``f_allocation``: the sum of the task objectives (``f_parallel + f_change +
+  f_distance``, each in [0, 1]) of the injected allocation, divided by 3.
+
+An empty prefix scores 1 on every objective. Constraint handling: ``violations`` =
+non-base parts the plan leaves in place (selective mode: targets not yet out) plus the
+steps no arm can reach; lower is better before any objective is compared, so a plan
+removing more parts beats one removing fewer. ``available`` (the paper's "available"
+chromosome) = the prefix is *maximal*: no part still in place could be removed next
+feasibly and stably (selective mode: or every target is out).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planning_core.sequence.feasibility import choose_directions, free_masks_of, trace_order
+from planning_core.sequence.options import AllocationEvaluator
+from planning_core.sequence.result import Objectives, RemovalStep
+from planning_core.sequence.state import SequenceModel
+
+
+@dataclass(frozen=True)
+class Decoded:
+    """A chromosome decoded into the plan it stands for."""
+
+    prefix: tuple[int, ...]
+    directions: tuple[int, ...]
+    objectives: tuple[float, float, float, float]
+    violations: int
+    available: bool
+    allocation_violations: int = 0
+
+    @property
+    def removed(self) -> int:
+        return len(self.prefix)
+
+    @property
+    def steps(self) -> list[RemovalStep]:
+        return [RemovalStep(p, d) for p, d in zip(self.prefix, self.directions, strict=True)]
+
+    def as_objectives(self) -> Objectives:
+        return Objectives(*self.objectives)
+
+
+def default_allocation(
+    model: SequenceModel, reachable: npt.NDArray[np.bool_] | None, n_arms: int
+) -> AllocationEvaluator:
+    """The greedy allocation of :mod:`planning_core.task` (the shared definition)."""
+    from planning_core.task import make_allocation_evaluator
+
+    s = model.structure
+    return make_allocation_evaluator(
+        part_tools=s.tools,
+        centroids=np.asarray(s.centroids, dtype=float),
+        reachable=reachable,
+        n_arms=n_arms,
+        initial_tools=None,
+        method="greedy",
+    )
+
+
+def difficulty(degrees: npt.NDArray[np.float64]) -> float:
+    if degrees.size == 0:
+        return 1.0
+    change = float(np.abs(np.diff(degrees)).mean()) if degrees.size > 1 else 0.0
+    return 0.5 * (float(degrees.mean()) + change)
+
+
+def efficiency(direction_changes: int, tools: npt.NDArray[np.int64]) -> float:
+    L = len(tools)
+    if L == 0:
+        return 1.0
+    if L == 1:
+        return 0.0
+    tool_changes = int(np.count_nonzero(tools[1:] != tools[:-1]))
+    return (direction_changes + tool_changes) / (2.0 * (L - 1))
+
+
+class OrderEvaluator:
+    """Decodes chromosomes (permutations of the non-base parts) and scores them.
+
+    Results are cached per decoded prefix (LRU, ``cache_size`` entries): children that
+    share their parent's prefix are not rescored. ``evaluations`` counts calls.
+    """
+
+    def __init__(
+        self,
+        model: SequenceModel,
+        allocation: AllocationEvaluator,
+        *,
+        targets_only: bool = False,
+        target_weights: dict[int, float] | None = None,
+        cache_size: int = 200_000,
+    ) -> None:
+        self.model = model
+        self.allocation = allocation
+        self.targets_only = targets_only and bool(model.targets)
+        self.targets = list(model.targets)
+        tw = target_weights or {}
+        self.target_weight = np.array([float(tw.get(t, 1.0)) for t in self.targets], dtype=float)
+        self.cache_size = cache_size
+        self._cache: OrderedDict[bytes, Decoded] = OrderedDict()
+        self.evaluations = 0
+        self.n_movers = model.n_movers
+        self._target_set = set(self.targets)
+
+    def prefix_length(self, perm: npt.NDArray[np.int64]) -> tuple[int, npt.NDArray[np.bool_]]:
+        """(decoded prefix length, blocked (D, m)) of a chromosome."""
+        tr = trace_order(self.model, perm)
+        L = tr.first_failure()
+        if self.targets_only:
+            T = tr.removal_step
+            tpos = T[self.targets]
+            if (tpos < L).all():
+                L = int(tpos.max()) + 1
+        return L, tr.blocked
+
+    def __call__(self, perm: Sequence[int] | npt.NDArray[np.int64]) -> Decoded:
+        self.evaluations += 1
+        arr = np.asarray(perm, dtype=np.int64)
+        L, blocked = self.prefix_length(arr)
+        key = arr[:L].tobytes()
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        dec = self.score_prefix(arr[:L], blocked[:, :L])
+        self._cache[key] = dec
+        if len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+        return dec
+
+    def score_prefix(self, prefix: npt.NDArray[np.int64], blocked: npt.NDArray[np.bool_]) -> Decoded:
+        """Objectives of a feasible+stable prefix with its per-step blocked directions."""
+        model = self.model
+        L = len(prefix)
+        D = model.n_directions
+        masks = free_masks_of(blocked, L)
+        dirs, dchanges = choose_directions(masks, model.dir_order)
+        degrees = blocked.sum(axis=0).astype(float) / max(D, 1)
+        tools = model.tool_codes[prefix]
+        f_diff = difficulty(degrees)
+        f_eff = efficiency(dchanges, tools)
+        f_pri = self.priority(prefix)
+        alloc_viol = 0
+        if L == 0:
+            f_alloc = 1.0
+        else:
+            task_obj, alloc_viol = self.allocation([int(p) for p in prefix])
+            f_alloc = min(1.0, max(0.0, task_obj.total / 3.0))
+        removed_set = set(int(p) for p in prefix)
+        if self.targets_only:
+            missing = sum(1 for t in self.targets if t not in removed_set)
+            violations = missing + int(alloc_viol)
+            available = missing == 0 or self.is_maximal(prefix)
+        else:
+            violations = (self.n_movers - L) + int(alloc_viol)
+            available = L == self.n_movers or self.is_maximal(prefix)
+        return Decoded(
+            prefix=tuple(int(p) for p in prefix),
+            directions=tuple(dirs),
+            objectives=(f_diff, f_eff, f_pri, f_alloc),
+            violations=violations,
+            available=available,
+            allocation_violations=int(alloc_viol),
+        )
+
+    def priority(self, prefix: npt.NDArray[np.int64]) -> float:
+        if not self.targets:
+            return 0.0
+        denom = max(self.n_movers - 1, 1)
+        pos = {int(p): k for k, p in enumerate(prefix)}
+        scores = np.array([pos[t] / denom if t in pos else 1.0 for t in self.targets], dtype=float)
+        w = self.target_weight
+        return float((scores * w).sum() / w.sum()) if w.sum() > 0 else float(scores.mean())
+
+    def is_maximal(self, prefix: Sequence[int] | npt.NDArray[np.int64]) -> bool:
+        """True when no part still in place can be removed next (feasibly and stably)."""
+        model = self.model
+        present = model.all_bits
+        for p in prefix:
+            present &= ~(1 << int(p))
+        for q in model.movers:
+            ok, _ = model.removable(int(q), present)
+            if ok:
+                return False
+        return True

@@ -1,0 +1,360 @@
+"""Fastener connections ``K[f, p]`` and the fastener axis blocking model.
+
+``K[f, p]``: fastener ``f`` fixes part ``p`` (``p`` cannot leave before ``f``). Evidence
+is gathered per fastener from dense surface samples of the fastener and two rays per
+sample cast along its outward normal and along its axis (see :mod:`raycast`):
+
+* *touching*: the normal ray enters ``p`` within ``reach`` of the surface;
+* *inside*: the first hit on ``p`` along both rays leaves ``p`` (the sample lies in ``p``:
+  the fastener is modelled overlapping its host, no hole).
+
+With the axial coordinate ``t`` (head top -> tip) and the head underside ``t_head``:
+
+* a *headed* fastener (screw, bolt) fixes ``p`` when its shank (``t > t_head``) lies in
+  ``p`` or touches it from several sides (passes through / threads into), or when the
+  underside of its head (normals facing the tip) touches or sinks into ``p`` (clamps).
+  A part touching only the head's top or side (a bed resting on flush heads) is not
+  fixed by it.
+* a *headless* fastener (nut, washer, set screw, T-slot nut) fixes what it touches or
+  overlaps.
+
+Between two fasteners (ours): a nut fixes the bolt through it (``K[nut, bolt]``: the
+nut comes off first); a screw, bolt or nut fixes the washer it clamps; two screws or a
+washer and anything never fix each other. Headless fasteners then take their axis from
+the partner (nut: opposite the bolt's axis, i.e. its tip points into the joint; washer:
+the clamping fastener's axis) or point their tip towards the parts they fix.
+
+Axis blocking model (ours): a fastener and a part it fixes overlap or touch in CAD that
+rarely models the hole faithfully (shanks inside their host, heads a few tenths of a
+millimetre into a counterbore). For every such pair the geometric blocking is replaced
+by the physical one: ``B_d[f, p]`` is True for every direction more than
+``axis_tol`` away from the fastener's removal direction ``u = -axis`` (tip -> head) and
+False along ``u``. The opposite entries ``B_-d[p, f]`` follow.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import trimesh
+
+from planning_core.assembly.model import FastenerType, Part
+from planning_core.structure.fastener import (
+    FastenerGeometry,
+    fastener_geometry,
+    oriented_towards,
+    with_axis,
+)
+from planning_core.structure.raycast import RayHits, SceneSet
+from planning_core.structure.sampling import sample_surface
+
+log = logging.getLogger(__name__)
+
+_MIN_EVIDENCE = 3  # samples needed before a relation is believed
+_SIDE_COS = 0.7  # |n.axis| below this: a radial (side) surface
+_UNDER_COS = 0.3  # n.axis above this: faces the tip (head underside, cone, nut face)
+_MIN_OCTANTS = 3  # a shank passes through p when touching samples span >= 3 octants
+
+Role = str  # "threaded" | "nut" | "washer"
+
+
+def fastener_role(part: Part, geo: FastenerGeometry) -> Role:
+    """Role of a fastener in a joint, from its label subtype or (missing) its geometry."""
+    ft = part.label.fastener_type
+    if ft in (FastenerType.NUT, FastenerType.CLIP):
+        return "nut"
+    if ft is FastenerType.WASHER:
+        return "washer"
+    if ft in (FastenerType.SCREW, FastenerType.BOLT, FastenerType.RIVET):
+        return "threaded"
+    # No subtype: thin discs are washers, short headless rings nuts, the rest threaded.
+    if not geo.has_head and geo.length < 0.35 * geo.r_head:
+        return "washer"
+    if not geo.has_head and geo.length < 1.2 * geo.r_head:
+        return "nut"
+    return "threaded"
+
+
+@dataclass
+class Evidence:
+    """Sample counts supporting ``f`` fixing ``p``."""
+
+    shank_inside: int = 0
+    shank_touch: int = 0
+    shank_octants: int = 0
+    under: int = 0
+    any_contact: int = 0
+    inside: int = 0
+    centroid: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+
+    def fixes(self, headed: bool) -> bool:
+        if not headed:
+            return self.any_contact >= _MIN_EVIDENCE
+        return (
+            self.shank_inside >= _MIN_EVIDENCE
+            or (self.shank_touch >= _MIN_EVIDENCE and self.shank_octants >= _MIN_OCTANTS)
+            or self.under >= _MIN_EVIDENCE
+        )
+
+
+@dataclass
+class ConnectionResult:
+    connection: npt.NDArray[np.bool_]  # (n, n) [fastener, part]
+    geometry: dict[int, FastenerGeometry]
+    roles: dict[int, Role]
+    evidence: dict[tuple[int, int], Evidence]
+    notes: list[str]
+
+
+def _first_hits(
+    hits: RayHits, n: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int8]]:
+    """First non-grazing hit per (ray, part): sorted keys ``ray * n + part``, distance, sense."""
+    keep = hits.sense != 0
+    key = hits.ray[keep] * n + hits.part[keep]
+    t = hits.t[keep]
+    sense = hits.sense[keep]
+    order = np.lexsort((t, key))
+    key, t, sense = key[order], t[order], sense[order]
+    first = np.ones(len(key), dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    return key[first], t[first], sense[first]
+
+
+@dataclass
+class _FastenerSamples:
+    """Dense samples of all fasteners, concatenated, with per-sample axial features."""
+
+    points: npt.NDArray[np.float64]
+    normals: npt.NDArray[np.float64]
+    owner: npt.NDArray[np.int64]
+    axis: npt.NDArray[np.float64]
+    shank: npt.NDArray[np.bool_]
+    cos_a: npt.NDArray[np.float64]
+    octant: npt.NDArray[np.int64]
+    reach: npt.NDArray[np.float64]
+
+
+def _features(
+    geo: FastenerGeometry,
+    pts: npt.NDArray[np.float64],
+    nrm: npt.NDArray[np.float64],
+    tol: float,
+    inward: float,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    t_ax, _ = geo.axial(pts)
+    cos_a = nrm @ geo.axis
+    delta = max(tol, 0.04 * geo.length)
+    shank = t_ax > geo.t_head + delta if geo.has_head else np.zeros(len(pts), dtype=bool)
+    # Touch reach: face contact within 2 tol; a shank in a clearance hole a bit further.
+    reach = np.where(shank, inward + 2.0 * tol + 0.15 * geo.r_shank, inward + 2.0 * tol)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(geo.axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(geo.axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(geo.axis, e1)
+    rel = pts - geo.center
+    octant = (((np.arctan2(rel @ e2, rel @ e1) + np.pi) / (2 * np.pi) * 8).astype(np.int64)) % 8
+    return shank, cos_a, octant, reach
+
+
+def _gather_evidence(
+    fs: _FastenerSamples,
+    targets: npt.NDArray[np.bool_],
+    scenes: SceneSet,
+    geometry: dict[int, FastenerGeometry],
+    inward: float,
+    max_t: npt.NDArray[np.float64],
+    max_hits: int,
+) -> dict[tuple[int, int], Evidence]:
+    """Evidence of every (fastener, candidate part) pair from two ray families."""
+    n = scenes.n
+    origins = fs.points - inward * fs.normals
+    kn, tn, sn = _first_hits(
+        scenes.cast(origins, fs.normals, fs.owner, 0.02, targets=targets, max_t=max_t, max_hits=max_hits), n
+    )
+    ka, _, sa = _first_hits(
+        scenes.cast(origins, fs.axis, fs.owner, 0.02, targets=targets, max_t=max_t, max_hits=max_hits), n
+    )
+    ray = kn // n
+    part = kn % n
+    valid = targets[fs.owner[ray], part]
+    ray, part, tn, sn, kn = ray[valid], part[valid], tn[valid], sn[valid], kn[valid]
+    touch = (sn == 1) & (tn <= fs.reach[ray])
+    pos = np.searchsorted(ka, kn)
+    pos_c = np.minimum(pos, max(len(ka) - 1, 0))
+    a_exit = (len(ka) > 0) & (ka[pos_c] == kn) & (sa[pos_c] == -1) if len(ka) else np.zeros(len(kn), bool)
+    inside = (sn == -1) & a_exit
+    contact = touch | inside
+    shank = fs.shank[ray]
+    cos_a = fs.cos_a[ray]
+    side_touch = touch & shank & (np.abs(cos_a) < _SIDE_COS)
+    tip_touch = touch & shank & (cos_a >= _SIDE_COS)
+    under = contact & ~shank & (cos_a > _UNDER_COS)
+    f_of = fs.owner[ray]
+    out: dict[tuple[int, int], Evidence] = {}
+    pair = f_of * n + part
+    for key in np.unique(pair[contact]):
+        sel = (pair == key) & contact
+        f, p = int(key // n), int(key % n)
+        ev = Evidence()
+        ev.any_contact = int(sel.sum())
+        ev.inside = int((sel & inside).sum())
+        ev.centroid = fs.points[ray[sel]].mean(axis=0)
+        if geometry[f].has_head:
+            ev.shank_inside = int((sel & inside & shank).sum())
+            st = sel & side_touch
+            tt = sel & tip_touch
+            ev.shank_touch = int(st.sum() + tt.sum())
+            ev.shank_octants = len(np.unique(fs.octant[ray[st]]))
+            if tt.sum() >= _MIN_EVIDENCE:
+                ev.shank_octants = max(ev.shank_octants, _MIN_OCTANTS)
+            ev.under = int((sel & under).sum())
+        out[(f, p)] = ev
+    return out
+
+
+def compute_connections(
+    parts: list[Part],
+    contact: npt.NDArray[np.bool_],
+    scenes: SceneSet,
+    tol: float,
+    inward: float,
+    n_samples: int,
+    seed: int,
+    max_hits: int,
+    check_cancel: Callable[[], None],
+) -> ConnectionResult:
+    """Connection matrix, fastener axes and roles (see module docstring)."""
+    n = len(parts)
+    fasteners = [p.index for p in parts if p.is_fastener]
+    geometry: dict[int, FastenerGeometry] = {}
+    roles: dict[int, Role] = {}
+    evidence: dict[tuple[int, int], Evidence] = {}
+    verts: dict[int, npt.NDArray[np.float64]] = {}
+    notes: list[str] = []
+    chunks: list[tuple[int, npt.NDArray[np.float64], npt.NDArray[np.float64]]] = []
+    targets = np.zeros((n, n), dtype=bool)
+    for f in fasteners:
+        check_cancel()
+        mesh: trimesh.Trimesh = parts[f].mesh
+        geo = fastener_geometry(mesh)
+        geometry[f] = geo
+        roles[f] = fastener_role(parts[f], geo)
+        verts[f] = np.asarray(mesh.vertices, dtype=float)
+        targets[f] = contact[f]
+        if contact[f].any():
+            s = sample_surface(mesh, n_samples, n_samples, np.random.default_rng([seed, 7919, f]))
+            chunks.append((f, s.points, s.normals))
+    if chunks:
+        feats = [_features(geometry[f], p, nm, tol, inward) for f, p, nm in chunks]
+        fs = _FastenerSamples(
+            points=np.concatenate([c[1] for c in chunks]),
+            normals=np.concatenate([c[2] for c in chunks]),
+            owner=np.concatenate([np.full(len(c[1]), c[0], dtype=np.int64) for c in chunks]),
+            axis=np.concatenate([np.repeat(geometry[c[0]].axis[None, :], len(c[1]), axis=0) for c in chunks]),
+            shank=np.concatenate([x[0] for x in feats]),
+            cos_a=np.concatenate([x[1] for x in feats]),
+            octant=np.concatenate([x[2] for x in feats]),
+            reach=np.concatenate([x[3] for x in feats]),
+        )
+        # Rays need not go further than a few fastener sizes: an overlap is left nearby.
+        size = {f: float(np.linalg.norm(parts[f].mesh.extents)) for f, _, _ in chunks}
+        max_t = np.array([4.0 * size[int(f)] + 10 * tol for f in fs.owner])
+        check_cancel()
+        evidence = _gather_evidence(fs, targets, scenes, geometry, inward, max_t, max_hits)
+
+    K = np.zeros((n, n), dtype=bool)
+    for (f, p), ev in evidence.items():
+        if not ev.fixes(geometry[f].has_head):
+            continue
+        if not parts[p].is_fastener:
+            K[f, p] = True
+            continue
+        rf, rp = roles[f], roles[p]
+        if rf == "threaded" and rp == "nut":
+            K[p, f] = True
+        elif (rf == "nut" and rp == "threaded") or (rf in ("threaded", "nut") and rp == "washer"):
+            K[f, p] = True
+
+    # Orient headless fasteners: from the partner bolt / clamping fastener, else the host side.
+    for f in fasteners:
+        geo = geometry[f]
+        if geo.oriented:
+            continue
+        partner = None
+        if roles[f] == "nut":
+            bolts = [b for b in np.flatnonzero(K[f]) if roles.get(int(b)) == "threaded"]
+            if bolts:
+                partner = (int(bolts[0]), -1.0)
+        elif roles[f] == "washer":
+            clampers = [g for g in np.flatnonzero(K[:, f]) if int(g) in geometry]
+            if clampers:
+                partner = (int(clampers[0]), 1.0)
+        if partner is not None and geometry[partner[0]].oriented:
+            geometry[f] = with_axis(geo, verts[f], partner[1] * geometry[partner[0]].axis)
+            continue
+        fixed = [int(p) for p in np.flatnonzero(K[f])]
+        pool = fixed or [int(p) for p in np.flatnonzero(contact[f])]
+        pts = [evidence[(f, p)].centroid for p in pool if (f, p) in evidence and evidence[(f, p)].any_contact]
+        target = np.mean(pts, axis=0) if pts else geo.center + geo.axis
+        geometry[f] = oriented_towards(geo, verts[f], target)
+    # Second pass: washers whose clamping nut was only oriented in the first pass.
+    for f in fasteners:
+        if roles[f] != "washer":
+            continue
+        clampers = [int(g) for g in np.flatnonzero(K[:, f]) if int(g) in geometry]
+        if clampers:
+            geometry[f] = with_axis(geometry[f], verts[f], geometry[clampers[0]].axis)
+
+    # Every fastener must hold something: fall back to the best-evidenced contact partner.
+    for f in fasteners:
+        if K[f].any() or K[:, f].any():
+            continue
+        scored = [(ev.any_contact, p) for (g, p), ev in evidence.items() if g == f and ev.any_contact]
+        if not scored:
+            notes.append(f"fastener {parts[f].name!r} touches no part: it fixes nothing")
+            continue
+        _, p = max(scored)
+        if parts[p].is_fastener and roles[p] == "nut" and roles[f] == "threaded":
+            K[p, f] = True
+        else:
+            K[f, p] = True
+        notes.append(
+            f"fastener {parts[f].name!r}: no shank/head-underside evidence; assumed to fix "
+            f"{parts[p].name!r}, the part it touches most"
+        )
+    return ConnectionResult(K, geometry, roles, evidence, notes)
+
+
+def apply_axis_model(
+    blocking: npt.NDArray[np.bool_],
+    directions: npt.NDArray[np.float64],
+    opposite: npt.NDArray[np.int64],
+    connection: npt.NDArray[np.bool_],
+    contact: npt.NDArray[np.bool_],
+    geometry: dict[int, FastenerGeometry],
+    axis_tol_deg: float,
+) -> list[tuple[int, int]]:
+    """Replace the blocking of every touching (f fixes p) pair by the axis model, in place.
+
+    Returns the pairs that had no direction of ``directions`` within ``axis_tol_deg`` of
+    the removal direction (left to geometry).
+    """
+    cos_tol = np.cos(np.radians(axis_tol_deg))
+    skipped: list[tuple[int, int]] = []
+    for f, p in zip(*np.nonzero(connection & contact), strict=True):
+        f, p = int(f), int(p)
+        u = -geometry[f].axis
+        free = directions @ u >= cos_tol
+        if not free.any():
+            skipped.append((f, p))
+            continue
+        blocking[:, f, p] = ~free
+        for d in range(len(directions)):
+            if opposite[d] >= 0:
+                blocking[opposite[d], p, f] = blocking[d, f, p]
+    return skipped

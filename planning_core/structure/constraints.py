@@ -1,0 +1,135 @@
+"""Constraint edges, greedy peeling and stuck parts, derived from ``B`` and ``K``.
+
+Constraint edges (PLANNING.md, ours): directed ``a -> b`` (a leaves before b).
+
+* every fastener ``f`` fixing ``p`` gives ``f -> p``;
+* a part ``b`` with no free direction in the full assembly gets ``a -> b`` for every
+  blocker ``a`` of ``b`` in the direction with the fewest blockers. Ties go to the
+  direction closest to +z (against gravity), then to the lower direction index.
+  Directions in which the base blocks ``b`` are not eligible (the base never leaves
+  before anything); when all are, ``b`` gets no such edge and is reported stuck.
+
+An edge that would close a directed cycle is dropped and reported in the notes (the
+structure is then interlocked and no order satisfies every edge).
+
+Stuck parts (ours): parts that the greedy peeling below cannot remove. Blocking only
+shrinks as parts leave, so the set the peeling reaches is the same in any order: what
+is left is stuck for every removal order over the directions ``D``.
+"""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import numpy.typing as npt
+
+from planning_core.structure.model import StuckPart
+
+
+def removable(
+    part: int,
+    present: npt.NDArray[np.bool_],
+    blocking: npt.NDArray[np.bool_],
+    connection: npt.NDArray[np.bool_],
+) -> bool:
+    """``part`` can leave now: no present fastener fixes it and some direction is free."""
+    if (connection[:, part] & present).any():
+        return False
+    others = present.copy()
+    others[part] = False
+    return bool((~(blocking[:, part, :] & others[None, :]).any(axis=1)).any())
+
+
+def greedy_peel(
+    blocking: npt.NDArray[np.bool_],
+    connection: npt.NDArray[np.bool_],
+    is_fastener: npt.NDArray[np.bool_],
+    base: int,
+) -> list[int]:
+    """Removal order (first removed first) of a greedy peeling; the base never leaves.
+
+    Each round removes a removable fastener when there is one, otherwise any removable
+    part (lowest index first, for determinism).
+    """
+    n = blocking.shape[1]
+    present = np.ones(n, dtype=bool)
+    order: list[int] = []
+    while True:
+        cand = [
+            i for i in range(n) if present[i] and i != base and removable(i, present, blocking, connection)
+        ]
+        if not cand:
+            return order
+        fast = [i for i in cand if is_fastener[i]]
+        pick = fast[0] if fast else cand[0]
+        present[pick] = False
+        order.append(pick)
+
+
+def _direction_priority(directions: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """Direction indices ordered for tie breaks: most upward (+z) first, then by index."""
+    return np.array(sorted(range(len(directions)), key=lambda d: (-round(float(directions[d, 2]), 9), d)))
+
+
+def constraint_edges(
+    blocking: npt.NDArray[np.bool_],
+    connection: npt.NDArray[np.bool_],
+    directions: npt.NDArray[np.float64],
+    base: int,
+) -> tuple[list[tuple[int, int]], list[str]]:
+    """Constraint edges (see module docstring) and notes about dropped edges."""
+    n = blocking.shape[1]
+    notes: list[str] = []
+    graph = nx.DiGraph()
+    graph.add_nodes_from(range(n))
+    edges: list[tuple[int, int]] = []
+    for f, p in zip(*np.nonzero(connection), strict=True):
+        graph.add_edge(int(f), int(p))
+        edges.append((int(f), int(p)))
+    priority = _direction_priority(directions)
+    others = ~np.eye(n, dtype=bool)
+    counts = (blocking & others[None]).sum(axis=2)  # (D, n)
+    for b in range(n):
+        if b == base or (counts[:, b] == 0).any():
+            continue
+        eligible = [d for d in priority if not blocking[d, b, base]]
+        if not eligible:
+            continue
+        best = min(eligible, key=lambda d: counts[d, b])  # stable: priority order breaks ties
+        for a in np.flatnonzero(blocking[best, b] & others[b]):
+            a = int(a)
+            if graph.has_edge(a, b):
+                continue
+            if nx.has_path(graph, b, a):
+                notes.append(f"constraint edge {a}->{b} dropped: it would close a cycle (interlocked parts)")
+                continue
+            graph.add_edge(a, b)
+            edges.append((a, b))
+    return edges, notes
+
+
+def stuck_parts(
+    blocking: npt.NDArray[np.bool_],
+    connection: npt.NDArray[np.bool_],
+    is_fastener: npt.NDArray[np.bool_],
+    base: int,
+    names: list[str],
+    direction_names: list[str],
+) -> list[StuckPart]:
+    """Parts the greedy peeling cannot remove, each with its blockers per direction."""
+    n = blocking.shape[1]
+    removed = set(greedy_peel(blocking, connection, is_fastener, base))
+    present = np.array([i not in removed for i in range(n)], dtype=bool)
+    out: list[StuckPart] = []
+    for b in range(n):
+        if not present[b] or b == base:
+            continue
+        parts = []
+        holders = [names[f] for f in np.flatnonzero(connection[:, b] & present)]
+        if holders:
+            parts.append("fixed by " + ", ".join(holders))
+        for d, dname in enumerate(direction_names):
+            blk = [names[j] for j in np.flatnonzero(blocking[d, b] & present) if j != b]
+            parts.append(f"{dname}: " + (", ".join(blk) if blk else "free"))
+        out.append(StuckPart(b, "cannot leave after every removable part is gone; " + "; ".join(parts)))
+    return out

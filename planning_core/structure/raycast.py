@@ -1,0 +1,224 @@
+"""Batched multi-hit ray casting against all parts with Embree (embreex).
+
+Why several scenes: rays start just inside their own part, so every ray first leaves
+its own part. With one scene holding every part, a face of another part that
+*coincides* with that exit face (touching parts - the common case) would be stepped
+over together with it. Parts are therefore split into groups with pairwise disjoint
+(tolerance-expanded) bounding boxes - a greedy colouring of the box-overlap graph - and
+one Embree scene is built per group: inside a group no other part can coincide with
+the owner's surface, and a part touching the owner always sits in another scene.
+Each scene is built once (building costs ~3 us per triangle in embreex); rays are
+batched per scene.
+
+Coordinates are shifted and scaled to a ~100-unit box before they reach Embree's
+float32 (as trimesh does); hit distances are returned in metres.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+import numpy.typing as npt
+import trimesh
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
+
+log = logging.getLogger(__name__)
+
+_SCENE_UNITS = 100.0  # scaled size of the product for float32 precision
+_STEP_UNITS = 2e-4  # step past a hit face (scaled units; ~2e-6 of the product size)
+
+
+@dataclass(frozen=True)
+class RayHits:
+    """All hits of a ray batch on parts other than each ray's owner.
+
+    ``ray`` indexes the input rays, ``part`` the part hit, ``t`` the distance from the
+    ray origin (metres), ``sense`` +1 when the ray enters the part (hit face points
+    against the ray), -1 when it leaves it, 0 when it grazes (face nearly parallel).
+    """
+
+    ray: npt.NDArray[np.int64]
+    part: npt.NDArray[np.int64]
+    t: npt.NDArray[np.float64]
+    sense: npt.NDArray[np.int8]
+
+    @staticmethod
+    def empty() -> RayHits:
+        return RayHits(
+            np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.float64), np.zeros(0, np.int8)
+        )
+
+    @staticmethod
+    def concat(items: list[RayHits]) -> RayHits:
+        if not items:
+            return RayHits.empty()
+        return RayHits(
+            np.concatenate([h.ray for h in items]),
+            np.concatenate([h.part for h in items]),
+            np.concatenate([h.t for h in items]),
+            np.concatenate([h.sense for h in items]),
+        )
+
+
+@dataclass
+class _Scene:
+    scene: rtcore_scene.EmbreeScene
+    face_offsets: npt.NDArray[np.int64]  # cumulative face counts, len = len(parts) + 1
+    parts: npt.NDArray[np.int64]  # part index of each geometry slot
+
+
+def aabb_overlap(bounds: npt.NDArray[np.float64], margin: float) -> npt.NDArray[np.bool_]:
+    """(n, n) boolean: axis-aligned boxes (n, 2, 3) overlap after growing by ``margin``."""
+    lo = bounds[:, 0, :] - margin
+    hi = bounds[:, 1, :] + margin
+    ov = np.all((lo[:, None, :] <= hi[None, :, :]) & (lo[None, :, :] <= hi[:, None, :]), axis=2)
+    np.fill_diagonal(ov, False)
+    return ov
+
+
+class SceneSet:
+    """Embree scenes over all parts, grouped so that no two parts of a scene nearly touch."""
+
+    def __init__(self, meshes: list[trimesh.Trimesh], bounds: npt.NDArray[np.float64], margin: float):
+        self.n = len(meshes)
+        lo = bounds[:, 0, :].min(axis=0)
+        hi = bounds[:, 1, :].max(axis=0)
+        self.origin = lo
+        self.scale = _SCENE_UNITS / max(float(np.linalg.norm(hi - lo)), 1e-9)
+        graph = nx.Graph()
+        graph.add_nodes_from(range(self.n))
+        ii, jj = np.nonzero(np.triu(aabb_overlap(bounds, margin)))
+        graph.add_edges_from(zip(ii.tolist(), jj.tolist(), strict=True))
+        colour = nx.greedy_color(graph, strategy="largest_first")
+        n_groups = max(colour.values()) + 1 if colour else 0
+        self.group_of = np.array([colour[i] for i in range(self.n)], dtype=np.int64)
+        self.scenes: list[_Scene] = []
+        for g in range(n_groups):
+            members = np.flatnonzero(self.group_of == g)
+            verts, faces, offsets, voff = [], [], [0], 0
+            for p in members:
+                v = (np.asarray(meshes[p].vertices, dtype=float) - self.origin) * self.scale
+                f = np.asarray(meshes[p].faces, dtype=np.int64)
+                verts.append(v)
+                faces.append(f + voff)
+                voff += len(v)
+                offsets.append(offsets[-1] + len(f))
+            scene = rtcore_scene.EmbreeScene()
+            TriangleMesh(
+                scene=scene,
+                vertices=np.concatenate(verts).astype(np.float32),
+                indices=np.concatenate(faces).astype(np.int32),
+            )
+            self.scenes.append(_Scene(scene, np.array(offsets, dtype=np.int64), members))
+        log.debug("ray scenes: %d groups for %d parts", n_groups, self.n)
+
+    def cast(
+        self,
+        origins: npt.NDArray[np.float64],
+        directions: npt.NDArray[np.float64],
+        owner: npt.NDArray[np.int64],
+        graze_cos: float,
+        targets: npt.NDArray[np.bool_] | None = None,
+        max_t: float | npt.NDArray[np.float64] | None = None,
+        max_hits: int = 200,
+        check_cancel: Callable[[], None] | None = None,
+    ) -> RayHits:
+        """Cast rays (metres, unit directions) and return every hit on a non-owner part.
+
+        ``targets`` (n, n) restricts the scenes a ray is cast against to those holding a
+        part ``j`` with ``targets[owner, j]``; hits on other parts of such scenes are
+        still reported. ``max_t`` (metres, scalar or per ray) stops rays after that distance.
+        """
+        if len(origins) == 0:
+            return RayHits.empty()
+        org = (np.asarray(origins, dtype=float) - self.origin) * self.scale
+        dirs = np.asarray(directions, dtype=float)
+        dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+        limit = (
+            np.full(len(org), np.inf)
+            if max_t is None
+            else np.broadcast_to(np.asarray(max_t, dtype=float) * self.scale, (len(org),))
+        )
+        out: list[RayHits] = []
+        for sc in self.scenes:
+            if targets is not None:
+                # Only rays whose owner has a target in this scene (Embree culls the rest
+                # cheaply; a per-ray box test in numpy costs more than it saves).
+                wanted = targets[:, sc.parts].any(axis=1)
+                rays = np.flatnonzero(wanted[owner])
+            else:
+                rays = np.arange(len(org))
+            if len(rays) == 0:
+                continue
+            if check_cancel is not None:
+                check_cancel()
+            out.append(self._cast_scene(sc, org, dirs, owner, rays, graze_cos, limit, max_hits, check_cancel))
+        return RayHits.concat(out)
+
+    def _cast_scene(
+        self,
+        sc: _Scene,
+        org_all: npt.NDArray[np.float64],
+        dirs_all: npt.NDArray[np.float64],
+        owner_all: npt.NDArray[np.int64],
+        rays: npt.NDArray[np.int64],
+        graze_cos: float,
+        limit_all: npt.NDArray[np.float64],
+        max_hits: int,
+        check_cancel: Callable[[], None] | None = None,
+    ) -> RayHits:
+        org = org_all[rays].copy()
+        limit = limit_all[rays]
+        dirs = dirs_all[rays]
+        dirs32 = dirs.astype(np.float32)
+        travelled = np.zeros(len(rays))
+        last_prim = np.full(len(rays), -1, dtype=np.int64)
+        live = np.arange(len(rays))
+        rec_ray, rec_part, rec_t, rec_sense = [], [], [], []
+        for rnd in range(max_hits):
+            if len(live) == 0:
+                break
+            if check_cancel is not None and rnd % 8 == 7:
+                check_cancel()
+            res = sc.scene.run(org[live].astype(np.float32), dirs32[live], output=1)
+            prim = res["primID"].astype(np.int64)
+            hit = prim >= 0
+            if not hit.any():
+                break
+            idx = live[hit]
+            prim = prim[hit]
+            tfar = res["tfar"][hit].astype(float)
+            ng = res["Ng"][hit].astype(float)
+            fresh = last_prim[idx] != prim
+            last_prim[idx] = prim
+            slot = np.searchsorted(sc.face_offsets, prim, side="right") - 1
+            part = sc.parts[slot]
+            keep = fresh & (part != owner_all[rays[idx]]) & (travelled[idx] + tfar <= limit[idx])
+            if keep.any():
+                d = dirs[idx[keep]]
+                g = ng[keep]
+                cosang = np.einsum("ij,ij->i", g, d) / np.maximum(np.linalg.norm(g, axis=1), 1e-30)
+                sense = np.where(cosang < -graze_cos, 1, np.where(cosang > graze_cos, -1, 0))
+                rec_ray.append(rays[idx[keep]])
+                rec_part.append(part[keep])
+                rec_t.append((travelled[idx[keep]] + tfar[keep]) / self.scale)
+                rec_sense.append(sense.astype(np.int8))
+            step = tfar + _STEP_UNITS * np.where(fresh, 1.0, 8.0)
+            org[idx] += dirs[idx] * step[:, None]
+            travelled[idx] += step
+            live = idx[travelled[idx] <= limit[idx]]
+        else:
+            log.info("ray casting: %d rays stopped after %d hits", len(live), max_hits)
+        if not rec_ray:
+            return RayHits.empty()
+        return RayHits(
+            np.concatenate(rec_ray),
+            np.concatenate(rec_part),
+            np.concatenate(rec_t),
+            np.concatenate(rec_sense),
+        )

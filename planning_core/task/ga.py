@@ -1,0 +1,464 @@
+"""NSGA-III over arm assignments for a fixed removal order (paper §IV-C).
+
+Chromosome: ``A[k]`` in ``{0..m-1}``, the 0-based arm doing removal step ``k`` (steps in
+removal order, first removed first). Objectives: ``f_parallel``, ``f_change`` and
+``f_distance`` from :func:`planning_core.task.objectives.evaluate` (the one definition
+shared with the sequence level), all minimised.
+
+Constraint handling (Deb's constraint domination): the violation of an assignment is
+:func:`~planning_core.task.objectives.unreachable_steps`. Steps that *no* arm can reach
+are unavoidable violations; only the excess over that floor discriminates. Survival
+keeps the least-violating individuals first and applies NSGA-III niching
+(``deap.tools.selNSGA3`` with Das-Dennis reference points) among the non-violating ones.
+Operators only ever produce reachable genes from reachable parents (uniform / one- /
+two-point crossover, mutation that draws among the reachable arms of a step), and the
+population is seeded with the greedy allocation, so a reachable assignment is always
+returned when one exists.
+
+Randomness: every random choice is drawn from one ``numpy.random.Generator`` seeded by
+``TaskOptions.seed``. DEAP's ``selNSGA3`` draws from Python's global ``random`` and
+numpy's legacy global generator for its niche tie-breaks: both are seeded from our
+generator right before each call and restored right after (same input + seed => same
+result, and the callers' global random state is left as it was).
+
+The returned front is an archive of every non-dominated, non-violating assignment seen
+during the run (one per distinct objective vector), not only the last population.
+"""
+
+from __future__ import annotations
+
+import logging
+import random
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from deap import base, creator, tools
+
+from planning_core.assembly.model import Tool
+from planning_core.errors import InputError, PlanningCancelled
+from planning_core.task.model import Allocation, TaskObjectives
+from planning_core.task.objectives import (
+    TOOL_CODES,
+    TaskContext,
+    allocation_from_arms,
+    evaluate,
+    greedy_allocation,
+    tool_change_count,
+    unreachable_steps,
+)
+from planning_core.task.options import TaskOptions
+
+log = logging.getLogger(__name__)
+
+IntArray = npt.NDArray[np.int64]
+ProgressFn = Callable[[float, dict[str, Any]], None]
+CancelFn = Callable[[], bool]
+AllocationEvaluator = Callable[[Sequence[int]], tuple[TaskObjectives, int]]
+
+# DEAP's ``creator`` registers classes in a global namespace: create ours once, under
+# names no other level uses, and reuse them on every call.
+_FITNESS_NAME = "DisasmTaskFitness"
+_INDIVIDUAL_NAME = "DisasmTaskIndividual"
+
+
+def _deap_individual_class() -> Any:
+    if not hasattr(creator, _FITNESS_NAME):
+        creator.create(_FITNESS_NAME, base.Fitness, weights=(-1.0, -1.0, -1.0))
+    if not hasattr(creator, _INDIVIDUAL_NAME):
+        creator.create(_INDIVIDUAL_NAME, list, fitness=getattr(creator, _FITNESS_NAME))
+    return getattr(creator, _INDIVIDUAL_NAME)
+
+
+def _reference_points(population: int) -> npt.NDArray[np.float64]:
+    """Das-Dennis points on the 3-objective simplex: the most that fit the population."""
+    p = 1
+    while (p + 2) * (p + 3) // 2 <= population:
+        p += 1
+    return np.asarray(tools.uniform_reference_points(nobj=3, p=p), dtype=float)
+
+
+@dataclass
+class _Scored:
+    """An evaluated assignment."""
+
+    arms: IntArray
+    objectives: TaskObjectives
+    violations: int  # excess over the unavoidable floor
+
+    @property
+    def vector(self) -> tuple[float, float, float]:
+        o = self.objectives
+        return (o.parallel, o.change, o.distance)
+
+
+class _Evaluator:
+    """Memoised objective evaluation (many children repeat a parent)."""
+
+    def __init__(self, ctx: TaskContext) -> None:
+        self.ctx = ctx
+        self.floor = int(np.count_nonzero(~ctx.reachable.any(axis=1)))
+        self.cache: dict[bytes, _Scored] = {}
+
+    def __call__(self, arms: IntArray) -> _Scored:
+        key = arms.tobytes()
+        hit = self.cache.get(key)
+        if hit is None:
+            hit = _Scored(
+                arms=arms,
+                objectives=evaluate(self.ctx, arms),
+                violations=unreachable_steps(self.ctx, arms) - self.floor,
+            )
+            self.cache[key] = hit
+        return hit
+
+
+class _Operators:
+    """Variation operators that keep every gene on a reachable arm when possible."""
+
+    def __init__(self, ctx: TaskContext, options: TaskOptions, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.options = options
+        self.n = ctx.n
+        self.m = ctx.n_arms
+        # Steps no arm reaches: let any arm take them (the violation is unavoidable).
+        self.reach = ctx.reachable.copy()
+        self.reach[~self.reach.any(axis=1)] = True
+        self.n_reach = self.reach.sum(axis=1)
+        self.mutation_prob = options.mutation_prob if options.mutation_prob is not None else 1.0 / self.n
+
+    def random_reachable(self) -> IntArray:
+        """Each step on a uniformly drawn reachable arm."""
+        scores = self.rng.random((self.n, self.m)) * self.reach
+        return scores.argmax(axis=1).astype(np.int64)
+
+    def project(self, arms: IntArray, fallback: IntArray) -> IntArray:
+        """Replace unreachable genes by the fallback's (reachable) ones."""
+        ok = self.reach[np.arange(self.n), arms]
+        return np.where(ok, arms, fallback).astype(np.int64)
+
+    def crossover(self, a: IntArray, b: IntArray) -> tuple[IntArray, IntArray]:
+        if self.n < 2 or self.rng.random() >= self.options.crossover_prob:
+            return a.copy(), b.copy()
+        if self.options.crossover == "uniform":
+            mask = self.rng.random(self.n) < 0.5
+        else:
+            mask = np.zeros(self.n, dtype=bool)
+            if self.options.crossover == "one_point":
+                cut = int(self.rng.integers(1, self.n))
+                mask[cut:] = True
+            else:
+                i, j = sorted(int(x) for x in self.rng.choice(np.arange(1, self.n + 1), 2, replace=False))
+                mask[i:j] = True
+        return np.where(mask, b, a), np.where(mask, a, b)
+
+    def mutate(self, arms: IntArray) -> IntArray:
+        out = arms.copy()
+        flip = self.rng.random(self.n) < self.mutation_prob
+        if flip.any():
+            scores = self.rng.random((self.n, self.m)) * self.reach
+            # Prefer another reachable arm than the current one, where there is one.
+            other = self.n_reach > 1
+            rows = np.flatnonzero(other)
+            scores[rows, out[rows]] = -1.0
+            out[flip] = scores[flip].argmax(axis=1)
+        if self.n > 1 and self.rng.random() < self.options.segment_mutation_prob:
+            i, j = sorted(int(x) for x in self.rng.choice(self.n + 1, 2, replace=False))
+            arm = int(self.rng.integers(self.m))
+            seg = np.arange(i, j)
+            seg = seg[self.reach[seg, arm]]
+            out[seg] = arm
+        return out
+
+
+def _non_dominated(vectors: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """Mask of the rows no other row dominates (minimisation)."""
+    if len(vectors) == 0:
+        return np.zeros(0, dtype=bool)
+    le = (vectors[:, None, :] <= vectors[None, :, :]).all(-1)
+    lt = (vectors[:, None, :] < vectors[None, :, :]).any(-1)
+    dominated: npt.NDArray[np.bool_] = np.asarray((le & lt).any(axis=0))  # [i, j]: i dominates j
+    return ~dominated
+
+
+class _Archive:
+    """Non-dominated, non-violating assignments seen so far; one per objective vector."""
+
+    def __init__(self) -> None:
+        self.members: list[_Scored] = []
+
+    def update(self, candidates: Sequence[_Scored]) -> None:
+        seen = {m.vector for m in self.members}
+        pool = list(self.members)
+        for c in candidates:
+            if c.violations == 0 and c.vector not in seen:
+                seen.add(c.vector)
+                pool.append(c)
+        if not pool:
+            return
+        keep = _non_dominated(np.array([c.vector for c in pool]))
+        self.members = [c for c, k in zip(pool, keep, strict=True) if k]
+
+
+def _seeded_nsga3(wrapped: list[Any], mu: int, ref_points: npt.NDArray[np.float64], seed: int) -> list[Any]:
+    """``deap.tools.selNSGA3`` with its hidden randomness pinned to ``seed``.
+
+    DEAP draws from Python's global ``random`` and numpy's legacy global generator
+    (``numpy.random.shuffle`` in the niching step). Both are seeded from our generator
+    for the call and restored afterwards, so the run is a function of
+    ``TaskOptions.seed`` and other users of the global generators are not disturbed.
+    """
+    py_state = random.getstate()
+    np_state = np.random.get_state()
+    try:
+        random.seed(seed)
+        np.random.seed(seed)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return list(tools.selNSGA3(wrapped, mu, ref_points))
+    finally:
+        random.setstate(py_state)
+        np.random.set_state(np_state)
+
+
+def _survivors(
+    union: list[_Scored], mu: int, ref_points: npt.NDArray[np.float64], rng: np.random.Generator
+) -> list[_Scored]:
+    """Constraint domination, then NSGA-III niching among the non-violating individuals.
+
+    Duplicated chromosomes compete only after every distinct one has been considered,
+    so the population does not collapse onto copies of the greedy seed.
+    """
+    distinct: dict[bytes, _Scored] = {}
+    repeats: list[_Scored] = []
+    for s in union:
+        key = s.arms.tobytes()
+        if key in distinct:
+            repeats.append(s)
+        else:
+            distinct[key] = s
+    pool = list(distinct.values())
+    clean = [s for s in pool if s.violations == 0]
+    if len(clean) > mu:
+        individual = _deap_individual_class()
+        wrapped = []
+        for i, s in enumerate(clean):
+            ind = individual([i])
+            ind.fitness.values = s.vector
+            wrapped.append(ind)
+        chosen = _seeded_nsga3(wrapped, mu, ref_points, int(rng.integers(2**32 - 1)))
+        return [clean[ind[0]] for ind in chosen]
+    rest = sorted((s for s in pool if s.violations > 0), key=lambda s: (s.violations, s.objectives.total))
+    out = clean + rest + repeats
+    return out[:mu]
+
+
+def choose(ctx: TaskContext, front: Sequence[tuple[IntArray, TaskObjectives]], rule: str) -> int:
+    """Index of the front member to return.
+
+    ``min_total``: the smallest sum of the three normalised objectives (the sequence
+    level's ``f_allocation`` uses the same sum), ties -> fewer tool changes -> closer
+    to the ideal point. ``ideal``: the smallest Euclidean distance to the ideal point
+    after normalising each objective to [0, 1] over the front, ties -> fewer tool
+    changes -> smaller sum. Remaining ties go to the lexicographically smallest arms.
+    """
+    vec = np.array([[o.parallel, o.change, o.distance] for _, o in front], dtype=float)
+    lo, hi = vec.min(axis=0), vec.max(axis=0)
+    span = np.where(hi - lo > 0, hi - lo, 1.0)
+    ideal_dist = np.round(np.linalg.norm((vec - lo) / span, axis=1), 12)
+    total = np.round(vec.sum(axis=1), 12)
+    changes = [tool_change_count(ctx, a) for a, _ in front]
+
+    def key(i: int) -> tuple[Any, ...]:
+        arms = tuple(int(x) for x in front[i][0])
+        if rule == "ideal":
+            return (ideal_dist[i], changes[i], total[i], arms)
+        return (total[i], changes[i], ideal_dist[i], arms)
+
+    return min(range(len(front)), key=key)
+
+
+@dataclass
+class _RunResult:
+    front: list[_Scored]
+    generations: int
+    evaluations: int
+    stop_reason: str
+
+
+def _initial_population(ops: _Operators, greedy: IntArray, mu: int) -> list[IntArray]:
+    """Greedy seed, single-arm and alternating patterns (projected), then random."""
+    n, m = ops.n, ops.m
+    seeds = [greedy]
+    for a in range(m):
+        seeds.append(ops.project(np.full(n, a, dtype=np.int64), greedy))
+    for shift in range(m):
+        seeds.append(ops.project((np.arange(n, dtype=np.int64) + shift) % m, greedy))
+    pop = seeds[:mu]
+    while len(pop) < mu:
+        pop.append(ops.random_reachable())
+    return pop
+
+
+def _run(
+    ctx: TaskContext,
+    options: TaskOptions,
+    progress: ProgressFn | None,
+    cancel: CancelFn | None,
+) -> _RunResult:
+    rng = np.random.default_rng(options.seed)
+    ev = _Evaluator(ctx)
+    ops = _Operators(ctx, options, rng)
+    mu = options.population + (options.population % 2)
+    ref_points = _reference_points(mu)
+    greedy = greedy_allocation(ctx)
+    pop = [ev(a) for a in _initial_population(ops, greedy, mu)]
+    archive = _Archive()
+    archive.update(pop)
+    started = time.monotonic()
+    stop_reason = "generation cap"
+    gen = 0
+    for gen in range(1, options.generations + 1):
+        now = time.monotonic()
+        if cancel is not None and cancel():
+            raise PlanningCancelled("task-level search cancelled")
+        if options.time_budget_s is not None and now - started >= options.time_budget_s:
+            stop_reason = "time budget"
+            gen -= 1
+            break
+        order = rng.permutation(mu)
+        children: list[_Scored] = []
+        for i in range(0, mu, 2):
+            a, b = pop[order[i]].arms, pop[order[(i + 1) % mu]].arms
+            c1, c2 = ops.crossover(a, b)
+            children.append(ev(ops.mutate(c1)))
+            children.append(ev(ops.mutate(c2)))
+        pop = _survivors(pop + children, mu, ref_points, rng)
+        archive.update(children)
+        if progress is not None:
+            best = min(s.objectives.total for s in archive.members) if archive.members else float("nan")
+            progress(
+                gen / max(options.generations, 1),
+                {
+                    "generation": gen,
+                    "front_size": len(archive.members),
+                    "best_total": best,
+                    "evaluations": len(ev.cache),
+                },
+            )
+    front = archive.members or sorted(pop, key=lambda s: (s.violations, s.objectives.total))[:1]
+    return _RunResult(front=front, generations=gen, evaluations=len(ev.cache), stop_reason=stop_reason)
+
+
+def _check_tools(ctx: TaskContext, tools_by_step: Sequence[Tool]) -> None:
+    if len(tools_by_step) != ctx.n:
+        raise InputError(
+            f"{len(tools_by_step)} tools given for {ctx.n} removal steps.",
+            code="tool-count-mismatch",
+            field="tools_by_step",
+        )
+    for k, t in enumerate(tools_by_step):
+        if TOOL_CODES[t] != int(ctx.tools[k]):
+            raise InputError(
+                f"Step {k}: tool {t.value!r} differs from the task context's tool.",
+                code="tool-mismatch",
+                field="tools_by_step",
+            )
+
+
+def optimise_allocation(
+    ctx: TaskContext,
+    options: TaskOptions,
+    tools_by_step: Sequence[Tool],
+    progress: ProgressFn | None = None,
+    cancel: CancelFn | None = None,
+) -> Allocation:
+    """Arm assignment for one removal order by NSGA-III.
+
+    ``ctx`` holds the order's tools, centroids (metres) and reachability per step;
+    ``tools_by_step[k]`` is the tool of step ``k`` (stored in the result). Returns the
+    chosen allocation (rule: ``options.choice``, see :func:`choose`) with the whole
+    non-dominated front. Steps no arm can reach are assigned arm 0 and listed in
+    ``notes``. ``progress(fraction, {"generation", "front_size", "best_total",
+    "evaluations"})`` is called once per generation; ``cancel`` is polled as often and
+    raises :class:`~planning_core.errors.PlanningCancelled`.
+    """
+    _check_tools(ctx, tools_by_step)
+    if ctx.n == 0:
+        return Allocation(
+            arms=[], tools=[], objectives=TaskObjectives(0.0, 0.0, 0.0), tool_changes=0, method="nsga3"
+        )
+    started = time.monotonic()
+    run = _run(ctx, options, progress, cancel)
+    front = sorted(run.front, key=lambda s: (s.vector, tuple(int(x) for x in s.arms)))
+    pairs = [(s.arms, s.objectives) for s in front]
+    best = front[choose(ctx, pairs, options.choice)]
+    alloc = allocation_from_arms(ctx, best.arms, tools_by_step, method="nsga3")
+    alloc.front = [([int(x) for x in a], o) for a, o in pairs]
+    unreachable = np.flatnonzero(~ctx.reachable.any(axis=1))
+    if unreachable.size:
+        alloc.notes.append(
+            "no arm can reach steps " + ", ".join(str(int(k)) for k in unreachable) + " (assigned anyway)"
+        )
+    alloc.notes.append(
+        f"NSGA-III: {run.generations} generations ({run.stop_reason}), {run.evaluations} distinct "
+        f"assignments evaluated, front of {len(front)}, choice rule {options.choice!r}, "
+        f"{time.monotonic() - started:.2f} s"
+    )
+    log.debug("task GA done: %s", alloc.notes[-1])
+    return alloc
+
+
+# Small, fast settings for the allocation evaluated inside every sequence-GA fitness call.
+INNER_GA_OPTIONS = TaskOptions(population=16, generations=12, seed=0)
+
+
+def make_allocation_evaluator(
+    part_tools: Sequence[Tool],
+    centroids: npt.NDArray[np.float64],
+    reachable: npt.NDArray[np.bool_] | None,
+    n_arms: int,
+    initial_tools: Sequence[Tool | None] | None,
+    method: Literal["greedy", "ga"] = "greedy",
+    options: TaskOptions | None = None,
+) -> AllocationEvaluator:
+    """The sequence level's ``f_allocation`` hook: ``(order) -> (TaskObjectives, violations)``.
+
+    ``part_tools``/``centroids`` (metres)/``reachable`` (n_parts x n_arms) are indexed by
+    part; ``order`` is a removal order (first removed first, possibly a prefix).
+    ``method="greedy"`` uses :func:`~planning_core.task.objectives.greedy_allocation`
+    (O(n m)); ``"ga"`` runs a short NSGA-III (``options``, default ``INNER_GA_OPTIONS``)
+    and scores the allocation its choice rule returns. ``violations`` counts steps on an
+    arm that cannot reach them. ``f_max`` is taken over all parts, as in
+    :meth:`TaskContext.build`.
+    """
+    if method not in ("greedy", "ga"):
+        raise InputError(f"Unknown allocation method {method!r}.", field="method")
+    n_parts = len(part_tools)
+    full = TaskContext.build(range(n_parts), part_tools, centroids, reachable, n_arms, initial_tools)
+    ga_options = options or INNER_GA_OPTIONS
+
+    def evaluator(order: Sequence[int]) -> tuple[TaskObjectives, int]:
+        idx = np.asarray(order, dtype=np.int64)
+        if idx.size and (idx.min() < 0 or idx.max() >= n_parts):
+            raise InputError("Removal order names a part that does not exist.", code="unknown-part")
+        ctx = TaskContext(
+            tools=full.tools[idx],
+            centroids=full.centroids[idx],
+            reachable=full.reachable[idx],
+            initial_tools=full.initial_tools,
+            f_max=full.f_max,
+        )
+        if ctx.n == 0:
+            return TaskObjectives(0.0, 0.0, 0.0), 0
+        if method == "greedy":
+            arms = greedy_allocation(ctx)
+        else:
+            run = _run(ctx, ga_options, None, None)
+            pairs = [(s.arms, s.objectives) for s in run.front]
+            arms = pairs[choose(ctx, pairs, ga_options.choice)][0]
+        return evaluate(ctx, arms), unreachable_steps(ctx, arms)
+
+    return evaluator

@@ -1,0 +1,164 @@
+"""Task-level NSGA-III: reachability, greedy baseline, exhaustive oracle, determinism."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from planning_core.assembly.model import Tool
+from planning_core.errors import InputError, PlanningCancelled
+from planning_core.task import (
+    TaskContext,
+    TaskOptions,
+    evaluate,
+    greedy_allocation,
+    make_allocation_evaluator,
+    optimise_allocation,
+    unreachable_steps,
+)
+
+TOOLS = list(Tool)
+
+
+def random_case(
+    n: int, seed: int, p_unreach: float = 0.25, n_arms: int = 2
+) -> tuple[TaskContext, list[Tool], list[Tool], np.ndarray, np.ndarray]:
+    """Random parts: tools, centroids (metres) and per-part reachability, all steps reachable."""
+    rng = np.random.default_rng(seed)
+    part_tools = [TOOLS[i] for i in rng.integers(0, 3, n)]
+    cents = rng.uniform(-0.3, 0.3, (n, 3))
+    reach = rng.random((n, n_arms)) > p_unreach
+    reach[~reach.any(axis=1), int(rng.integers(n_arms))] = True
+    order = [int(x) for x in rng.permutation(n)]
+    ctx = TaskContext.build(order, part_tools, cents, reach, n_arms, [Tool.GRIPPER, Tool.DRIVER][:n_arms])
+    tools_by_step = [part_tools[p] for p in order]
+    return ctx, tools_by_step, part_tools, cents, reach
+
+
+def test_never_unreachable_when_reachable_exists() -> None:
+    for seed in range(4):
+        ctx, tools, *_ = random_case(40, seed, p_unreach=0.4)
+        alloc = optimise_allocation(ctx, TaskOptions(population=24, generations=20, seed=seed), tools)
+        assert unreachable_steps(ctx, np.array(alloc.arms)) == 0
+        for arms, _ in alloc.front:
+            assert unreachable_steps(ctx, np.array(arms)) == 0
+
+
+def test_step_no_arm_reaches_is_reported_not_hidden() -> None:
+    _, _, part_tools, cents, reach = random_case(12, 3)
+    reach = reach.copy()
+    reach[5] = False  # part 5: no arm reaches it
+    order = list(range(12))
+    ctx = TaskContext.build(order, part_tools, cents, reach, 2, None)
+    alloc = optimise_allocation(ctx, TaskOptions(population=16, generations=10), part_tools)
+    assert unreachable_steps(ctx, np.array(alloc.arms)) == 1
+    assert any("no arm can reach steps 5" in note for note in alloc.notes)
+
+
+def test_at_least_as_good_as_greedy_on_summed_objective() -> None:
+    for seed in range(5):
+        ctx, tools, *_ = random_case(60, 100 + seed)
+        greedy = evaluate(ctx, greedy_allocation(ctx)).total
+        alloc = optimise_allocation(ctx, TaskOptions(population=32, generations=30, seed=seed), tools)
+        assert alloc.objectives.total <= greedy + 1e-12
+        assert alloc.objectives == evaluate(ctx, np.array(alloc.arms))
+
+
+@pytest.mark.parametrize(("n", "seed"), [(6, 1), (8, 2), (10, 3), (10, 4)])
+def test_finds_exhaustive_optimum_of_each_objective(n: int, seed: int) -> None:
+    ctx, tools, *_ = random_case(n, seed, p_unreach=0.2)
+    best = [np.inf, np.inf, np.inf]
+    for arms_t in itertools.product(range(2), repeat=n):
+        arms = np.array(arms_t, dtype=np.int64)
+        if unreachable_steps(ctx, arms):
+            continue
+        o = evaluate(ctx, arms)
+        best = [min(b, v) for b, v in zip(best, (o.parallel, o.change, o.distance), strict=True)]
+    alloc = optimise_allocation(ctx, TaskOptions(population=40, generations=60, seed=seed), tools)
+    found = [
+        min(o.parallel for _, o in alloc.front),
+        min(o.change for _, o in alloc.front),
+        min(o.distance for _, o in alloc.front),
+    ]
+    assert found == pytest.approx(best, abs=1e-12)
+
+
+def test_front_is_mutually_non_dominated() -> None:
+    ctx, tools, *_ = random_case(30, 9)
+    alloc = optimise_allocation(ctx, TaskOptions(population=24, generations=25), tools)
+    vecs = [(o.parallel, o.change, o.distance) for _, o in alloc.front]
+    assert len(set(vecs)) == len(vecs)
+    for a in vecs:
+        for b in vecs:
+            dominates = all(x <= y for x, y in zip(a, b, strict=True)) and a != b
+            assert not dominates
+    assert (alloc.arms, alloc.objectives) in [(list(a), o) for a, o in alloc.front]
+
+
+def test_same_seed_same_result() -> None:
+    ctx, tools, *_ = random_case(50, 21)
+    opts = TaskOptions(population=20, generations=15, seed=7)
+    a = optimise_allocation(ctx, opts, tools)
+    b = optimise_allocation(ctx, opts, tools)
+    assert a.arms == b.arms
+    assert a.front == b.front
+
+
+def test_one_and_two_point_crossover_run() -> None:
+    ctx, tools, *_ = random_case(25, 5)
+    greedy = evaluate(ctx, greedy_allocation(ctx)).total
+    for kind in ("one_point", "two_point"):
+        alloc = optimise_allocation(ctx, TaskOptions(population=16, generations=15, crossover=kind), tools)
+        assert alloc.objectives.total <= greedy + 1e-12
+        assert unreachable_steps(ctx, np.array(alloc.arms)) == 0
+
+
+def test_three_arms() -> None:
+    ctx, tools, *_ = random_case(20, 8, n_arms=3)
+    alloc = optimise_allocation(ctx, TaskOptions(population=24, generations=15), tools)
+    assert set(alloc.arms) <= {0, 1, 2}
+    assert unreachable_steps(ctx, np.array(alloc.arms)) == 0
+
+
+def test_progress_and_cancel() -> None:
+    ctx, tools, *_ = random_case(20, 2)
+    seen: list[float] = []
+    optimise_allocation(
+        ctx, TaskOptions(population=8, generations=5), tools, progress=lambda f, d: seen.append(f)
+    )
+    assert seen == sorted(seen) and seen[-1] == pytest.approx(1.0) and len(seen) == 5
+    with pytest.raises(PlanningCancelled):
+        optimise_allocation(ctx, TaskOptions(population=8, generations=5), tools, cancel=lambda: True)
+
+
+def test_bad_input_is_an_input_error() -> None:
+    ctx, tools, *_ = random_case(10, 1)
+    with pytest.raises(InputError):
+        optimise_allocation(ctx, TaskOptions(), tools[:-1])
+    wrong = [Tool.SUCTION if t != Tool.SUCTION else Tool.DRIVER for t in tools]
+    with pytest.raises(InputError):
+        optimise_allocation(ctx, TaskOptions(), wrong)
+    with pytest.raises(InputError):
+        TaskOptions(population=2)
+    with pytest.raises(InputError):
+        TaskOptions(crossover="pmx")  # type: ignore[arg-type]
+
+
+def test_allocation_evaluator_shares_the_objective_definition() -> None:
+    _, _, part_tools, cents, reach = random_case(30, 4)
+    init = [Tool.GRIPPER, Tool.DRIVER]
+    greedy_eval = make_allocation_evaluator(part_tools, cents, reach, 2, init, method="greedy")
+    ga_eval = make_allocation_evaluator(part_tools, cents, reach, 2, init, method="ga")
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        order = [int(x) for x in rng.permutation(30)][:25]  # a prefix: selective disassembly
+        ctx = TaskContext.build(order, part_tools, cents, reach, 2, init)
+        expect = evaluate(ctx, greedy_allocation(ctx))
+        got, violations = greedy_eval(order)
+        assert got == expect and violations == 0
+        ga_obj, ga_viol = ga_eval(order)
+        assert ga_viol == 0 and ga_obj.total <= expect.total + 1e-12
+    with pytest.raises(InputError):
+        greedy_eval([0, 99])

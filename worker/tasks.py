@@ -1,0 +1,101 @@
+"""The Celery app of the workers and its one task, ``disasm.run_job``.
+
+``celery -A worker.tasks worker`` (or :func:`worker.main.run_worker`). Each planning process
+builds its own database engine after the fork. Retries happen only for transient errors
+(database or broker connection); bad input ends the job ``failed`` at once.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from typing import Any
+
+from celery import Task
+from celery.signals import worker_process_init, worker_ready, worker_shutdown
+from kombu.exceptions import OperationalError as BrokerError
+from sqlalchemy.exc import DBAPIError, InterfaceError
+from sqlalchemy.exc import OperationalError as DBOperationalError
+
+from app.context import ServiceContext
+from app.settings import Settings
+from worker.celery_app import TASK_NAME, make_celery, publish_job
+from worker.reconciler import Reconciler
+from worker.runner import JobRunner
+
+log = logging.getLogger(__name__)
+
+settings = Settings()
+celery = make_celery(settings)
+TRANSIENT: tuple[type[BaseException], ...] = (
+    DBOperationalError,
+    InterfaceError,
+    BrokerError,
+    ConnectionError,
+)
+
+_contexts: dict[int, ServiceContext] = {}
+_reconciler: Reconciler | None = None
+
+
+def context() -> ServiceContext:
+    """This process' context (one per pid: engines must never cross a fork)."""
+    pid = os.getpid()
+    if pid not in _contexts:
+        _contexts.clear()
+        _contexts[pid] = ServiceContext.build(settings)
+    return _contexts[pid]
+
+
+@worker_process_init.connect
+def _child_started(**_: Any) -> None:
+    _contexts.clear()  # forget the parent's engine without touching its sockets
+
+
+@worker_ready.connect
+def _start_reconciler(**_: Any) -> None:
+    global _reconciler
+    ctx = context()
+    _reconciler = Reconciler(ctx, lambda job_id: publish_job(celery, settings, job_id))
+    _reconciler.start()
+    log.info("reconciler started (every %.1f s)", settings.reconcile_interval_s)
+
+
+@worker_shutdown.connect
+def _stop_reconciler(**_: Any) -> None:
+    if _reconciler is not None:
+        _reconciler.stop()
+
+
+def _is_transient(err: BaseException) -> bool:
+    if isinstance(err, DBAPIError) and err.connection_invalidated:
+        return True
+    return isinstance(err, TRANSIENT)
+
+
+@celery.task(name=TASK_NAME, bind=True, max_retries=5, acks_late=True, reject_on_worker_lost=True)
+def run_job(self: Task, job_id: str) -> str:
+    """Run job ``job_id`` if it still needs running; idempotent (returns the outcome)."""
+    ctx = context()
+    runner = JobRunner(ctx, job_id)
+    try:
+        if not runner.claim():
+            return "skipped"
+    except Exception as err:
+        if _is_transient(err):
+            raise self.retry(exc=err, countdown=min(60, 2 ** (self.request.retries + 1))) from err
+        raise
+    try:
+        return runner.run()
+    except Exception as err:
+        if _is_transient(err):
+            log.warning("job %s: transient error, retrying: %s", job_id, err)
+            try:
+                runner.release()
+            except Exception:
+                log.warning("job %s: could not release; the reconciler will", job_id, exc_info=True)
+            raise self.retry(exc=err, countdown=min(60, 2 ** (self.request.retries + 1))) from err
+        log.exception("job %s failed with an internal error", job_id)
+        return runner.finish(
+            "failed", {"code": "internal-error", "message": f"{type(err).__name__}: {err}"[:2000]}
+        )
