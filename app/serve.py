@@ -46,12 +46,29 @@ def run_server(host: str = "127.0.0.1", port: int = 8000, with_worker: bool = Tr
             settings.data_dir,
         )
     worker = start_worker_process(settings) if with_worker else None
+
+    def _exit_on_signal(signum: int, _frame: object) -> None:
+        # uvicorn re-raises SIGTERM after its graceful shutdown; turning it into SystemExit
+        # lets the ``finally`` below stop the worker instead of orphaning it.
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, _exit_on_signal)
     try:
         uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level.lower())
     finally:
-        if worker is not None and worker.poll() is None:
-            os.killpg(worker.pid, signal.SIGTERM)
-            try:
-                worker.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(worker.pid, signal.SIGKILL)
+        if worker is not None:
+            stop_worker_process(worker)
+
+
+def stop_worker_process(worker: subprocess.Popen[bytes], timeout_s: float = 60.0) -> None:
+    """Warm shutdown: SIGTERM to the worker's main process only (it stops its pool; signalling
+    the pool processes directly can deadlock billiard's queues), SIGKILL to the group as a last resort."""
+    if worker.poll() is not None:
+        return
+    worker.terminate()
+    try:
+        worker.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        log.warning("worker %d did not stop within %.0f s; killing it", worker.pid, timeout_s)
+        os.killpg(worker.pid, signal.SIGKILL)
+        worker.wait(timeout=10)

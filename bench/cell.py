@@ -39,7 +39,13 @@ def bench_load() -> None:
         print(f"{spec:<22}{dt:>8.3f}{r.ik_backend:>10}{len(r.collision_links):>7}{tris:>11}{hull:>11}")
     t0 = time.perf_counter()
     Cell.build(default_cell())
-    print(f"Cell.build(default_cell()) with cached robots: {time.perf_counter() - t0:.3f} s")
+    t1 = time.perf_counter()
+    Cell.build(default_cell())
+    t2 = time.perf_counter()
+    print(
+        f"Cell.build(default_cell()): first {t1 - t0:.3f} s (self-collision pair survey, validation IK), "
+        f"again {t2 - t1:.3f} s"
+    )
 
 
 def bench_fk(cell: Cell) -> None:
@@ -98,13 +104,25 @@ def bench_ik(cell: Cell) -> None:
     print(
         f"{'IRB140 TRAC-IK, 8 restarts':<28}{ok / N_IK:>9.1%}{(time.perf_counter() - t0) / N_IK * 1e3:>9.2f}"
     )
+    ok = 0
+    t0 = time.perf_counter()
+    for T in irb_targets:
+        ok += len(irb.analytic_solutions(T, np.zeros(6))) > 0
+    dt = (time.perf_counter() - t0) / N_IK
+    print(f"{'IRB140 near-closed + polish':<28}{ok / N_IK:>9.1%}{dt * 1e3:>9.2f}")
+    # machine-load reference: one 4x4 matmul (about 1 us on an idle core)
+    x = np.eye(4)
+    print(f"(load reference: 4x4 matmul {_timeit(lambda: x @ x, 20000) * 1e6:.2f} us)")
     far = np.eye(4)
     far[:3, 3] = arm.base_transform[:3, 3] + [2.5, 0, 0.3]
-    print(f"unreachable pose, closed form: {_timeit(lambda: arm.ik(far), 200) * 1e3:.2f} ms/call")
+    t_far = _timeit(lambda: arm.ik(far), 200)
+    print(f"unreachable pose beyond the reach sphere, ArmModel.ik: {t_far * 1e3:.2f} ms/call")
     near = np.eye(4)
     near[:3, 3] = arm.base_transform[:3, 3] + [0.0, 0.0, 0.05]
+    t_near = _timeit(lambda: arm.ik(near), 50)
+    print(f"unreachable pose inside the reach sphere, closed form: {t_near * 1e3:.2f} ms/call")
     t_trac = _timeit(lambda: r.ik_candidates(inv @ near, np.zeros((8, 6))), 5)
-    print(f"unreachable pose in reach sphere, TRAC-IK 8 seeds: {t_trac * 1e3:.1f} ms/call")
+    print(f"unreachable pose inside the reach sphere, TRAC-IK 8 seeds: {t_trac * 1e3:.1f} ms/call")
 
 
 def bench_collision(cell: Cell) -> None:

@@ -42,7 +42,8 @@ def _row(label: str, product: GeneratedProduct, t_build: float) -> str:
     complete = len(product.removal_plan) == len(a) - 1
     return (
         f"{label:<16}{len(a):>6}{share:>8.0%}{faces:>9}  {ext[0]:>4.0f}x{ext[1]:>4.0f}x{ext[2]:>4.0f}"
-        f"{max(product.removal_rounds) + 1:>8}{'yes' if complete else 'NO':>6}{t_build:>10.3f}{t_check:>10.3f}"
+        f"{max(product.removal_rounds) + 1:>8}{'yes' if complete else 'NO':>6}"
+        f"{t_build:>10.3f}{t_check:>10.3f}"
     )
 
 

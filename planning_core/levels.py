@@ -164,6 +164,7 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         allow_parallel_s3=o.allow_parallel_s3,
         independent=_independent_steps(plan) if o.allow_parallel_s3 else None,
         time_limit_s=o.time_limit_s,
+        ordered_setups=o.ordered_setups,
     )
     problem.second_pass_time_limit_s = o.second_pass_time_limit_s
     plan.schedule_problem = problem

@@ -41,6 +41,14 @@ class ScheduleSection(_Section):
     time_limit_s: float = Field(10.0, gt=0, le=600)
     second_pass_time_limit_s: float = Field(5.0, ge=0, le=600)
     allow_parallel_s3: bool = Field(False, description="paper's future work: overlap independent S3")
+    ordered_setups: bool = Field(
+        True,
+        description=(
+            "(ours) a tool change starts after the previous disassembly on its arm and a pose "
+            "adjustment after every earlier disassembly, so no job runs with a tool or stage angle "
+            "meant for a later one; false: the paper's constraint list only"
+        ),
+    )
 
 
 class PlanOptions(_Section):

@@ -50,6 +50,7 @@ class JobOut(BaseModel):
     error: JobError | None
     cancel_requested: bool
     attempts: int = Field(description="times a worker started this job")
+    worker: str | None = Field(description="host:pid of the planning process that ran it last")
     seed: int
     options: dict[str, Any]
     versions: dict[str, Any] | None = Field(description="library versions the plan was made with")

@@ -37,6 +37,7 @@ def to_out(row: JobRow) -> JobOut:
         error=row.error,  # type: ignore[arg-type]
         cancel_requested=row.cancel_requested,
         attempts=row.attempts,
+        worker=row.worker,
         seed=row.seed,
         options=row.options,
         versions=row.versions,

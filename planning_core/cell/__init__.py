@@ -2,13 +2,15 @@
 
 Typical use::
 
-    from planning_core.cell import Cell, default_cell, load_cell, validate_cell
+    from planning_core.cell import Cell, default_cell, load_cell, product_on_stage
 
-    config = default_cell()                 # or load_cell("my_cell.yaml")
-    cell = Cell.build(config)               # loads URDFs (cached), validates, raises InputError
+    config = default_cell()                 # or load_cell("my_cell.yaml"); both validate the schema
+    config = product_on_stage(config, assembly.bounds)   # CAD products are not centred on import
+    cell = Cell.build(config)               # loads URDFs (cached), validates geometry, InputError
     arm = cell.arms[0]
     T = arm.fk(arm.home_q)                  # 4x4 flange pose, cell frame
-    q = arm.ik(T, seed=arm.home_q, rng=np.random.default_rng(0))
+    q = arm.ik(T, seed=arm.home_q)          # closest solution to the seed, or None
+    qs = arm.ik_all(T)                      # every branch, closest first
 
 Frames: cell frame origin on the rotary-stage axis at the stage top, +z up; metres, radians, s.
 """
@@ -16,7 +18,17 @@ Frames: cell frame origin on the rotary-stage axis at the stage top, +z up; metr
 from planning_core.cell.config import CellConfig
 from planning_core.cell.defaults import default_cell
 from planning_core.cell.load import dump_cell, load_cell
+from planning_core.cell.placement import product_on_stage
 from planning_core.cell.runtime import ArmModel, Cell
 from planning_core.cell.validate import validate_cell
 
-__all__ = ["ArmModel", "Cell", "CellConfig", "default_cell", "dump_cell", "load_cell", "validate_cell"]
+__all__ = [
+    "ArmModel",
+    "Cell",
+    "CellConfig",
+    "default_cell",
+    "dump_cell",
+    "load_cell",
+    "product_on_stage",
+    "validate_cell",
+]

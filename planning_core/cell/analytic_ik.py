@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,73 +38,133 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _rot(w: np.ndarray, t: float) -> np.ndarray:
-    """Rotation matrix about unit axis ``w`` by ``t`` (Rodrigues)."""
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
-    c, s = math.cos(t), math.sin(t)
-    C = 1.0 - c
-    return np.array(
-        [
-            [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-            [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-            [z * x * C - y * s, z * y * C + x * s, c + z * z * C],
-        ]
+# The solver works on Python floats: for 3-vectors and 3x3 matrices that is several times
+# faster than numpy, whose per-call overhead dominates at this size.
+V3 = tuple[float, float, float]
+M3 = tuple[V3, V3, V3]  # rows
+
+
+def _dot(a: V3, b: V3) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _vcross(a: V3, b: V3) -> V3:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _sub(a: V3, b: V3) -> V3:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _add(a: V3, b: V3) -> V3:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _scale(a: V3, k: float) -> V3:
+    return (a[0] * k, a[1] * k, a[2] * k)
+
+
+def _mv(M: M3, v: V3) -> V3:
+    return (_dot(M[0], v), _dot(M[1], v), _dot(M[2], v))
+
+
+def _mtv(M: M3, v: V3) -> V3:
+    """M^T v."""
+    return (
+        M[0][0] * v[0] + M[1][0] * v[1] + M[2][0] * v[2],
+        M[0][1] * v[0] + M[1][1] * v[1] + M[2][1] * v[2],
+        M[0][2] * v[0] + M[1][2] * v[1] + M[2][2] * v[2],
     )
 
 
-def _sub1(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
+def _mm(A: M3, B: M3) -> M3:
+    Bt = ((B[0][0], B[1][0], B[2][0]), (B[0][1], B[1][1], B[2][1]), (B[0][2], B[1][2], B[2][2]))
+    return (
+        (_dot(A[0], Bt[0]), _dot(A[0], Bt[1]), _dot(A[0], Bt[2])),
+        (_dot(A[1], Bt[0]), _dot(A[1], Bt[1]), _dot(A[1], Bt[2])),
+        (_dot(A[2], Bt[0]), _dot(A[2], Bt[1]), _dot(A[2], Bt[2])),
+    )
+
+
+def _mtm(A: M3, B: M3) -> M3:
+    """A^T B."""
+    At = ((A[0][0], A[1][0], A[2][0]), (A[0][1], A[1][1], A[2][1]), (A[0][2], A[1][2], A[2][2]))
+    return _mm(At, B)
+
+
+def _rot3(w: V3, t: float) -> M3:
+    """Rotation about unit axis ``w`` by ``t`` (Rodrigues)."""
+    x, y, z = w
+    c, s = math.cos(t), math.sin(t)
+    C = 1.0 - c
+    return (
+        (c + x * x * C, x * y * C - z * s, x * z * C + y * s),
+        (y * x * C + z * s, c + y * y * C, y * z * C - x * s),
+        (z * x * C - y * s, z * y * C + x * s, c + z * z * C),
+    )
+
+
+def _v(a: np.ndarray) -> V3:
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _m(a: np.ndarray) -> M3:
+    return (_v(a[0]), _v(a[1]), _v(a[2]))
+
+
+def _sub1(w: V3, p: V3, q: V3) -> float:
     """Angle about unit axis ``w`` (through the origin) turning vector ``p`` onto ``q``."""
-    u = p - (w @ p) * w
-    v = q - (w @ q) * w
-    return float(np.arctan2(w @ _cross(u, v), u @ v))
+    u = _sub(p, _scale(w, _dot(w, p)))
+    v = _sub(q, _scale(w, _dot(w, q)))
+    return math.atan2(_dot(w, _vcross(u, v)), _dot(u, v))
 
 
-def _sub2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) -> list[tuple[float, float]]:
+def _sub2(w1: V3, w2: V3, p: V3, q: V3) -> list[tuple[float, float]]:
     """(t1, t2) with rot(w1, t1) rot(w2, t2) p = q, axes through the origin (0-2 solutions)."""
-    c = float(w1 @ w2)
+    c = _dot(w1, w2)
     den = c * c - 1.0
     if abs(den) < 1e-12:
         return []
-    a = (c * (w2 @ p) - w1 @ q) / den
-    b = (c * (w1 @ q) - w2 @ p) / den
-    cr = _cross(w1, w2)
-    g2 = (p @ p - a * a - b * b - 2 * a * b * c) / float(cr @ cr)
+    a = (c * _dot(w2, p) - _dot(w1, q)) / den
+    b = (c * _dot(w1, q) - _dot(w2, p)) / den
+    cr = _vcross(w1, w2)
+    g2 = (_dot(p, p) - a * a - b * b - 2 * a * b * c) / _dot(cr, cr)
     if g2 < -1e-9:
         return []
+    g = math.sqrt(max(g2, 0.0))
     out = []
-    for g in {np.sqrt(max(g2, 0.0)), -np.sqrt(max(g2, 0.0))}:
-        z = a * w1 + b * w2 + g * cr
-        t2 = _sub1(w2, p, z)
-        t1 = -_sub1(w1, q, z)
-        out.append((t1, t2))
+    for gg in (g, -g) if g > 0 else (0.0,):
+        z = _add(_add(_scale(w1, a), _scale(w2, b)), _scale(cr, gg))
+        out.append((-_sub1(w1, q, z), _sub1(w2, p, z)))
     return out
 
 
-def _sub3(w: np.ndarray, r: np.ndarray, p: np.ndarray, q: np.ndarray, delta: float) -> list[float]:
+def _sub3(w: V3, r: V3, p: V3, q: V3, delta: float) -> list[float]:
     """Angles about the axis (w through r) bringing point p to distance ``delta`` from q."""
-    u = p - r
-    v = q - r
-    up = u - (w @ u) * w
-    vp = v - (w @ v) * w
-    d2 = delta * delta - float((w @ (p - q)) ** 2)
+    u = _sub(p, r)
+    v = _sub(q, r)
+    up = _sub(u, _scale(w, _dot(w, u)))
+    vp = _sub(v, _scale(w, _dot(w, v)))
+    d2 = delta * delta - _dot(w, _sub(p, q)) ** 2
     if d2 < -1e-12:
         return []
-    dp = np.sqrt(max(d2, 0.0))
-    nu, nv = np.linalg.norm(up), np.linalg.norm(vp)
+    dp2 = max(d2, 0.0)
+    nu, nv = math.sqrt(_dot(up, up)), math.sqrt(_dot(vp, vp))
     if nu < 1e-12 or nv < 1e-12:
         return []
-    t0 = float(np.arctan2(w @ _cross(up, vp), up @ vp))
-    cosphi = (nu * nu + nv * nv - dp * dp) / (2 * nu * nv)
+    t0 = math.atan2(_dot(w, _vcross(up, vp)), _dot(up, vp))
+    cosphi = (nu * nu + nv * nv - dp2) / (2 * nu * nv)
     if cosphi > 1.0 + 1e-9 or cosphi < -1.0 - 1e-9:
         return []
-    phi = float(np.arccos(np.clip(cosphi, -1.0, 1.0)))
+    phi = math.acos(min(1.0, max(-1.0, cosphi)))
     return [t0 - phi, t0 + phi] if phi > 1e-12 else [t0]
 
 
 @dataclass(frozen=True)
 class AnalyticIK:
     """Spatial axes ``w`` (6, 3) and points ``p`` (6, 3) at q = 0, wrist centre ``c0`` and the
-    wrist centre in the flange frame ``c_flange`` (homogeneous 4-vector); ``flange0`` is FK(0)."""
+    wrist centre in the flange frame ``c_flange`` (homogeneous 4-vector); ``flange0`` is FK(0).
+    ``exact`` is False for a near layout (branches need polishing)."""
 
     w: np.ndarray
     p: np.ndarray
@@ -112,39 +172,56 @@ class AnalyticIK:
     c_flange: np.ndarray
     flange0: np.ndarray
     exact: bool = True
+    _f: dict[str, object] = field(default_factory=dict, init=False, repr=False, compare=False)
 
-    @property
-    def w6_perp(self) -> np.ndarray:
-        """A unit vector perpendicular to axis 6 (to read off the angle of joint 6)."""
+    def __post_init__(self) -> None:
         r = _cross(self.w[5], np.array([1.0, 0.0, 0.0]))
         if np.linalg.norm(r) < 1e-3:
             r = _cross(self.w[5], np.array([0.0, 1.0, 0.0]))
-        return r / np.linalg.norm(r)
+        self._f.update(
+            w=[_v(a) for a in self.w],
+            p=[_v(a) for a in self.p],
+            c0=_v(self.c0),
+            cf=_v(self.c_flange[:3]),
+            R0=_m(self.flange0[:3, :3]),
+            w6_perp=_v(r / np.linalg.norm(r)),
+        )
 
     def solve(self, target: np.ndarray) -> list[np.ndarray]:
         """All solutions (angles wrapped to (-pi, pi]) for a base-frame flange pose; unverified."""
-        w, p = self.w, self.p
-        c = (target @ self.c_flange)[:3]
-        d = c - p[0]
-        cr12 = _cross(w[0], w[1])
-        base1 = float(np.arctan2(-(w[1] @ d), cr12 @ d))
-        sols: list[np.ndarray] = []
-        Rw_target = target[:3, :3] @ self.flange0[:3, :3].T
-        for t1 in (base1, base1 + np.pi):
-            R1 = _rot(w[0], t1)
-            c1 = R1.T @ (c - p[0]) + p[0]  # wrist target with axis 1 undone
-            delta = float(np.linalg.norm(c1 - p[1]))
-            for t3 in _sub3(w[2], p[2], self.c0, p[1], delta):
-                x3 = _rot(w[2], t3) @ (self.c0 - p[2]) + p[2]
-                t2 = _sub1(w[1], x3 - p[1], c1 - p[1])
-                R123 = R1 @ _rot(w[1], t2) @ _rot(w[2], t3)
-                Rw = R123.T @ Rw_target
-                for t4, t5 in _sub2(w[3], w[4], w[5], Rw @ w[5]):
-                    R45 = _rot(w[3], t4) @ _rot(w[4], t5)
-                    r = self.w6_perp
-                    t6 = _sub1(w[5], r, R45.T @ Rw @ r)
-                    sols.append(np.array([t1, t2, t3, t4, t5, t6]))
-        return [(s + np.pi) % (2 * np.pi) - np.pi for s in sols]
+        f = self._f
+        w: list[V3] = f["w"]  # type: ignore[assignment]
+        p: list[V3] = f["p"]  # type: ignore[assignment]
+        c0: V3 = f["c0"]  # type: ignore[assignment]
+        cf: V3 = f["cf"]  # type: ignore[assignment]
+        R0: M3 = f["R0"]  # type: ignore[assignment]
+        r6: V3 = f["w6_perp"]  # type: ignore[assignment]
+        Rt = _m(target[:3, :3])
+        c = _add(_mv(Rt, cf), _v(target[:3, 3]))  # wrist centre of the target (c_flange[3] == 1)
+        d = _sub(c, p[0])
+        base1 = math.atan2(-_dot(w[1], d), _dot(_vcross(w[0], w[1]), d))
+        # R_target R_flange0^T = R1 R2 R3 R4 R5 R6 (product of exponentials)
+        Rw_target = _mm(Rt, (tuple(zip(*R0, strict=True))))  # type: ignore[arg-type]
+        sols: list[list[float]] = []
+        for t1 in (base1, base1 + math.pi):
+            R1 = _rot3(w[0], t1)
+            c1 = _add(_mtv(R1, d), p[0])  # wrist target with axis 1 undone
+            e = _sub(c1, p[1])
+            delta = math.sqrt(_dot(e, e))
+            for t3 in _sub3(w[2], p[2], c0, p[1], delta):
+                R3 = _rot3(w[2], t3)
+                x3 = _add(_mv(R3, _sub(c0, p[2])), p[2])
+                t2 = _sub1(w[1], _sub(x3, p[1]), e)
+                R123 = _mm(_mm(R1, _rot3(w[1], t2)), R3)
+                Rw = _mtm(R123, Rw_target)
+                for t4, t5 in _sub2(w[3], w[4], w[5], _mv(Rw, w[5])):
+                    R45 = _mm(_rot3(w[3], t4), _rot3(w[4], t5))
+                    t6 = _sub1(w[5], r6, _mtv(R45, _mv(Rw, r6)))
+                    sols.append([t1, t2, t3, t4, t5, t6])
+        if not sols:
+            return []
+        S = np.asarray(sols)
+        return list((S + np.pi) % (2 * np.pi) - np.pi)
 
 
 def _line_point_distance(w: np.ndarray, p: np.ndarray, x: np.ndarray) -> float:

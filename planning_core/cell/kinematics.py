@@ -11,6 +11,7 @@ so FK is a handful of batched 4x4 products, vectorised over many configurations 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +63,8 @@ def chain_frames(steps: list[ChainStep], q: np.ndarray) -> np.ndarray:
     index k+1 the child link of ``steps[k]``.
     """
     n = q.shape[0]
+    if n == 1:
+        return _single_frames(steps, q[0])[None]
     out = np.empty((n, len(steps) + 1, 4, 4))
     out[:, 0] = _EYE4
     T = out[:, 0]
@@ -75,6 +78,35 @@ def chain_frames(steps: list[ChainStep], q: np.ndarray) -> np.ndarray:
                 A[:, :3, :3] = A[:, :3, :3] @ _axis_angle(st, q[:, st.q_index])
         out[:, k + 1] = A
         T = A
+    return out
+
+
+def _single_frames(steps: list[ChainStep], q: np.ndarray) -> np.ndarray:
+    """:func:`chain_frames` for one configuration, with scalar trigonometry (~5x faster for N = 1)."""
+    out = np.empty((len(steps) + 1, 4, 4))
+    out[0] = _EYE4
+    T = _EYE4
+    for k, st in enumerate(steps):
+        T = T @ st.origin
+        if st.q_index >= 0:
+            v = float(q[st.q_index])
+            if st.kind == "prismatic":
+                T = T.copy()
+                T[:3, 3] += T[:3, :3] @ (v * st.axis)
+            else:
+                x, y, z = float(st.axis[0]), float(st.axis[1]), float(st.axis[2])
+                c, s = math.cos(v), math.sin(v)
+                C = 1.0 - c
+                R = np.array(
+                    (
+                        (c + x * x * C, x * y * C - z * s, x * z * C + y * s),
+                        (y * x * C + z * s, c + y * y * C, y * z * C - x * s),
+                        (z * x * C - y * s, z * y * C + x * s, c + z * z * C),
+                    )
+                )
+                T = T.copy()
+                T[:3, :3] = T[:3, :3] @ R
+        out[k + 1] = T
     return out
 
 

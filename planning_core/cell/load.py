@@ -58,7 +58,12 @@ def _wrap_validation(exc: ValidationError, data: Any, file: str | None) -> Input
     loc = ".".join(str(p) for p in first.get("loc", ()))
     msg = str(first.get("msg", "invalid value"))
     if not loc:
-        loc = _reference_field(data) or ""
+        if "tool names must be unique" in msg:
+            loc = "tools"
+        elif "arm names must be unique" in msg:
+            loc = "arms"
+        else:
+            loc = _reference_field(data) or ""
     details = {
         "errors": [
             {"field": ".".join(str(p) for p in e.get("loc", ())), "message": e.get("msg")} for e in errs
@@ -76,6 +81,13 @@ def _wrap_validation(exc: ValidationError, data: Any, file: str | None) -> Input
     )
 
 
+def _exists(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except (OSError, ValueError):  # e.g. a one-line JSON text too long for a file name
+        return False
+
+
 def load_cell(src: Path | str | dict[str, Any]) -> CellConfig:
     """Parse and validate (schema level) a cell configuration.
 
@@ -90,7 +102,7 @@ def load_cell(src: Path | str | dict[str, Any]) -> CellConfig:
         text: str
         as_path = Path(src) if isinstance(src, Path) or "\n" not in src else None
         if as_path is not None and (
-            isinstance(src, Path) or as_path.suffix.lower() in _SUFFIXES or as_path.exists()
+            isinstance(src, Path) or as_path.suffix.lower() in _SUFFIXES or _exists(as_path)
         ):
             file = str(as_path)
             if not as_path.is_file():

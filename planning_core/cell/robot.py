@@ -8,7 +8,19 @@ Collision geometry: one ``fcl.Convex`` per link, the convex hull of all the link
 collision elements. Hulls rather than BVH surfaces because (a) they are conservative (a
 link can never be *inside* an obstacle unnoticed, which a BVH surface misses), (b) fcl's
 GJK on hulls is several times faster than BVH-BVH, especially for distance queries, and (c)
-the rtb-data collision meshes are already coarse, near-convex link shells.
+the rtb-data collision meshes are coarse, near-convex link shells (the KR16's are convex
+already: 3332 triangles in 7 links; the IRB140's 19656 triangles become 2974 hull faces).
+
+IK backends, chosen per model at load time (``ik_backend``):
+
+* ``analytic``: closed form (``analytic_ik``) for 6R chains with a planar arm and a spherical
+  wrist (exact, e.g. the KR16) or within 1 cm of that layout (polished by DLS, e.g. the
+  built-in IRB140). Deterministic; all branches.
+* ``trac-ik``: TRAC-IK via ``pytracik`` (URDF in the base-link frame) for any other chain.
+* ``numpy-dls``: batched damped least squares (``kinematics.dls_ik``) if no TRAC-IK solver
+  can be built for the chain.
+
+Every returned solution is checked by FK (position < 1 mm, rotation < 1e-3 rad) and limits.
 """
 
 from __future__ import annotations
@@ -127,6 +139,14 @@ class RobotModel:
     def has_analytic_ik(self) -> bool:
         return self._analytic is not None
 
+    @property
+    def analytic_is_exact(self) -> bool:
+        return self._analytic is not None and self._analytic.exact
+
+    def analytic_has_branches(self, target: np.ndarray) -> bool:
+        """Whether the (idealised) closed form finds any branch at all: False means out of reach."""
+        return self._analytic is not None and bool(self._analytic.solve(target))
+
     def nearest_equivalent(self, Q: np.ndarray, seed: np.ndarray) -> np.ndarray:
         """Per joint, the ``q + 2 pi k`` (|k| <= 2) within limits closest to ``seed``; rows (N, J)."""
         ks = np.arange(-2, 3) * 2 * np.pi
@@ -167,7 +187,15 @@ class RobotModel:
             if len(Q) == 0:
                 return Q
             Q, _ok = dls_ik(
-                self.steps, self.n_joints, target, Q, self.lower, self.upper, iterations=12, pos_tol=1e-7, rot_tol=1e-7
+                self.steps,
+                self.n_joints,
+                target,
+                Q,
+                self.lower,
+                self.upper,
+                iterations=12,
+                pos_tol=1e-7,
+                rot_tol=1e-7,
             )
             Q = self.nearest_equivalent(Q, seed)
         Q = self._verified(Q, target)
@@ -269,7 +297,8 @@ def load_robot(
     base/tip link, a chain without actuated joints, or inconsistent joint limits.
     """
     src = resolve_urdf(spec, field=field)
-    key = (str(src.path), src.scale, base_link, tip_link)
+    # the file's mtime is part of the key so an edited URDF is reloaded
+    key = (f"{src.path}@{src.path.stat().st_mtime_ns}", src.scale, base_link, tip_link)
     with _CACHE_LOCK:
         if key in _CACHE:
             return _CACHE[key]
@@ -459,7 +488,11 @@ def _near_layout_self_test(model: RobotModel, samples: int = 40) -> bool:
     # falls back to TRAC-IK. Use the closed form only if that is rare.
     rate = 1.0 - misses / samples
     if rate < NEAR_SELF_TEST_MIN:
-        log.info("near closed-form IK of %s recovers %.0f %% in its self-test; using TRAC-IK", model.source.spec, 100 * rate)
+        log.info(
+            "near closed-form IK of %s recovers %.0f %% in its self-test; using TRAC-IK",
+            model.source.spec,
+            100 * rate,
+        )
         return False
     return True
 

@@ -164,42 +164,82 @@ class ArmModel:
         joint limits closest to ``seed`` (default ``home_q``; joint-space Euclidean, wide joints
         taken at their 2 pi equivalent nearest the seed).
 
-        Solvers: arms whose chain has a spherical wrist and a planar arm (both built-ins'
-        KR16; see ``analytic_ik``) use the closed form: all branches, exact, deterministic;
-        ``rng`` and ``attempts`` are then unused. Other arms use TRAC-IK (numpy DLS if no
+        Solvers: arms whose chain has a spherical wrist and a planar arm (the KR16; see
+        ``analytic_ik``) use the closed form: all branches, exact, deterministic; ``rng`` and
+        ``attempts`` are then unused. Chains within 1 cm of that layout (the built-in IRB140,
+        whose axis 6 misses the wrist point by 5 mm) use the closed form on the ideal layout
+        plus a damped-least-squares polish (deterministic), and TRAC-IK only where polishing
+        fails next to a singularity. Other arms use TRAC-IK (numpy DLS if no
         TRAC-IK solver could be built) from the seed, then from ``attempts - 1`` random seeds
         drawn from ``rng`` (default: a fixed-seed generator), stopping early once a solution
         lies within ``EARLY_ACCEPT_RAD`` of the seed. TRAC-IK is time-bounded and restarts
         internally at random, so on such arms the branch returned can vary between runs.
         """
+        sols = self._solve(flange_pose, seed, rng, attempts, early_stop=True)
+        return sols[0] if sols else None
+
+    def ik_all(
+        self,
+        flange_pose: np.ndarray,
+        seed: np.ndarray | None = None,
+        rng: np.random.Generator | None = None,
+        attempts: int = 8,
+    ) -> list[np.ndarray]:
+        """Every distinct IK solution found (same solvers and checks as :meth:`ik`), closest to
+        ``seed`` first. With the closed form these are all the branches within the limits (up
+        to 8 for a 6R arm), so a caller can pick the first collision-free one."""
+        return self._solve(flange_pose, seed, rng, attempts, early_stop=False)
+
+    def _solve(
+        self,
+        flange_pose: np.ndarray,
+        seed: np.ndarray | None,
+        rng: np.random.Generator | None,
+        attempts: int,
+        early_stop: bool,
+    ) -> list[np.ndarray]:
         T = np.asarray(flange_pose, dtype=float)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise ValueError("flange_pose must be a finite 4x4 matrix")
         target = self._base_inv @ T
         if np.linalg.norm(target[:3, 3]) > self.robot.max_reach_m + 1e-6:
-            return None
+            return []
         s0 = self.home_q if seed is None else np.clip(np.asarray(seed, dtype=float), self.lower, self.upper)
         if self.robot.has_analytic_ik:
             Q = self.robot.analytic_solutions(target, s0)
-            if len(Q) == 0:
-                return None
-            return np.asarray(Q[int(np.argmin(np.linalg.norm(Q - s0, axis=1)))], dtype=float)
+            if len(Q):
+                return _sorted_by_distance(Q, s0)
+            # An exact closed form is complete: no solution means unreachable. A near one can
+            # fail to polish branches close to a singularity: then let TRAC-IK try.
+            if self.robot.analytic_is_exact or not self.robot.analytic_has_branches(target):
+                return []
         gen = rng if rng is not None else np.random.default_rng(0)
-        best: np.ndarray | None = None
-        best_d = np.inf
+        found: list[np.ndarray] = []
         for a in range(max(1, attempts)):
             s = s0 if a == 0 else gen.uniform(self.lower, self.upper)
-            found = self.robot.ik_candidates(target, s[None, :])
-            if found:
-                Q = self.robot.nearest_equivalent(np.asarray(found), s0)
+            cand = self.robot.ik_candidates(target, s[None, :])
+            if cand:
+                Q = self.robot.nearest_equivalent(np.asarray(cand), s0)
                 Q = Q[np.all((self.lower - 1e-9 <= Q) & (self.upper + 1e-9 >= Q), axis=1)]
-                for q in Q:
-                    d = float(np.linalg.norm(q - s0))
-                    if d < best_d:
-                        best, best_d = q, d
-            if best_d < EARLY_ACCEPT_RAD:
+                found.extend(Q)
+            if early_stop and found and min(float(np.linalg.norm(q - s0)) for q in found) < EARLY_ACCEPT_RAD:
                 break
-        return best
+        if not found:
+            return []
+        return _distinct(_sorted_by_distance(np.asarray(found), s0))
+
+
+def _sorted_by_distance(Q: np.ndarray, seed: np.ndarray) -> list[np.ndarray]:
+    order = np.argsort(np.linalg.norm(Q - seed, axis=1), kind="stable")
+    return [np.asarray(Q[i], dtype=float) for i in order]
+
+
+def _distinct(sols: list[np.ndarray], tol: float = 1e-4) -> list[np.ndarray]:
+    out: list[np.ndarray] = []
+    for q in sols:
+        if all(float(np.linalg.norm(q - o)) > tol for o in out):
+            out.append(q)
+    return out
 
 
 @dataclass

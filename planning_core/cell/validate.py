@@ -79,15 +79,15 @@ def check_static(config: CellConfig) -> None:
                 code="bad-camera",
                 field=f"{f}.facing_tolerance_rad",
             )
-        # The product (assembly origin on the stage) must be in view: else the camera is useless
-        # for the head-facing constraint.
+        # The stage centre (where the product stands) must be in view: else the camera is
+        # useless for the head-facing constraint.
         T = cam.pose.matrix()
-        target = config.product_pose.matrix()[:3, 3]
+        target = np.zeros(3)
         ray = target - T[:3, 3]
         dist = float(np.linalg.norm(ray))
         if dist < 1e-6:
             raise InputError(
-                f"camera {cam.name!r} sits on the product origin", code="bad-camera", field=f"{f}.pose"
+                f"camera {cam.name!r} sits on the stage centre", code="bad-camera", field=f"{f}.pose"
             )
         ang = float(np.arccos(np.clip(ray @ T[:3, 2] / dist, -1.0, 1.0)))
         if ang > cam.fov_rad / 2:

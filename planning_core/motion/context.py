@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import fcl
 import numpy as np
 import numpy.typing as npt
 import trimesh
@@ -26,12 +27,13 @@ from planning_core.motion.scene import (
     TaskScene,
     ToolSpec,
     product_objects,
+    set_pose,
 )
 from planning_core.motion.stage import CAMERA_FASTENERS, FastenerHead, fastener_head
 
 if TYPE_CHECKING:
-    from planning_core.structure.model import StructureAnalysis
     from planning_core.cell.runtime import Cell
+    from planning_core.structure.model import StructureAnalysis
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -50,6 +52,7 @@ class MotionContext:
     heads: dict[int, FastenerHead] = field(default_factory=dict)
     tools: dict[str, ToolSpec] = field(default_factory=dict)
     margin: float = 0.0
+    checks: list[int] = field(default_factory=lambda: [0])  # validity checks of all scenes
 
     @staticmethod
     def build(
@@ -91,6 +94,32 @@ class MotionContext:
             ):
                 ctx.heads[p.index] = fastener_head(np.asarray(p.mesh.vertices, dtype=float), axis)
         return ctx
+
+    def placement_note(self) -> str | None:
+        """A warning when the product (stage angle 0) does not sit on the stage top.
+
+        Imported CAD keeps its own coordinates; ``CellConfig.product_pose`` must place the
+        assembly frame on the stage. A product floating away from the stage or sunk into it is
+        planned as given, but the result is unlikely to be what the user meant.
+        """
+        T = self.cell.product_transform(0.0)
+        b = self.assembly.bounds
+        corners = np.array([[x, y, z] for x in b[:, 0] for y in b[:, 1] for z in b[:, 2]])
+        c = corners @ T[:3, :3].T + T[:3, 3]
+        centre = 0.5 * (c.min(axis=0) + c.max(axis=0))
+        radius = self.cell.config.stage.radius_m
+        problems = []
+        if float(np.hypot(centre[0], centre[1])) > radius:
+            problems.append(
+                f"its footprint centre is {np.hypot(centre[0], centre[1]):.3f} m from the stage axis"
+            )
+        if abs(float(c[:, 2].min())) > 0.01:
+            problems.append(f"its lowest point is at z = {c[:, 2].min():.3f} m instead of the stage top (0)")
+        if not problems:
+            return None
+        return (
+            "product is not placed on the stage (" + "; ".join(problems) + "): check the cell's product_pose"
+        )
 
     def tool(self, name: str) -> ToolSpec:
         if name not in self.tools:
@@ -140,7 +169,9 @@ class MotionContext:
         others = (
             []
             if arm_q is None
-            else [ob for b, col in enumerate(self.colliders) if b != arm for ob in col.frozen_objects(arm_q[b])]
+            else [
+                ob for b, col in enumerate(self.colliders) if b != arm for ob in col.frozen_objects(arm_q[b])
+            ]
         )
         static = list(self.cell.static_objects)
         world = CollisionWorld(static + product_objects(self.parts, remaining, T) + others)
@@ -165,12 +196,36 @@ class MotionContext:
             lo, hi = verts.min(axis=0), verts.max(axis=0)
             centre = 0.5 * (lo + hi)
             radius = float(np.linalg.norm(verts - centre, axis=1).max()) + 1e-3
-            c = Carried(part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=(centre, radius))
-        return TaskScene(self.colliders[arm], worlds, self.tool(tool), c)
+            c = Carried(
+                part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=(centre, radius)
+            )
+        return TaskScene(self.colliders[arm], worlds, self.tool(tool), c, counter=self.checks)
+
+    def clearance_distance(
+        self,
+        part: int,
+        direction: int,
+        T: FloatArray,
+        world: CollisionWorld,
+        start: float,
+        stop: float,
+        step: float,
+    ) -> float | None:
+        """Shortest extraction (m, from ``start`` in ``step`` s up to ``stop``) after which the
+        part, translated along the removal direction, touches nothing in ``world``; None if
+        it never gets clear (e.g. it slides along a support longer than ``stop``)."""
+        d = T[:3, :3] @ self.structure.directions[direction]
+        obj = fcl.CollisionObject(self.parts.bvh(part), fcl.Transform())
+        for dist in np.arange(start, stop + 1e-9, step):
+            P = T.copy()
+            P[:3, 3] += dist * d
+            set_pose(obj, P)
+            if not world.collides(obj):
+                return float(dist)
+        return None
 
     def sliding_neighbours(self, part: int, direction: int, remaining: list[int]) -> list[int]:
         """Remaining parts touching ``part`` that do not block it along ``direction``: it may
         slide along them during the extraction (see :mod:`planning_core.motion.scene`)."""
         s = self.structure
         return [j for j in remaining if s.contact[part, j] and not s.blocking[direction, part, j]]
-

@@ -127,6 +127,7 @@ class AnalyticGraspSampler:
         self.cone = antipodal_cone_rad
         self.flatness = suction_flatness_m
         self.rotations = approach_rotations
+        self.last_reason = ""  # why the last call returned no grasp (diagnostics)
 
     def sample(
         self,
@@ -140,10 +141,18 @@ class AnalyticGraspSampler:
         cfg, spec = tool
         if cfg.kind is Tool.GRIPPER:
             cands = self._antipodal(part, mesh, cfg, rng)
+            none = f"no antipodal pair within the {cfg.max_opening_m * 1000:.0f} mm finger opening"
         elif cfg.kind is Tool.SUCTION:
             cands = self._suction(part, mesh, cfg, rng)
+            none = f"no flat patch for the {cfg.max_opening_m * 1000:.0f} mm cup facing the removal side"
         else:
             cands = self._coaxial(part, mesh, cfg, rng)
+            none = (
+                "no fastener axis / head"
+                if part.head_point is None
+                else f"head {2000 * part.head_radius:.0f} mm wider than the driver's "
+                f"{cfg.max_opening_m * 1000:.0f} mm"
+            )
         cands.sort(key=lambda g: -g.score)
         out: list[Grasp] = []
         for g in cands:
@@ -151,6 +160,15 @@ class AnalyticGraspSampler:
                 out.append(g)
                 if len(out) >= k:
                     break
+        if not cands:
+            self.last_reason = none
+        elif not out:
+            self.last_reason = (
+                f"all {len(cands)} {cfg.kind.value} grasp candidates: "
+                "the tool collides with the product or the cell"
+            )
+        else:
+            self.last_reason = ""
         return out
 
     # -- parallel gripper ------------------------------------------------------------------
@@ -168,10 +186,10 @@ class AnalyticGraspSampler:
         d = np.einsum("ij,ij->i", loc - pts[ray_idx], -nrm[ray_idx])
         ok = d > max(cfg.min_opening_m, 1e-4)
         best: dict[int, int] = {}
-        for h in np.flatnonzero(ok):
-            r = int(ray_idx[h])
-            if r not in best or d[h] < d[best[r]]:
-                best[r] = int(h)
+        for hit in np.flatnonzero(ok).tolist():
+            ray = int(ray_idx[hit])
+            if ray not in best or d[hit] < d[best[ray]]:
+                best[ray] = int(hit)
         cos_cone = np.cos(self.cone)
         removal = part.removal_dir / np.linalg.norm(part.removal_dir)
         out: list[Grasp] = []
@@ -238,6 +256,14 @@ class AnalyticGraspSampler:
         phase = float(rng.random()) * np.pi
         out = []
         for j in range(self.rotations):
-            x = _rotate(frame_from_z(axis, np.array([1.0, 0.0, 0.0]), part.head_point)[:3, 0], axis, phase + j * np.pi / self.rotations)
-            out.append(Grasp(frame_from_z(axis, x, part.head_point), Tool.DRIVER, 2 * part.head_radius, 1.0 - 0.01 * j))
+            x = _rotate(
+                frame_from_z(axis, np.array([1.0, 0.0, 0.0]), part.head_point)[:3, 0],
+                axis,
+                phase + j * np.pi / self.rotations,
+            )
+            out.append(
+                Grasp(
+                    frame_from_z(axis, x, part.head_point), Tool.DRIVER, 2 * part.head_radius, 1.0 - 0.01 * j
+                )
+            )
         return out

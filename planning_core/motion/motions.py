@@ -22,7 +22,8 @@ Trajectory of a task (``TaskMotion.trajectory``): current configuration -> pre-g
 grasp (dwell ``operation_s``) -> lifted -> drop-off; it ends at the drop-off, where the arm
 stays until its next task. Tool changes are a documented estimate: a straight joint-space
 round trip current configuration -> tool-station docking configuration -> back, time-
-parameterised, plus the station's ``change_time_s``. A step that cannot be planned keeps
+parameterised, plus the station's ``change_time_s``; they are recorded where the allocation
+implies them (also before a step that then fails). A step that cannot be planned keeps
 its part counted as removed for the following steps (the sequence level decided the
 order), gets ``reason`` and no trajectory.
 
@@ -42,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from planning_core.assembly.model import Assembly, Tool
+from planning_core.assembly.model import Assembly
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
@@ -53,10 +54,10 @@ from planning_core.motion.stage import ANGLE_EPS, rank_stage_choices
 from planning_core.motion.timing import path_length, time_path, travel_time
 
 if TYPE_CHECKING:
-    from planning_core.sequence.result import RemovalStep
-    from planning_core.task.model import Allocation
-    from planning_core.structure.model import StructureAnalysis
     from planning_core.cell.runtime import Cell
+    from planning_core.sequence.result import RemovalStep
+    from planning_core.structure.model import StructureAnalysis
+    from planning_core.task.model import Allocation
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[float, dict[str, Any]], None]
@@ -97,7 +98,9 @@ class Candidate:
     length: float
 
 
-def _ik(ctx: MotionContext, arm: int, flange: FloatArray, seed: FloatArray, rng: np.random.Generator, c: Counters) -> FloatArray | None:
+def _ik(
+    ctx: MotionContext, arm: int, flange: FloatArray, seed: FloatArray, rng: np.random.Generator, c: Counters
+) -> FloatArray | None:
     c.ik_attempts += 1
     q = ctx.cell.arms[arm].ik(flange, seed=seed, rng=rng, attempts=ctx.options.ik_attempts)
     if q is not None:
@@ -171,10 +174,26 @@ def _cartesian(
 class MotionPlanner:
     """Plans the steps of one sequence; holds the caches and the running cell state."""
 
-    def __init__(self, ctx: MotionContext, rng: np.random.Generator) -> None:
+    def __init__(
+        self, ctx: MotionContext, rng: np.random.Generator, cancel: Callable[[], bool] | None = None
+    ) -> None:
         self.ctx = ctx
         self.rng = rng
         self.c = Counters()
+        self.step_start_checks = 0
+        self.cancel = cancel
+
+    def check_cancel(self) -> None:
+        """Raise :class:`PlanningCancelled` when the caller asked to stop."""
+        if self.cancel is not None and self.cancel():
+            raise PlanningCancelled("motion planning cancelled by the caller")
+
+    def budget_left(self) -> int:
+        """Collision checks the current step may still spend (deterministic budget)."""
+        return self.ctx.options.step_max_checks - (self.ctx.checks[0] - self.step_start_checks)
+
+    def rrt_budget(self) -> int:
+        return max(1, min(self.ctx.options.rrt_max_checks, self.budget_left()))
 
     # ------------------------------------------------------------------------------------
     def attempt(
@@ -198,19 +217,39 @@ class MotionPlanner:
         spec = ctx.tool(tool)
         c.grasp_attempts += 1
         grasps = ctx.sampler.sample(
-            ctx.target(part, direction, T), ctx.part_mesh(part, T), [worlds.world], (cfg, spec), rng, o.grasp_candidates
+            ctx.target(part, direction, T),
+            ctx.part_mesh(part, T),
+            [worlds.world],
+            (cfg, spec),
+            rng,
+            o.grasp_candidates,
         )
         if not grasps:
-            return None, "grasp: no collision-free grasp"
+            return None, "grasp: " + (getattr(ctx.sampler, "last_reason", "") or "no collision-free grasp")
         c.grasp_success += 1
         removal_c = T[:3, :3] @ ctx.structure.directions[direction]
-        lift = min(o.max_extraction_m, ctx.extent_along(part, ctx.structure.directions[direction]) + o.extraction_margin_m)
+        base_lift = min(
+            o.max_extraction_m,
+            ctx.extent_along(part, ctx.structure.directions[direction]) + o.extraction_margin_m,
+        )
+        # a part sliding along a support must go on until it is clear of it
+        lift = ctx.clearance_distance(
+            part, direction, T, worlds.world, base_lift, o.max_extraction_m, o.extraction_step_m
+        )
+        if lift is None:
+            return (
+                None,
+                f"extraction: the part is not clear of its neighbours within {o.max_extraction_m:.2f} m",
+            )
         free_scene = ctx.scene(arm, tool, worlds)
         free = PhaseChecker(free_scene, False, o.validity_resolution_rad)
         q0 = arm_q[arm]
         drop = cell.dropoff_pose(arm)
         last = "IK: no solution at the grasp"
         for g in grasps[: o.grasp_tries]:
+            self.check_cancel()
+            if self.budget_left() <= 0:
+                return None, f"{last} (step budget of {o.step_max_checks} collision checks used up)"
             q_g = _ik(ctx, arm, spec.flange_from_tcp(g.tcp), q0, rng, c)
             if q_g is None:
                 last = "IK: no solution at the grasp"
@@ -234,7 +273,16 @@ class MotionPlanner:
             lifted = g.tcp.copy()
             lifted[:3, 3] += lift * removal_c
             extract, why = _cartesian(
-                ctx, arm, carry_scene, g.tcp, lifted, q_g, rng, c, carrying=True, ignore_until_m=o.contact_ignore_m
+                ctx,
+                arm,
+                carry_scene,
+                g.tcp,
+                lifted,
+                q_g,
+                rng,
+                c,
+                carrying=True,
+                ignore_until_m=o.contact_ignore_m,
             )
             if extract is None:
                 last = f"extraction: {why}"
@@ -244,14 +292,20 @@ class MotionPlanner:
                 last = "IK: no solution at the drop-off"
                 continue
             c.path_attempts += 1
-            to_pre, why = ctx.rrt[arm].plan(q0, q_pre, free, rng, o.rrt_max_checks, o.rrt_time_s)
+            to_pre, why = ctx.rrt[arm].plan(
+                q0, q_pre, free, rng, self.rrt_budget(), o.rrt_time_s, self.cancel
+            )
+            self.check_cancel()
             if to_pre is None:
                 last = f"path to the pre-grasp: {why}"
                 continue
             c.path_success += 1
             c.path_attempts += 1
             carry = PhaseChecker(carry_scene, True, o.validity_resolution_rad)
-            to_drop, why = ctx.rrt[arm].plan(extract[-1], q_drop, carry, rng, o.rrt_max_checks, o.rrt_time_s)
+            to_drop, why = ctx.rrt[arm].plan(
+                extract[-1], q_drop, carry, rng, self.rrt_budget(), o.rrt_time_s, self.cancel
+            )
+            self.check_cancel()
             if to_drop is None:
                 last = f"path to the drop-off: {why}"
                 continue
@@ -294,6 +348,7 @@ class MotionPlanner:
         if not choices:
             return None, "stage: " + "; ".join(stage_reasons)
         remaining = [int(j) for j in np.flatnonzero(present) if j != part]
+        self.step_start_checks = ctx.checks[0]
         stage = ctx.cell.config.stage
         may_offset = ctx.cell.stage_enabled and stage.max_offset_m > 0 and o.offset_attempts > 0
         failures: list[str] = []
@@ -302,16 +357,23 @@ class MotionPlanner:
             if (ch.angle, ch.direction) in tried:
                 continue
             tried.add((ch.angle, ch.direction))
-            cand, why = self.attempt(part, ch.direction, ch.angle, np.zeros(3), ch.camera, arm, tool, remaining, arm_q)
+            cand, why = self.attempt(
+                part, ch.direction, ch.angle, np.zeros(3), ch.camera, arm, tool, remaining, arm_q
+            )
             if cand is not None:
                 return cand, "ok"
             failures.append(f"angle {np.rad2deg(ch.angle):.0f} deg, direction {ch.direction}: {why}")
             log.debug("step %d part %d: %s", k, part, failures[-1])
+            # an offset moves the product against the cell only: it cannot fix a grasp failure
             if may_offset and not why.startswith("grasp"):
                 feasible: list[Candidate] = []
                 for _ in range(o.offset_attempts):
+                    if self.budget_left() <= 0:
+                        break
                     off = self._offset(stage.max_offset_m)
-                    cand, why = self.attempt(part, ch.direction, ch.angle, off, ch.camera, arm, tool, remaining, arm_q)
+                    cand, why = self.attempt(
+                        part, ch.direction, ch.angle, off, ch.camera, arm, tool, remaining, arm_q
+                    )
                     if cand is not None:
                         feasible.append(cand)
                 if feasible:
@@ -319,7 +381,7 @@ class MotionPlanner:
                     self.c.offsets_used.append([float(x) for x in best.offset])
                     return best, "ok"
                 failures.append(f"  + {o.offset_attempts} stage offsets: {why}")
-            if len(failures) >= 8:
+            if len(failures) >= 8 or self.budget_left() <= 0:
                 break
         return None, "; ".join(stage_reasons + failures)
 
@@ -336,7 +398,9 @@ def _tool_change_time(ctx: MotionContext, arm: int, q: FloatArray, station_chang
     q_dock = a.ik(ctx.cell.tool_station_pose(arm), seed=q, rng=np.random.default_rng(0), attempts=8)
     if q_dock is None:  # validated cells have a reachable station; be explicit if not
         raise InputError(
-            f"tool station of arm {a.name!r} is not reachable", code="unreachable-tool-station", field=f"arms[{arm}]"
+            f"tool station of arm {a.name!r} is not reachable",
+            code="unreachable-tool-station",
+            field=f"arms[{arm}]",
         )
     return 2.0 * travel_time(q, q_dock, a.max_velocity, a.max_acceleration) + station_change_s
 
@@ -360,14 +424,19 @@ def plan_motions(
     """
     options = options or MotionOptions()
     if len(allocation.arms) != len(steps) or len(allocation.tools) != len(steps):
-        raise InputError("allocation and steps differ in length", code="allocation-mismatch", field="allocation")
+        raise InputError(
+            "allocation and steps differ in length", code="allocation-mismatch", field="allocation"
+        )
     n_arms = len(cell.arms)
     for k, a in enumerate(allocation.arms):
         if not 0 <= a < n_arms:
             raise InputError(f"step {k}: arm {a} does not exist (cell has {n_arms})", code="unknown-arm")
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     ctx = MotionContext.build(assembly, structure, cell, options, sampler)
-    planner = MotionPlanner(ctx, np.random.default_rng(options.seed))
+    note = ctx.placement_note()
+    if note:
+        log.warning("%s", note)
+    planner = MotionPlanner(ctx, np.random.default_rng(options.seed), cancel)
     present = np.ones(structure.n, dtype=bool)
     arm_q = [np.asarray(a.home_q, dtype=float) for a in cell.arms]
     arm_tool: list[str | None] = [a.initial_tool for a in cell.config.arms]
@@ -377,8 +446,7 @@ def plan_motions(
     adjustments: list[PoseAdjustment] = []
     phases: list[dict[str, tuple[int, int]] | None] = []
     for k, step in enumerate(steps):
-        if cancel is not None and cancel():
-            raise PlanningCancelled()
+        planner.check_cancel()
         t0 = time.perf_counter()
         arm, kind, part = allocation.arms[k], allocation.tools[k], step.part
         names = cell.tools_for(arm, kind)
@@ -407,18 +475,24 @@ def plan_motions(
                 station = cell.config.arms[arm].tool_station
                 prev = cell.config.tool(current).kind if current else None
                 changes.append(
-                    ToolChange(k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s))
+                    ToolChange(
+                        k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s)
+                    )
                 )
                 arm_tool[arm] = tool
             cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
             if cand is None:
                 task.reason = why
             else:
-                a = cell.arms[arm]
+                model = cell.arms[arm]
                 op = cfg_tool.operation_time_s
                 insert_seg = cand.phase_segments["insert"][0]
-                ts, qs = time_path(cand.segments, a.max_velocity, a.max_acceleration, {insert_seg: op})
-                task.trajectory = [JointWaypoint(float(t), tuple(float(x) for x in q)) for t, q in zip(ts, qs, strict=True)]
+                ts, qs = time_path(
+                    cand.segments, model.max_velocity, model.max_acceleration, {insert_seg: op}
+                )
+                task.trajectory = [
+                    JointWaypoint(float(t), tuple(float(x) for x in q)) for t, q in zip(ts, qs, strict=True)
+                ]
                 task.duration_s = float(ts[-1]) if len(ts) else op
                 task.operation_s = op
                 task.path_length_rad = cand.length
@@ -426,7 +500,9 @@ def plan_motions(
                 task.grasp_pose = [[float(x) for x in row] for row in cand.grasp.tcp]
                 task.camera = cand.camera
                 if abs(cand.angle - angle) > ANGLE_EPS:
-                    adjustments.append(PoseAdjustment(k, angle, cand.angle, cell.config.stage.pose_adjust_time_s))
+                    adjustments.append(
+                        PoseAdjustment(k, angle, cand.angle, cell.config.stage.pose_adjust_time_s)
+                    )
                     angle = cand.angle
                 task.stage_angle_rad = cand.angle
                 arm_q[arm] = qs[-1]
@@ -436,7 +512,14 @@ def plan_motions(
         tasks.append(task)
         phases.append(phase)
         if progress is not None:
-            progress((k + 1) / max(len(steps), 1), {"step": k, "planned": sum(t.planned for t in tasks), "failed": sum(not t.planned for t in tasks)})
+            progress(
+                (k + 1) / max(len(steps), 1),
+                {
+                    "step": k,
+                    "planned": sum(t.planned for t in tasks),
+                    "failed": sum(not t.planned for t in tasks),
+                },
+            )
     times = np.array([t.planning_time_s for t in tasks]) if tasks else np.zeros(1)
     stats: dict[str, Any] = planner.c.to_dict()
     stats.update(
@@ -446,13 +529,16 @@ def plan_motions(
             "tool_changes": len(changes),
             "pose_adjustments": len(adjustments),
             "planning_time_s": time.perf_counter() - t_start,
+            "planning_cpu_s": time.process_time() - cpu_start,  # wall time is inflated on a busy machine
             "planning_time_per_task_s": {
                 "median": float(np.median(times)),
                 "p95": float(np.percentile(times, 95)),
                 "max": float(times.max()),
             },
             "phases": [None if p is None else {k: list(v) for k, v in p.items()} for p in phases],
+            "notes": [n for n in [ctx.placement_note()] if n],
             "seed": options.seed,
+            "collision_checks": ctx.checks[0],
         }
     )
     return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
@@ -481,4 +567,4 @@ def _waypoint_phases(cand: Candidate) -> dict[str, tuple[int, int]]:
     return out
 
 
-__all__ = ["Candidate", "MotionPlanner", "Tool", "plan_motions"]
+__all__ = ["Candidate", "MotionPlanner", "plan_motions"]

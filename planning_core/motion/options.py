@@ -20,7 +20,7 @@ class MotionOptions:
     surface_samples: int = 160  # surface points drawn per part to look for grasps
     antipodal_cone_rad: float = 0.26  # ~15 deg: normals anti-parallel within this cone
     suction_flatness_m: float = 0.0015  # max deviation of the patch from the tangent plane
-    approach_rotations: int = 4  # rotations of a grasp about its contact axis / normal
+    approach_rotations: int = 6  # gripper: 0, +-30, +-60, 90 deg about the closing axis
     # --- IK and Cartesian segments --------------------------------------------------------
     pregrasp_backoff_m: float = 0.06  # pre-grasp = grasp moved back along the approach axis
     extraction_margin_m: float = 0.03  # lift = part extent along the removal direction + this
@@ -31,7 +31,9 @@ class MotionOptions:
     ik_attempts: int = 6
     # --- RRT-Connect (OMPL) ---------------------------------------------------------------
     rrt_time_s: float = 0.5  # wall-clock cap per query (safety net)
-    rrt_max_checks: int = 4000  # deterministic budget: validity checks per query
+    rrt_max_checks: int = 2500  # deterministic budget: validity checks per query
+    step_max_checks: int = 25000  # deterministic budget of one step over all its attempts
+    extraction_step_m: float = 0.01  # lift grows by this until the part is clear
     validity_resolution_rad: float = 0.01  # joint-space collision-check step along edges
     clearance_m: float = 0.005  # planning margin: link hulls and tool radius grown by this
     # --- rotary stage ---------------------------------------------------------------------
@@ -40,5 +42,6 @@ class MotionOptions:
     # --- reachability ---------------------------------------------------------------------
     reach_grasp_candidates: int = 6
     reach_directions: int = 2  # least-blocked directions tried per part
+    reach_ik_attempts: int = 3  # IK restarts per pose (a failing IK costs its full timeout)
     # --- dense re-check (tests / validation) ----------------------------------------------
     recheck_step_rad: float = 0.01

@@ -4,8 +4,8 @@ Traps handled (``/work/shared/design/STACK.md``): start and goal validity are ch
 planning (an invalid goal makes RRT-Connect burn its budget); edges are checked by our own
 motion validator at an absolute joint step (``MotionOptions.validity_resolution_rad``,
 max-norm, batched forward kinematics) instead of OMPL's default resolution, a fraction of
-the space extent that is coarse for +-6 rad wrists; the solution is simplified (every edge
-of the simplified path goes through the same validator).
+the space extent that is coarse for +-6 rad wrists; the solution is simplified by greedy
+shortcutting through the same validator (:func:`shortcut`).
 
 Determinism: OMPL draws from a process-wide seed generator, re-seeded from the caller's
 ``numpy`` generator before every query, and the query stops after a fixed number of validity
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
@@ -35,7 +36,10 @@ ou.setLogLevel(ou.LogLevel.LOG_NONE)
 class Checker(Protocol):
     """What the planner needs from a collision scene (one phase of one step)."""
 
-    checks: int  # validity checks done so far (the deterministic budget counts these)
+    @property
+    def checks(self) -> int:
+        """Validity checks done so far (the deterministic budget counts these)."""
+        ...
 
     def valid(self, q: FloatArray) -> bool: ...
 
@@ -80,11 +84,16 @@ class RRTConnect:
         rng: np.random.Generator,
         max_checks: int,
         time_limit_s: float,
+        stop: Callable[[], bool] | None = None,
     ) -> tuple[FloatArray | None, str]:
-        """Collision-free joint path start -> goal, (N, J), or None and the reason."""
+        """Collision-free joint path start -> goal, (N, J), or None and the reason.
+
+        ``stop`` (e.g. the caller's cancellation check) ends the search early; the caller
+        decides what to do (the planner raises ``PlanningCancelled``).
+        """
         start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
         t0, c0 = time.perf_counter(), checker.checks
-        path, why = self._plan(start, goal, checker, rng, max_checks, time_limit_s)
+        path, why = self._plan(start, goal, checker, rng, max_checks, time_limit_s, stop)
         log.debug(
             "RRT-Connect query: %s, %d checks, %.3f s", why, checker.checks - c0, time.perf_counter() - t0
         )
@@ -98,6 +107,7 @@ class RRTConnect:
         rng: np.random.Generator,
         max_checks: int,
         time_limit_s: float,
+        stop: Callable[[], bool] | None,
     ) -> tuple[FloatArray | None, str]:
         if not checker.valid(start):
             return None, "start configuration in collision"
@@ -130,13 +140,50 @@ class RRTConnect:
         ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))
         budget = checker.checks + max_checks
         t_end = time.monotonic() + time_limit_s
-        ptc = ob.PlannerTerminationCondition(lambda: checker.checks >= budget or time.monotonic() > t_end)
+        last_poll = [time.monotonic()]
+
+        def done() -> bool:
+            now = time.monotonic()
+            if stop is not None and now - last_poll[0] > 0.2:  # poll the caller ~5x per second
+                last_poll[0] = now
+                if stop():
+                    return True
+            return checker.checks >= budget or now > t_end
+
+        ptc = ob.PlannerTerminationCondition(done)
         status = ss.solve(ptc)
         used = max_checks - (budget - checker.checks)
         if not ss.haveExactSolutionPath():
             return None, f"RRT-Connect found no path ({status}, {used} checks)"
-        ss.simplifySolution()
         p = ss.getSolutionPath()
-        path = np.array([[p.getState(i)[j] for j in range(self.dim)] for i in range(p.getStateCount())])
+        raw = np.array([[p.getState(i)[j] for j in range(self.dim)] for i in range(p.getStateCount())])
         del validator
+        c_solve = checker.checks
+        path = shortcut(raw, checker)
+        log.debug(
+            "  solve %d checks, shortcut %d checks: %d -> %d vertices",
+            used,
+            checker.checks - c_solve,
+            len(raw),
+            len(path),
+        )
         return path, "rrt-connect"
+
+
+def shortcut(path: FloatArray, checker: Checker) -> FloatArray:
+    """Greedy farthest-first shortcutting of a valid joint path (deterministic).
+
+    From the current vertex, connect straight to the farthest later vertex whose segment is
+    valid; repeat from there. The result keeps the endpoints, is valid segment by segment,
+    and is never longer than the input. (OMPL's ``simplifySolution`` spent 4-8x the checks of
+    the search itself here, for paths that this pass already brings to a few vertices.)
+    """
+    out = [path[0]]
+    i, n = 0, len(path)
+    while i < n - 1:
+        for j in range(n - 1, i, -1):
+            if j == i + 1 or checker.segment(path[i], path[j]):
+                out.append(path[j])
+                i = j
+                break
+    return np.asarray(out)

@@ -37,8 +37,8 @@ from planning_core.motion.scene import SceneWorlds
 from planning_core.motion.stage import allowed_angles, arm_facing, facing_camera
 
 if TYPE_CHECKING:
-    from planning_core.structure.model import StructureAnalysis
     from planning_core.cell.runtime import Cell
+    from planning_core.structure.model import StructureAnalysis
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +56,8 @@ class Reachability:
         return {
             "matrix": self.matrix.astype(int).tolist(),
             "unreachable": [
-                {"part": p, "name": part_names[p], "arm": a, "reason": r} for (p, a), r in sorted(self.reasons.items())
+                {"part": p, "name": part_names[p], "arm": a, "reason": r}
+                for (p, a), r in sorted(self.reasons.items())
             ],
             "elapsed_s": self.elapsed_s,
         }
@@ -107,7 +108,7 @@ def reachability(
             for a in range(m):
                 reasons[(p, a)] = "blocked by the base part in every direction"
             continue
-        grasp_cache: dict[tuple[int, str], list[Grasp]] = {}
+        grasp_cache: dict[tuple[int, str], tuple[list[Grasp], str]] = {}  # per part
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point
         for a in range(m):
@@ -116,34 +117,44 @@ def reachability(
                 reasons[(p, a)] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
                 continue
             arm = cell.arms[a]
-            why = "no allowed stage angle turns the part toward the arm"
+            why = "removal direction faces away from the arm at every allowed stage angle"
             for angle in angles:
                 T = transforms[angle]
                 R, t = T[:3, :3], T[:3, 3]
-                if head is not None and facing_camera(R @ head.point + t, R @ head.normal, list(cell.config.cameras)) is None:
+                if (
+                    head is not None
+                    and facing_camera(R @ head.point + t, R @ head.normal, list(cell.config.cameras)) is None
+                ):
                     why = "fastener head faces no camera at any allowed angle"
                     continue
                 for d in dirs:
-                    if arm_facing(R @ structure.directions[d], R @ point + t, arm.base_transform[:3, 3]) < o.facing_min:
+                    if (
+                        arm_facing(R @ structure.directions[d], R @ point + t, arm.base_transform[:3, 3])
+                        < o.facing_min
+                    ):
                         continue
                     blockers = set(np.flatnonzero(structure.blocking[d, p]).tolist())
                     others = [j for j in range(n) if j != p and j not in blockers]
                     tool = tools[0]
-                    key = (d, tool)
+                    tc = cell.config.tool(tool)
+                    # arms with identical tools (other names) share the sampled grasps
+                    key = (d, tc.model_dump_json(exclude={"name"}))
                     if key not in grasp_cache:
                         # sampled once at angle 0 against the product and the cell (the stage
                         # body is rotation-symmetric); the cell check is redone per angle
                         world0 = ctx.worlds(others, T0, a, None).world
-                        grasp_cache[key] = ctx.sampler.sample(
+                        found = ctx.sampler.sample(
                             ctx.target(p, d, T0),
                             ctx.part_mesh(p, T0),
                             [world0],
                             (cell.config.tool(tool), ctx.tool(tool)),
-                            rng, o.reach_grasp_candidates,
+                            rng,
+                            o.reach_grasp_candidates,
                         )
-                    grasps = grasp_cache[key]
+                        grasp_cache[key] = (found, getattr(ctx.sampler, "last_reason", ""))
+                    grasps, none_reason = grasp_cache[key]
                     if not grasps:
-                        why = f"no collision-free {kind.value} grasp"
+                        why = "grasp: " + (none_reason or f"no collision-free {kind.value} grasp")
                         continue
                     ok, why_g = _any_reachable(ctx, a, tool, grasps, T @ T0_inv, others, T, rng)
                     if ok:
@@ -183,13 +194,13 @@ def _any_reachable(
         if ctx.static.collides(spec.object_at_tcp(tcp)):
             why = "grasp: tool hits the cell"
             continue
-        q = a.ik(spec.flange_from_tcp(tcp), seed=a.home_q, rng=rng, attempts=o.ik_attempts)
+        q = a.ik(spec.flange_from_tcp(tcp), seed=a.home_q, rng=rng, attempts=o.reach_ik_attempts)
         if q is None:
             why = "IK: no solution at the grasp"
             continue
         pre = tcp.copy()
         pre[:3, 3] -= o.pregrasp_backoff_m * tcp[:3, 2]
-        if a.ik(spec.flange_from_tcp(pre), seed=q, rng=rng, attempts=o.ik_attempts) is None:
+        if a.ik(spec.flange_from_tcp(pre), seed=q, rng=rng, attempts=o.reach_ik_attempts) is None:
             why = "IK: no solution at the pre-grasp"
             continue
         if worlds is None:

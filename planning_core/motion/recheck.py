@@ -27,9 +27,9 @@ from planning_core.motion.model import MotionPlan, TaskMotion
 from planning_core.motion.options import MotionOptions
 
 if TYPE_CHECKING:
+    from planning_core.cell.runtime import Cell
     from planning_core.sequence.result import RemovalStep
     from planning_core.structure.model import StructureAnalysis
-    from planning_core.cell.runtime import Cell
 
 GRASP_MATCH_M = 1e-4
 LINE_TOL_M = 2e-3  # IK is FK-verified to 1 mm
@@ -90,7 +90,7 @@ def _check_task(
     times = np.array([w.t_s for w in task.trajectory])
     if np.any(np.diff(times) < -1e-12):
         viol.append("waypoint times decrease")
-    if np.any(Q < a.lower - 1e-9) or np.any(Q > a.upper + 1e-9):
+    if np.any(a.lower - 1e-9 > Q) or np.any(a.upper + 1e-9 < Q):
         viol.append("joint limits exceeded")
     tcp = a.fk(Q) @ spec.tcp
     dist = np.linalg.norm(tcp[:, :3, 3] - G[:3, 3], axis=1)
@@ -116,7 +116,9 @@ def _check_task(
         viol.append("tool orientation changes during the extraction")
     direction = int(np.argmax(ctx.structure.directions @ (T[:3, :3].T @ d_cell)))
     in_flange = np.linalg.inv(a.fk(Q[i_g])) @ T
-    worlds = ctx.worlds(remaining, T, task.arm, arm_q, sliding=ctx.sliding_neighbours(part, direction, remaining))
+    worlds = ctx.worlds(
+        remaining, T, task.arm, arm_q, sliding=ctx.sliding_neighbours(part, direction, remaining)
+    )
     free = ctx.scene(task.arm, tool, worlds)
     carry = ctx.scene(task.arm, tool, worlds, carried=(part, in_flange))
     for i in range(len(Q) - 1):
@@ -127,7 +129,9 @@ def _check_task(
                 ok = free.valid(q)
             elif i < e1:
                 d = float(np.linalg.norm((a.fk(q) @ spec.tcp)[:3, 3] - G[:3, 3]))
-                ok = carry.valid(q, carrying=True, ignore_neighbours=True, ignore_static=d <= o.contact_ignore_m)
+                ok = carry.valid(
+                    q, carrying=True, ignore_neighbours=True, ignore_static=d <= o.contact_ignore_m
+                )
             else:
                 ok = carry.valid(q, carrying=True)
             if not ok:

@@ -2,18 +2,24 @@
 
 What can be hit, and by what:
 
-* **fixed** for the whole step: the cell's static objects (stage body, tool stations,
-  camera posts, floor), the *remaining* parts of the product (not yet removed, the moving
-  part excluded) placed by ``Cell.product_transform(angle, offset)``, and the other arms
-  frozen at their current configuration. They live in ``DynamicAABBTreeCollisionManager``s
-  rebuilt per step (the static one once per cell).
-* **moving**: the links of the planning arm, its tool (geometry from ``Cell.tool_geometry``)
+* **fixed** for the whole step (:class:`SceneWorlds`, one ``DynamicAABBTreeCollisionManager``
+  each, rebuilt per step): the cell's static objects (stage body, tool stations, camera
+  posts, floor), the *remaining* parts of the product (not yet removed, the moving part
+  excluded) placed by ``Cell.product_transform(angle, offset)``, and the other arms frozen
+  at their current configuration (nominal link hulls);
+* **moving**: the links of the planning arm and its tool (geometry from
+  ``Cell.tool_geometry``), in a second manager queried against the fixed one once per state,
   and, after the grasp, the carried part rigidly attached to the flange.
+
+Planning clearance: the moving links are 26-DOPs around the link meshes and the tool
+cylinder's radius is grown, both by ``MotionOptions.clearance_m`` (states are checked at
+discrete joint steps); :func:`planning_core.motion.recheck_plan` re-checks with the nominal
+geometry at a finer step.
 
 Allowed contacts (documented exceptions, everything else is a collision):
 
-* an arm link that already touches a static object at the arm's home configuration (the base
-  link on its pedestal / the floor) is not checked against static objects;
+* the arm's ``base_links`` (they never move) are not checked: their contact with the static
+  cell is constant, and the other arms check against them;
 * the tool and the carried part are not checked against the arm's ``flange_links`` (the links
   they are mounted on) nor against a link the tool already touches at the home configuration
   (the wrist housing right behind the flange); link pairs outside
@@ -25,8 +31,9 @@ Allowed contacts (documented exceptions, everything else is a collision):
   along them (a surface BVH reports touching at zero distance as a collision), and the
   structure level has already verified that translating it along d does not penetrate them.
   Within the first ``MotionOptions.contact_ignore_m`` of the extraction its contact with the
-  static objects (a part resting on the stage top) is ignored as well. After the extraction
-  (on the way to the drop-off) every contact counts.
+  static objects (a part resting on the stage top) is ignored as well. The extraction goes
+  on until the part touches nothing (``MotionContext.clearance_distance``); after it (on the
+  way to the drop-off) every contact counts.
 
 Meshes are BVH surfaces: a body fully inside another is not reported (python-fcl), which is
 why the carried part is checked against its neighbours from the first millimetres on.
@@ -34,7 +41,7 @@ why the carried part is checked against its neighbours from the first millimetre
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import fcl
@@ -145,18 +152,24 @@ class ToolSpec:
         if margin > 0 and isinstance(geom, fcl.Cylinder):
             cfg = cell.config.tool(name).geometry
             geom = fcl.Cylinder(cfg.radius_m + margin, cfg.length_m)
-        return ToolSpec(name=name, tcp=np.asarray(cell.tool_tcp(name)), geometry=geom, geometry_pose=np.asarray(pose))
+        return ToolSpec(
+            name=name, tcp=np.asarray(cell.tool_tcp(name)), geometry=geom, geometry_pose=np.asarray(pose)
+        )
 
     def flange_from_tcp(self, tcp_pose: FloatArray) -> FloatArray:
         return tcp_pose @ np.linalg.inv(self.tcp)
 
     def object_at_tcp(self, tcp_pose: FloatArray) -> fcl.CollisionObject:
-        return fcl.CollisionObject(self.geometry, fcl_transform(self.flange_from_tcp(tcp_pose) @ self.geometry_pose))
+        return fcl.CollisionObject(
+            self.geometry, fcl_transform(self.flange_from_tcp(tcp_pose) @ self.geometry_pose)
+        )
 
 
 def _kdop_directions() -> FloatArray:
     """The 26 directions of the 3x3x3 cube (faces, edges, corners), unit length."""
-    d = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
+    d = np.array(
+        [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)]
+    )
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
@@ -352,14 +365,24 @@ class TaskScene:
     (batched FK, bisection order) and ``segment_valid`` a straight joint-space segment.
     """
 
-    def __init__(self, collider: ArmCollider, worlds: SceneWorlds, tool: ToolSpec, carried: Carried | None = None) -> None:
+    def __init__(
+        self,
+        collider: ArmCollider,
+        worlds: SceneWorlds,
+        tool: ToolSpec,
+        carried: Carried | None = None,
+        counter: list[int] | None = None,
+    ) -> None:
         self.collider = collider
         self.worlds = worlds
         self.tool = tool
         self.carried = carried
         self.tool_obj = fcl.CollisionObject(tool.geometry, fcl.Transform())
-        self.carried_obj = fcl.CollisionObject(carried.geometry, fcl.Transform()) if carried is not None else None
+        self.carried_obj = (
+            fcl.CollisionObject(carried.geometry, fcl.Transform()) if carried is not None else None
+        )
         self.checks = 0
+        self.counter = counter if counter is not None else [0]  # shared across a run's scenes
         arm = collider.arm
         self.lower = np.asarray(arm.lower, dtype=float) - 1e-9
         self.upper = np.asarray(arm.upper, dtype=float) + 1e-9
@@ -390,24 +413,34 @@ class TaskScene:
 
     # ------------------------------------------------------------------------------------
     def valid(
-        self, q: FloatArray, carrying: bool = False, ignore_neighbours: bool = False, ignore_static: bool = False
+        self,
+        q: FloatArray,
+        carrying: bool = False,
+        ignore_neighbours: bool = False,
+        ignore_static: bool = False,
     ) -> bool:
         q = np.asarray(q, dtype=float)
         if np.any(q < self.lower) or np.any(q > self.upper):
             self.checks += 1
+            self.counter[0] += 1
             return False
         flange, poses = self.collider.chain.poses(q)
         return self._check(flange[None], np.asarray(poses)[None], carrying, ignore_neighbours, ignore_static)
 
     def valid_many(
-        self, Q: FloatArray, carrying: bool = False, ignore_neighbours: bool = False, ignore_static: bool = False
+        self,
+        Q: FloatArray,
+        carrying: bool = False,
+        ignore_neighbours: bool = False,
+        ignore_static: bool = False,
     ) -> bool:
         """All configurations (N, J) valid? Checked in bisection order (fails fast)."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         if len(Q) == 0:
             return True
-        if np.any(Q < self.lower) or np.any(Q > self.upper):
+        if np.any(self.lower > Q) or np.any(self.upper < Q):
             self.checks += 1
+            self.counter[0] += 1
             return False
         Q = Q[_van_der_corput(len(Q))]
         flange, poses = self.collider.chain.batch(Q)
@@ -421,7 +454,12 @@ class TaskScene:
 
     # ------------------------------------------------------------------------------------
     def _check(
-        self, flange: FloatArray, poses: FloatArray, carrying: bool, ignore_neighbours: bool, ignore_static: bool
+        self,
+        flange: FloatArray,
+        poses: FloatArray,
+        carrying: bool,
+        ignore_neighbours: bool,
+        ignore_static: bool,
     ) -> bool:
         col = self.collider
         objs = col.objects
@@ -437,19 +475,25 @@ class TaskScene:
         )
         links = self.tool_links
         c_tool = tool_T[:, :3, 3]
-        tool_near = np.linalg.norm(centres[:, links] - c_tool[:, None], axis=2) <= col.sphere_r[links] + self._tool_sphere[1]
+        tool_near = (
+            np.linalg.norm(centres[:, links] - c_tool[:, None], axis=2)
+            <= col.sphere_r[links] + self._tool_sphere[1]
+        )
         carry = carrying and self.carried_obj is not None and self.carried is not None
         if carry:
             assert self.carried is not None
             carried_T = flange @ self.carried.in_flange
             c_loc, r_c = self._carried_sphere
             c_car = np.einsum("nij,j->ni", carried_T[:, :3, :3], c_loc) + carried_T[:, :3, 3]
-            carried_near = np.linalg.norm(centres[:, links] - c_car[:, None], axis=2) <= col.sphere_r[links] + r_c
+            carried_near = (
+                np.linalg.norm(centres[:, links] - c_car[:, None], axis=2) <= col.sphere_r[links] + r_c
+            )
             carried_world = (
                 (w.sliding_no_static if ignore_static else w.sliding) if ignore_neighbours else w.world
             ) or w.world
         for k in range(n):
             self.checks += 1
+            self.counter[0] += 1
             col.pose_links(poses[k])
             set_pose(self.tool_obj, tool_T[k])
             self.robot_manager.update()

@@ -31,7 +31,6 @@ from planning_core.assembly.model import FastenerType
 if TYPE_CHECKING:
     from planning_core.cell.config import CameraConfig
     from planning_core.cell.runtime import Cell
-
     from planning_core.motion.options import MotionOptions
 
 CAMERA_FASTENERS = (FastenerType.SCREW, FastenerType.BOLT, FastenerType.NUT)
@@ -109,15 +108,19 @@ def facing_camera(
         ray = c - head_point_c
         off_normal = _angle_between(head_normal_c, ray)
         off_axis = _angle_between(optical, -ray)
-        if off_normal <= cam.facing_tolerance_rad and off_axis <= cam.fov_rad / 2 and (
-            best is None or off_normal < best[0]
+        if (
+            off_normal <= cam.facing_tolerance_rad
+            and off_axis <= cam.fov_rad / 2
+            and (best is None or off_normal < best[0])
         ):
             best = (off_normal, cam.name)
     return None if best is None else best[1]
 
 
 def arm_facing(
-    direction_c: npt.NDArray[np.float64], point_c: npt.NDArray[np.float64], arm_base_c: npt.NDArray[np.float64]
+    direction_c: npt.NDArray[np.float64],
+    point_c: npt.NDArray[np.float64],
+    arm_base_c: npt.NDArray[np.float64],
 ) -> float:
     """Cosine between a removal direction and the horizontal direction point -> arm base."""
     h = np.asarray(arm_base_c[:3], dtype=float) - np.asarray(point_c, dtype=float)
@@ -172,7 +175,13 @@ def rank_stage_choices(
             # chose it; others are re-chosen only when it fails), then the current angle,
             # then the facing score; directions facing away stay as a last resort because
             # the arm may still reach around the product
-            key = (0.0 if ok else 100.0) + (0.0 if rank == 0 else 20.0) + (0.0 if keep else 10.0) - f + 1e-3 * rank
+            key = (
+                (0.0 if ok else 100.0)
+                + (0.0 if rank == 0 else 20.0)
+                + (0.0 if keep else 10.0)
+                - f
+                + 1e-3 * rank
+            )
             choices.append((key, len(choices), StageChoice(angle, d, f, camera)))
         if not admissible:
             reasons.append(f"angle {np.rad2deg(angle):.0f} deg: removal direction faces away from the arm")

@@ -73,7 +73,10 @@ def segment_timing(polyline: FloatArray, v_max: FloatArray, a_max: FloatArray) -
 
 
 def time_path(
-    segments: list[FloatArray], v_max: FloatArray, a_max: FloatArray, dwell_after: dict[int, float] | None = None
+    segments: list[FloatArray],
+    v_max: FloatArray,
+    a_max: FloatArray,
+    dwell_after: dict[int, float] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Timed waypoints of a path made of rest-to-rest segments.
 
@@ -115,4 +118,9 @@ def path_length(q: FloatArray) -> float:
 def travel_time(q_from: FloatArray, q_to: FloatArray, v_max: FloatArray, a_max: FloatArray) -> float:
     """Rest-to-rest time of a straight joint-space move, all joints synchronised."""
     d = np.abs(np.asarray(q_to, dtype=float) - np.asarray(q_from, dtype=float))
-    return float(max((trapezoid_time(float(dj), float(v), float(a)) for dj, v, a in zip(d, v_max, a_max, strict=True)), default=0.0))
+    return float(
+        max(
+            (trapezoid_time(float(dj), float(v), float(a)) for dj, v, a in zip(d, v_max, a_max, strict=True)),
+            default=0.0,
+        )
+    )

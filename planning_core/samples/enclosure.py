@@ -18,8 +18,9 @@ need the product turned (bolts along +-x) and hide their bracket screws under th
 The generator checks this with :func:`planning_core.samples.verify.plan_rounds` and
 stores the plan in :attr:`GeneratedProduct.removal_plan`.
 
-Sizing rules (ours): one tier up to 150 parts, one more per further 250 (a television
-is always one flat tier); the floor area follows the modules' footprints at ~70 % packing.
+Sizing rules (ours): one tier up to 150 parts (a flat television: 200), one more per
+further 250, and more while the footprint would exceed 600 mm; the floor area follows
+the modules' footprints at ~70 % packing and is at least 200 mm wide.
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ CLEAR = 6.0  # free height above the tallest module of a tier
 MIN_TIER_H = 45.0
 TIE_ENGAGE = 4.0  # thread length of a shelf tie screw (M5) in the floor below
 MAX_RAIL_BLOCKS = 16
+MIN_FOOTPRINT, MAX_FOOTPRINT = 200.0, 600.0  # outer width target (mm); larger products get more tiers
+MAX_TIERS = 8
 
 
 @dataclass
@@ -76,10 +79,11 @@ class _Row:
 
 
 def _tiers_for(n_parts: int, kind: str) -> int:
-    """One tier up to 150 parts, then one more per 250 parts (a television stays flat)."""
-    if kind == "television" or n_parts <= 150:
+    """One tier up to 150 parts (a television: 200), then one more per 250 parts."""
+    flat = 200 if kind == "television" else 150
+    if n_parts <= flat:
         return 1
-    return 1 + int(np.ceil((n_parts - 150) / 250))
+    return 1 + int(np.ceil((n_parts - flat) / 250))
 
 
 def _panel_rows(tiers: int) -> int:
@@ -91,6 +95,10 @@ def _shell_count(tiers: int) -> int:
     return 1 + 1 + 4 + 4 + 8 * _panel_rows(tiers) + 9 * (tiers - 1)
 
 
+def _shell_fasteners(tiers: int) -> int:
+    return 4 + 8 * _panel_rows(tiers) + 4 * (tiers - 1)
+
+
 def _choose_modules(
     n_parts: int, kind: str, tiers: int, rng: np.random.Generator
 ) -> tuple[list[Module], str]:
@@ -100,20 +108,20 @@ def _choose_modules(
     options: list[list[Callable[[], Module]]]
     if kind == "enclosure":
         options = [
-            [lambda: MotorModule(rng, "motor", washers=True),
+            [lambda: MotorModule(rng, "motor", washers=budget >= 45),
              lambda: MotorModule(rng, "motor", washers=False)],
             [lambda: BoardModule(rng, "controller_board", levels=2, heatsink=True),
              lambda: BoardModule(rng, "controller_board", levels=1, heatsink=False)],
         ]  # fmt: skip
         target = "motor"
-        weights = {"board": 3.0, "clamped": 2.0, "motor": 1.2, "rail": 1.0, "lug": 1.0, "fan": 1.0}
+        weights = {"board": 3.0, "clamped": 2.0, "motor": 1.0, "rail": 1.5, "lug": 1.0, "fan": 1.0}
     elif kind == "condenser":
         options = [
-            [lambda: MotorModule(rng, "motor", washers=True, large=True),
+            [lambda: MotorModule(rng, "motor", washers=budget >= 45, large=True),
              lambda: MotorModule(rng, "motor", washers=False, large=True)],
             [lambda: BoardModule(rng, "control_board", levels=2, heatsink=False),
              lambda: BoardModule(rng, "control_board", levels=1, heatsink=False)],
-            [lambda: ClampedBoxModule(rng, "compressor_drive", stem="drive_unit")],
+            [lambda: ClampedBoxModule(rng, "compressor_drive", stem="drive_unit")] if budget >= 45 else [],
         ]  # fmt: skip
         target = "motor"
         weights = {"board": 2.0, "clamped": 2.0, "motor": 0.6, "rail": 1.5, "lug": 1.0, "fan": 1.5}
@@ -136,10 +144,15 @@ def _choose_modules(
                 remaining -= named.count
                 break
     names = sorted(weights)
-    p = np.array([weights[k] for k in names])
-    p /= p.sum()
+    p_all = np.array([weights[k] for k in names])
+    # While fasteners exceed half of the parts, draw only modules rich in regular parts
+    # (keeps the fastener share in a realistic 40-60 % band).
+    lean = np.array([weights[k] if k in ("board", "rail", "clamped") else 0.0 for k in names])
+    n_fast = _shell_fasteners(tiers) + sum(m.fasteners for m in mods)
+    n_all = _shell_count(tiers) + sum(m.count for m in mods)
     while remaining > 15:
-        choice = str(rng.choice(names, p=p))
+        p = lean if n_fast > 0.5 * n_all and lean.sum() > 0 else p_all
+        choice = str(rng.choice(names, p=p / p.sum()))
         m: Module
         if choice == "board":
             levels = 2 if (kind != "television" and rng.random() < 0.4) else 1
@@ -159,6 +172,8 @@ def _choose_modules(
         if m.count <= remaining - 4:
             mods.append(m)
             remaining -= m.count
+            n_fast += m.fasteners
+            n_all += m.count
     # Close the count exactly: a DIN rail takes any remainder >= 4, smaller ones get a
     # lug (2) or a fan (3); a remainder of 1 becomes one more terminal block.
     while remaining >= 4:
@@ -234,6 +249,29 @@ def _tie_tier_height(h_min: float) -> float:
     return L - T_SHELF - TIE_ENGAGE
 
 
+def _layout(
+    mods: list[Module], kind: str, tiers: int, rng: np.random.Generator
+) -> tuple[list[tuple[Module, int, float, float]], float, float, float, float]:
+    """Packing area (width, depth, mm) for ``mods`` on ``tiers`` floors, the packed
+    positions and the x / y margins between the packing area and the panels."""
+    # Post columns at the x ends of the interior: tier t has the posts of shelf t+1 (column
+    # t % 2) and the tie heads of shelf t (column (t-1) % 2); keep every tier clear of both.
+    post_cols = min(tiers - 1, 2)
+    margin_x = PILLAR + post_cols * (POST + 2.0) + GAP
+    margin_y = PILLAR + GAP
+    area = sum((m.w + GAP) * (m.d + GAP) for m in mods) / tiers / 0.7
+    aspect = rng.uniform(1.4, 1.6) if kind == "television" else rng.uniform(1.0, 1.4)
+    width = max(np.sqrt(area * aspect), max(m.w for m in mods), MIN_FOOTPRINT - 2 * (margin_x + T_PANEL))
+    depth = max(area / width, max(m.d for m in mods), MIN_FOOTPRINT / aspect - 2 * (margin_y + T_PANEL))
+    for _ in range(200):
+        packed = _pack(mods, tiers, width, depth)
+        if packed is not None:
+            return packed, width, depth, margin_x, margin_y
+        width *= 1.05
+        depth *= 1.05
+    raise RuntimeError("sample layout did not converge")  # pragma: no cover - area grows geometrically
+
+
 def build_product(n_parts: int, seed: int = 0, kind: str = "enclosure") -> GeneratedProduct:
     """Generate the product of :func:`generate_product` with the generator's ground truth."""
     if kind not in KINDS:
@@ -243,28 +281,16 @@ def build_product(n_parts: int, seed: int = 0, kind: str = "enclosure") -> Gener
         raise InputError(f"n_parts must be an integer between {MIN_PARTS} and {MAX_PARTS}, got {n_parts!r}.",
                          code="invalid-option", field="n_parts")  # fmt: skip
     n_parts = int(n_parts)
-    rng = np.random.default_rng(seed)
+    # Add tiers (and redo the layout from the same seed) while the footprint is too big.
     tiers = _tiers_for(n_parts, kind)
-    mods, target_name = _choose_modules(n_parts, kind, tiers, rng)
-
-    # Post columns at the x ends of the interior: tier t has the posts of shelf t+1 (column
-    # t % 2) and the tie heads of shelf t (column (t-1) % 2); keep every tier clear of both.
-    post_cols = min(tiers - 1, 2)
-    margin_x = PILLAR + post_cols * (POST + 2.0) + GAP
-    margin_y = PILLAR + GAP
-    area = sum((m.w + GAP) * (m.d + GAP) for m in mods) / tiers / 0.7
-    aspect = rng.uniform(1.5, 1.8) if kind == "television" else rng.uniform(1.0, 1.4)
-    width = max(np.sqrt(area * aspect), max(m.w for m in mods))
-    depth = max(area / width, max(m.d for m in mods))
-    packed = None
-    for _ in range(60):
-        packed = _pack(mods, tiers, width, depth)
-        if packed is not None:
+    while True:
+        rng = np.random.default_rng(seed)
+        mods, target_name = _choose_modules(n_parts, kind, tiers, rng)
+        packed, width, depth, margin_x, margin_y = _layout(mods, kind, tiers, rng)
+        W = width + 2 * (margin_x + T_PANEL)
+        if max(W, depth + 2 * (margin_y + T_PANEL)) <= MAX_FOOTPRINT or tiers >= MAX_TIERS:
             break
-        width *= 1.05
-        depth *= 1.05
-    if packed is None:  # pragma: no cover - the loop grows the area without bound
-        raise RuntimeError("sample layout did not converge")
+        tiers += 1
     Wi = width + 2 * margin_x  # interior between the panels
     Di = depth + 2 * margin_y
     W, D = Wi + 2 * T_PANEL, Di + 2 * T_PANEL
@@ -363,8 +389,9 @@ def generate_product(n_parts: int, seed: int = 0, kind: str = "enclosure") -> As
     range unless noted in ``Assembly.notes``), deterministic per ``seed``.
 
     ``kind``: ``"enclosure"`` (default: motor target, stacked controller board),
-    ``"condenser"`` (large fan motor, target the motor), ``"television"`` (flat, one
-    tier, target the controller board). Metres, +z up, base = ``base_chassis``.
+    ``"condenser"`` (large fan motor, target the motor), ``"television"`` (flat: one
+    tier up to 200 parts, no motor, target the controller board). Metres, +z up,
+    base = ``base_chassis``.
     Raises :class:`~planning_core.errors.InputError` for an unknown kind or an
     ``n_parts`` outside [40, 1200].
     """

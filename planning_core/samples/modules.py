@@ -30,9 +30,8 @@ from planning_core.samples.parts import (
     cap_screw,
     hex_bolt,
     hex_nut,
-    place,
     plain_washer,
-    revolve_mesh,
+    revolve_placed,
     standard_length,
     union_boxes,
 )
@@ -72,6 +71,11 @@ class Module(ABC):
     @property
     @abstractmethod
     def count(self) -> int: ...
+
+    @property
+    @abstractmethod
+    def fasteners(self) -> int:
+        """How many of :attr:`count` are fasteners."""
 
     @abstractmethod
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None: ...
@@ -117,6 +121,10 @@ class BoardModule(Module):
             n += 3
         return n
 
+    @property
+    def fasteners(self) -> int:
+        return 4 * self.levels + (2 if self.heatsink else 0)
+
     def _board(
         self,
         b: ProductBuilder,
@@ -139,7 +147,7 @@ class BoardModule(Module):
         for cx, cy in ((x0 + inset, y0 + inset), (x0 + w - inset, y0 + inset),
                        (x0 + inset, y0 + d - inset), (x0 + w - inset, y0 + d - inset)):  # fmt: skip
             prof = [(0.0, z * MM), (r * MM, z * MM), (r * MM, (z + hs) * MM), (0.0, (z + hs) * MM)]
-            mesh = place(revolve_mesh(prof, 16), "+z", (cx * MM, cy * MM, 0.0))
+            mesh = revolve_placed(prof, 16, "+z", (cx * MM, cy * MM, 0.0))
             st = b.add(b.unique("standoff_M3"), mesh, PartKind.REGULAR, Tool.GRIPPER, tag,
                        proxies=[_box((cx - r, cy - r, z), (cx + r, cy + r, z + hs))])  # fmt: skip
             geom = cap_screw("M3", L, "+z", (cx * MM, cy * MM, (z + hs + PCB_T) * MM))
@@ -210,6 +218,10 @@ class MotorModule(Module):
     def count(self) -> int:
         return 1 + 2 + 1 + 4 * (3 if self.washers else 2)
 
+    @property
+    def fasteners(self) -> int:
+        return 2 + 4 * (3 if self.washers else 2)
+
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
         sg = self.sign
         z = floor.z_top
@@ -238,7 +250,7 @@ class MotorModule(Module):
         ]  # fmt: skip
         prof_m = [(r * MM, u * MM) for r, u in prof]
         origin = (ux * MM, yc * MM, (z + self.zc) * MM)
-        mesh = place(revolve_mesh(prof_m, 32), ax, origin)
+        mesh = revolve_placed(prof_m, 32, ax, origin)
         zc = z + self.zc
         fl_x = span_x(u_fl, u_fl + self.tfl)
         bd_x = span_x(u_fl + self.tfl, u_fl + self.tfl + self.Lb)
@@ -299,13 +311,16 @@ class ClampedBoxModule(Module):
     def count(self) -> int:
         return 4
 
+    @property
+    def fasteners(self) -> int:
+        return 2
+
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
         z, T, F = floor.z_top, self.T, self.FOOT
         by0 = y0 + T + F
         name = self.role if self.role else b.unique(self.stem)
-        unit = b.add(name, box_mesh(*_box((x0, by0, z), (x0 + self.bw, by0 + self.bd, z + self.bh))),
-                     PartKind.REGULAR, Tool.GRIPPER, tag)  # fmt: skip
-        del unit
+        b.add(name, box_mesh(*_box((x0, by0, z), (x0 + self.bw, by0 + self.bd, z + self.bh))),
+              PartKind.REGULAR, Tool.GRIPPER, tag)  # fmt: skip
         xc, hw = x0 + self.bw / 2, 8.0
         y1 = by0 + self.bd
         boxes = [
@@ -346,6 +361,10 @@ class TerminalRailModule(Module):
     def count(self) -> int:
         return 3 + self.k
 
+    @property
+    def fasteners(self) -> int:
+        return 2
+
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
         z = floor.z_top
         ry0 = y0 + (self.BLOCK_W - self.RAIL_W) / 2
@@ -375,6 +394,10 @@ class LugModule(Module):
     def count(self) -> int:
         return 2
 
+    @property
+    def fasteners(self) -> int:
+        return 1
+
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
         z = floor.z_top
         lug = b.add(b.unique("ground_lug"), box_mesh(*_box((x0, y0, z), (x0 + 24.0, y0 + 12.0, z + 2.0))),
@@ -396,6 +419,10 @@ class FanModule(Module):
     @property
     def count(self) -> int:
         return 3
+
+    @property
+    def fasteners(self) -> int:
+        return 2
 
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
         z, s = floor.z_top, self.side
@@ -423,11 +450,15 @@ class SpeakerModule(Module):
     def count(self) -> int:
         return 3
 
+    @property
+    def fasteners(self) -> int:
+        return 2
+
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
         z, R, rb = floor.z_top, self.R, 0.55 * self.R
         cx, cy = x0 + R, y0 + R
         prof = [(0.0, 0.0), (R, 0.0), (R, 3.0), (rb, 3.0), (rb, 3.0 + self.hb), (0.0, 3.0 + self.hb)]
-        mesh = place(revolve_mesh([(r * MM, h * MM) for r, h in prof], 32), "+z", (cx * MM, cy * MM, z * MM))
+        mesh = revolve_placed([(r * MM, h * MM) for r, h in prof], 32, "+z", (cx * MM, cy * MM, z * MM))
         proxies = [_box((cx - R, cy - R, z), (cx + R, cy + R, z + 3.0)),
                    _box((cx - rb, cy - rb, z + 3.0), (cx + rb, cy + rb, z + 3.0 + self.hb))]  # fmt: skip
         name = self.role if self.role else b.unique("speaker")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import manifold3d
 import numpy as np
@@ -71,10 +72,33 @@ def revolve_mesh(profile: npt.ArrayLike, segments: int, phase: float = 0.0) -> t
 
     ``profile`` is a closed polygon of ``(r, z)`` points (metres) in the half plane
     ``r >= 0``; points with ``r == 0`` lie on the axis and become single poles. The
-    polygon may be given in either orientation: the result is flipped if its volume
-    comes out negative. ``segments`` facets the circle (6 gives a hexagon, as for
-    nuts); ``phase`` rotates the facets (radians).
+    polygon may be given in either orientation (the winding is fixed from its signed
+    area). ``segments`` facets the circle (6 gives a hexagon, as for nuts); ``phase``
+    rotates the facets (radians).
     """
+    verts, faces = _revolve_arrays(_profile_key(profile), segments, phase)
+    return _mesh(verts.copy(), faces.copy())
+
+
+def revolve_placed(
+    profile: npt.ArrayLike, segments: int, axis: str, origin: npt.ArrayLike, phase: float = 0.0
+) -> trimesh.Trimesh:
+    """:func:`revolve_mesh` followed by :func:`place`, building a single mesh object."""
+    verts, faces = _revolve_arrays(_profile_key(profile), segments, phase)
+    R = axis_rotation(axis)
+    return _mesh(verts @ R.T + np.asarray(origin, dtype=float), faces.copy())
+
+
+def _profile_key(profile: npt.ArrayLike) -> tuple[tuple[float, float], ...]:
+    return tuple((float(r), float(z)) for r, z in np.asarray(profile, dtype=float))
+
+
+@lru_cache(maxsize=512)
+def _revolve_arrays(
+    profile: tuple[tuple[float, float], ...], segments: int, phase: float
+) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+    """Vertices and faces of a revolved profile; cached because products repeat the same
+    screw many times (callers must not modify the returned arrays)."""
     prof = np.asarray(profile, dtype=float)
     m = len(prof)
     on_axis = prof[:, 0] <= 0.0
@@ -112,7 +136,10 @@ def revolve_mesh(profile: npt.ArrayLike, segments: int, phase: float = 0.0) -> t
     area2 = float(np.sum(prof[:, 0] * np.roll(prof[:, 1], -1) - np.roll(prof[:, 0], -1) * prof[:, 1]))
     if area2 > 0:
         tris = tris[:, ::-1]
-    return _mesh(vertices, np.ascontiguousarray(tris))
+    vertices.setflags(write=False)
+    tris = np.ascontiguousarray(tris)
+    tris.setflags(write=False)
+    return vertices, tris
 
 
 def union_boxes(boxes: Sequence[tuple[npt.ArrayLike, npt.ArrayLike]]) -> trimesh.Trimesh:
@@ -243,7 +270,7 @@ def cap_screw(size: str, length_mm: float, axis: str, seat: npt.ArrayLike) -> Fa
     s = METRIC[size]
     r, L, R, H = s.d / 2 * MM, length_mm * MM, s.cap_head_d / 2 * MM, s.cap_head_h * MM
     profile = [(0.0, -L), (r, -L), (r, 0.0), (R, 0.0), (R, H), (0.0, H)]
-    mesh = place(revolve_mesh(profile, HEAD_SEGMENTS), axis, seat)
+    mesh = revolve_placed(profile, HEAD_SEGMENTS, axis, seat)
     return FastenerGeometry(
         mesh=mesh,
         fastener_type=FastenerType.SCREW,
@@ -261,10 +288,8 @@ def hex_bolt(size: str, length_mm: float, axis: str, seat: npt.ArrayLike) -> Fas
     s = METRIC[size]
     r, L, H = s.d / 2 * MM, length_mm * MM, s.hex_head_h * MM
     R = s.hex_af / 2 / np.cos(np.pi / 6) * MM  # hexagon circumradius
-    eps = 1e-9  # a hair of overlap so manifold3d fuses head and shank into one shell
-    shank = manifold3d.Manifold.cylinder(L + eps, r, r, SHANK_SEGMENTS).translate([0.0, 0.0, -L])
-    head = manifold3d.Manifold.cylinder(H, R, R, 6)
-    mesh = place(manifold_to_trimesh(shank + head), axis, seat)
+    verts, faces = _hex_bolt_arrays(r, L, R, H)
+    mesh = _mesh(verts @ axis_rotation(axis).T + np.asarray(seat, dtype=float), faces.copy())
     return FastenerGeometry(
         mesh=mesh,
         fastener_type=FastenerType.BOLT,
@@ -276,6 +301,19 @@ def hex_bolt(size: str, length_mm: float, axis: str, seat: npt.ArrayLike) -> Fas
     )
 
 
+@lru_cache(maxsize=64)
+def _hex_bolt_arrays(r: float, L: float, R: float, H: float) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+    """Local hex bolt (head on z = 0 .. H, shank down to -L), fused by manifold3d; cached."""
+    eps = 1e-9  # a hair of overlap so manifold3d fuses head and shank into one shell
+    shank = manifold3d.Manifold.cylinder(L + eps, r, r, SHANK_SEGMENTS).translate([0.0, 0.0, -L])
+    head = manifold3d.Manifold.cylinder(H, R, R, 6)
+    mesh = manifold_to_trimesh(shank + head)
+    verts, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int64)
+    verts.setflags(write=False)
+    faces.setflags(write=False)
+    return verts, faces
+
+
 def hex_nut(size: str, axis: str, seat: npt.ArrayLike) -> FastenerGeometry:
     """ISO 4032 hex nut with its bore (hexagonal, apothem = nominal radius, so the bolt's
     shank polygon fits inside it). ``seat`` is the centre of the nut face that clamps;
@@ -285,7 +323,7 @@ def hex_nut(size: str, axis: str, seat: npt.ArrayLike) -> FastenerGeometry:
     R_in = s.d / 2 / np.cos(np.pi / 6) * MM
     H = s.nut_h * MM
     profile = [(R_in, 0.0), (R_out, 0.0), (R_out, H), (R_in, H)]
-    mesh = place(revolve_mesh(profile, 6), axis, seat)
+    mesh = revolve_placed(profile, 6, axis, seat)
     box = _aabb((-R_out, -R_out, 0.0), (R_out, R_out, H), axis, seat)
     return FastenerGeometry(
         mesh=mesh, fastener_type=FastenerType.NUT, size=size, length_mm=s.nut_h, axis=axis,
@@ -299,7 +337,7 @@ def plain_washer(size: str, axis: str, seat: npt.ArrayLike) -> FastenerGeometry:
     s = METRIC[size]
     R_out, R_in, H = s.washer_d_out / 2 * MM, s.washer_d_in / 2 * MM, s.washer_h * MM
     profile = [(R_in, 0.0), (R_out, 0.0), (R_out, H), (R_in, H)]
-    mesh = place(revolve_mesh(profile, HEAD_SEGMENTS), axis, seat)
+    mesh = revolve_placed(profile, HEAD_SEGMENTS, axis, seat)
     box = _aabb((-R_out, -R_out, 0.0), (R_out, R_out, H), axis, seat)
     return FastenerGeometry(
         mesh=mesh, fastener_type=FastenerType.WASHER, size=size, length_mm=s.washer_h, axis=axis,

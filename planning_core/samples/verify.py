@@ -52,13 +52,17 @@ def blocking_matrices(product: GeneratedProduct, eps: float = EPS) -> dict[str, 
     # but only along the fastener's own axis (sideways the shank is caught in its hole).
     same = owner[:, None] == owner[None, :]
     bore_in_host = bore[:, None] & host[owner[:, None], owner[None, :]]
+    base_ok = ~same
+    # Strict interval overlap per axis, computed once and shared by the six directions.
+    overlap = [
+        (lo[:, None, k] < hi[None, :, k] - eps) & (lo[None, :, k] < hi[:, None, k] - eps) for k in range(3)
+    ]
     out: dict[str, npt.NDArray[np.bool_]] = {}
     for key in DIRECTION_ORDER:
         axis = "xyz".index(key[1])
-        others = [k for k in range(3) if k != axis]
-        hit = ~same & ~(bore_in_host & (axis_of == key)[:, None])
-        for k in others:
-            hit &= (lo[:, None, k] < hi[None, :, k] - eps) & (lo[None, :, k] < hi[:, None, k] - eps)
+        o1, o2 = (overlap[k] for k in range(3) if k != axis)
+        hit = base_ok & o1 & o2
+        hit &= ~(bore_in_host & (axis_of == key)[:, None])
         if key[0] == "+":
             hit &= hi[None, :, axis] > lo[:, None, axis] + eps
         else:

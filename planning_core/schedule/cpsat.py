@@ -22,6 +22,12 @@ Model, for jobs ``i`` in removal order with arm ``a(i)``:
 
 Redundant constraints (same solutions, better propagation): in serial mode a global
 no-overlap over all S2 and S3 and ``makespan >= sum(S2) + sum(S3)``.
+
+Hints: the first pass starts from the better of two feasible heuristic schedules (a list
+schedule, and for the paper's model a packing that hides tool changes behind the other
+arm's work, which usually reaches ``sum(S2) + sum(S3)`` and so is provably optimal at
+once); its makespan is the horizon of every domain. Both passes are reproducible unless
+the wall clock stops them (see :func:`_solver`).
 """
 
 from __future__ import annotations
@@ -71,6 +77,7 @@ class SolveReport:
     second_time_s: float = 0.0
     sum_starts_first_ms: int | None = None
     sum_starts_second_ms: int | None = None
+    reproducible: bool = True  # False when a wall-clock cap, not the deterministic limit, stopped a pass
     notes: list[str] = field(default_factory=list)
 
 
@@ -265,17 +272,20 @@ def _packing_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
 
 
 def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
-    """A feasible serial schedule that also satisfies ``ordered_setups``, as a hint.
+    """A feasible list schedule that also satisfies ``ordered_setups``, as a hint.
 
     Jobs in order: S1 as soon as its arm finished its previous work and no S2 runs; S2
-    after every earlier S3 and every S1 placed so far; S3 after both and the previous S3.
+    after every S3 and S1 placed so far; S3 after its own setups, its arm's previous
+    work, the last S2 and every earlier S3 it must follow (all of them in serial mode;
+    with ``allow_parallel_s3`` not those of independent pairs on other arms).
     """
     start = [0] * len(tasks)
     index = {(t.job, t.stage): k for k, t in enumerate(tasks)}
     arm_free = [0] * problem.n_arms  # end of the arm's last S1/S3
     s2_spans: list[tuple[int, int]] = []
     s1_end_max = 0
-    chain = 0  # end of the last S3 / S2
+    s2_end = 0  # end of the last S2
+    s3_end: list[int] = []
     for i, job in enumerate(problem.jobs):
         ready = 0
         k1 = index.get((i, 1))
@@ -291,23 +301,52 @@ def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
             ready = s1 + d1
         k2 = index.get((i, 2))
         if k2 is not None:
-            s2 = max(chain, s1_end_max, ready)
+            s2 = max(max(s3_end, default=0), s1_end_max, ready, s2_end)
             start[k2] = s2
             s2_spans.append((s2, s2 + tasks[k2].dur))
-            chain = ready = s2 + tasks[k2].dur
+            s2_end = ready = s2 + tasks[k2].dur
+        after = 0
+        for h in range(i):
+            other = problem.jobs[h]
+            free = (
+                problem.allow_parallel_s3
+                and other.arm != job.arm
+                and (other.step, job.step) in problem.independent
+            )
+            if not free:
+                after = max(after, s3_end[h])
         k3 = index[(i, 3)]
-        s3 = max(chain, ready, arm_free[job.arm])
+        s3 = max(ready, arm_free[job.arm], s2_end, after)
         start[k3] = s3
-        chain = arm_free[job.arm] = s3 + tasks[k3].dur
+        s3_end.append(s3 + tasks[k3].dur)
+        arm_free[job.arm] = s3_end[-1]
     return start
 
 
 def _solver(time_limit_s: float, workers: int) -> cp_model.CpSolver:
+    """A CP-SAT solver that is reproducible whenever the wall clock does not cut it short.
+
+    With several workers CP-SAT's default portfolio depends on thread timing, so the
+    same problem could give different (equally valid) schedules. ``interleave_search``
+    runs the workers in deterministic batches, and the limit is applied both as CP-SAT
+    *deterministic* time and as wall-clock seconds. A pass that ends by proving its
+    optimum or by the deterministic limit is reproducible (same problem => same
+    schedule); one cut by the wall clock (a loaded machine) may not be, and says so.
+    """
     solver = cp_model.CpSolver()
+    solver.parameters.max_deterministic_time = float(time_limit_s)
     solver.parameters.max_time_in_seconds = float(time_limit_s)
     solver.parameters.num_workers = max(1, int(workers))
+    solver.parameters.interleave_search = True
     solver.parameters.random_seed = 0
     return solver
+
+
+def _wall_capped(wall_s: float, limit_s: float) -> bool:
+    hit = wall_s >= limit_s * 0.98
+    if hit:
+        log.warning("CP-SAT stopped by the wall clock (%.1f s): the result may not be reproducible", wall_s)
+    return hit
 
 
 def _windows(built: _Model, values: list[int], makespan: int, serial: bool) -> list[tuple[int, int]]:
@@ -356,10 +395,17 @@ def solve_detailed(problem: ScheduleProblem) -> tuple[Schedule, SolveReport]:
         return empty, SolveReport("OPTIMAL", 0.0, 0, 0.0)
     serial = not problem.allow_parallel_s3
     tasks = _tasks(problem.jobs)
-    hint = (_list_hint if problem.ordered_setups else _packing_hint)(problem, tasks)
     # The hint is a feasible schedule: its makespan bounds every domain (a much smaller
     # horizon than the sum of durations makes presolve fast on long problems).
-    horizon = max(1, max(s + t.dur for t, s in zip(tasks, hint, strict=True)))
+    candidates = [_list_hint(problem, tasks)]
+    if not problem.ordered_setups:
+        candidates.append(_packing_hint(problem, tasks))
+
+    def hint_makespan(h: list[int]) -> int:
+        return max(s + t.dur for t, s in zip(tasks, h, strict=True))
+
+    hint = min(candidates, key=hint_makespan)
+    horizon = max(1, hint_makespan(hint))
 
     built = _build(problem, horizon, None)
     built.model.minimize(built.makespan)
@@ -370,6 +416,7 @@ def solve_detailed(problem: ScheduleProblem) -> tuple[Schedule, SolveReport]:
     t0 = time.monotonic()
     status = solver.solve(built.model)
     first_time = time.monotonic() - t0
+    capped = _wall_capped(first_time, problem.time_limit_s)
     first_status = solver.status_name(status)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         raise LevelFailure(
@@ -393,6 +440,7 @@ def solve_detailed(problem: ScheduleProblem) -> tuple[Schedule, SolveReport]:
         t1 = time.monotonic()
         status2 = solver2.solve(second.model)
         report.second_time_s = time.monotonic() - t1
+        capped = _wall_capped(report.second_time_s, problem.second_pass_time_limit_s) or capped
         report.second_status = solver2.status_name(status2)
         if status2 in (cp_model.OPTIMAL, cp_model.FEASIBLE):
             cand = [int(solver2.value(s)) for s in second.starts]
@@ -402,6 +450,9 @@ def solve_detailed(problem: ScheduleProblem) -> tuple[Schedule, SolveReport]:
         else:
             report.notes.append(f"second pass {report.second_status}: first-pass schedule kept")
 
+    if capped:
+        report.reproducible = False
+        report.notes.append("stopped by the wall clock: another run may return another schedule")
     tasks_out: list[ScheduledTask] = []
     for t, s in zip(built.tasks, values, strict=True):
         j = problem.jobs[t.job]

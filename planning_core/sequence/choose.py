@@ -50,8 +50,8 @@ def non_dominated(F: npt.NDArray[np.float64]) -> list[int]:
     F = np.asarray(F, dtype=float)
     keep = []
     for i in range(len(F)):
-        le = (F <= F[i]).all(axis=1)
-        lt = (F < F[i]).any(axis=1)
+        le = (F[i] >= F).all(axis=1)
+        lt = (F[i] > F).any(axis=1)
         if not (le & lt).any():
             keep.append(i)
     return keep

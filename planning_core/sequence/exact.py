@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Hashable
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -178,7 +179,7 @@ def exact_optimum(
             q, fm, _ = tr
             if extra is None:
                 return (int(tools[q]), fm), 0.0
-            last_tool, mask = extra  # type: ignore[misc]
+            last_tool, mask = cast(tuple[int, int], extra)
             c = 1.0 if tools[q] != last_tool else 0.0
             if mask & fm:
                 mask &= fm
@@ -240,35 +241,44 @@ def _allocation_dp(
     dist = np.sqrt((diff**2).sum(-1))
     f_max = float(dist.max()) if len(cents) > 1 else 1.0
     f_max = f_max if f_max > 0 else 1.0
-    reach = np.ones((model.n, n_arms), dtype=bool) if reachable is None else np.asarray(reachable, dtype=bool)
-    m = reach.shape[1]
-    tools = model.tool_codes
+    reach_a = (
+        np.ones((model.n, n_arms), dtype=bool) if reachable is None else np.asarray(reachable, dtype=bool)
+    )
+    m = reach_a.shape[1]
+    reach = [[bool(x) for x in row] for row in reach_a]
+    tools = [int(t) for t in model.tool_codes]
+    # the same float the greedy computes for each pair (np.linalg.norm of a 3-vector)
+    norm = [[float(np.linalg.norm(cents[q] - cents[r])) for r in range(model.n)] for q in range(model.n)]
     n = L
     w_par, w_chg, w_dst = 1.0 / max(n, 1), 1.0 / max(n - 1, 1), 1.0 / (max(n, 1) * f_max)
+    inc_par, inc_chg, inc_dst = 1.0 / n, 1.0 / max(n - 1, 1), 1.0 / (n * f_max)
+    arms = range(m)
 
     # extra = (prev_arm, last_part per arm (-1 none), used per arm)
     def step(k: int, extra: Hashable, tr: Transition) -> tuple[Hashable, float]:
-        prev_arm, last, used = extra  # type: ignore[misc]
+        prev_arm, last, used = cast(tuple[int, tuple[int, ...], tuple[int, ...]], extra)
         q = tr[0]
-        best, best_cost = 0, np.inf
-        for a in range(m):
-            if not reach[q, a]:
+        tq = tools[q]
+        nq = norm[q]
+        best, best_cost = 0, math.inf
+        for a in arms:
+            if not reach[q][a]:
                 continue
-            lt = int(tools[last[a]]) if last[a] >= 0 else -1
+            la = last[a]
             cost = w_par * (a == prev_arm)
-            cost += w_chg * (lt >= 0 and lt != tools[q])
-            if last[a] >= 0:
-                cost += w_dst * float(np.linalg.norm(cents[q] - cents[last[a]]))
+            cost += w_chg * (la >= 0 and tools[la] != tq)
+            if la >= 0:
+                cost += w_dst * nq[la]
             cost += 1e-9 * used[a]
             if cost < best_cost:
                 best, best_cost = a, cost
         a = best
-        inc = (1.0 / n) * (a == prev_arm)
-        if last[a] >= 0:
-            inc += (1.0 / max(n - 1, 1)) * (int(tools[last[a]]) != int(tools[q]))
-            inc += float(dist[q, last[a]]) / (n * f_max)
-        new_last = tuple(q if i == a else last[i] for i in range(m))
-        new_used = tuple(used[i] + (1 if i == a else 0) for i in range(m))
+        la = last[a]
+        inc = inc_par * (a == prev_arm)
+        if la >= 0:
+            inc += inc_chg * (tools[la] != tq) + inc_dst * nq[la]
+        new_last = tuple(q if i == a else last[i] for i in arms)
+        new_used = tuple(used[i] + (1 if i == a else 0) for i in arms)
         return (a, new_last, new_used), inc
 
     init = (-1, tuple([-1] * m), tuple([0] * m))

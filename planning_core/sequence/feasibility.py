@@ -149,13 +149,13 @@ def trace_order(model: SequenceModel, order: npt.NDArray[np.int64]) -> OrderTrac
     T[order] = np.arange(m, dtype=np.int64)
     steps = np.arange(m, dtype=np.int64)
     present = T[None, :] > steps[:, None]  # (m, n): part j present during step k (j != order[k])
-    blocked = (model.block[:, order, :] & present[None, :, :]).any(axis=2)
-    fastener_bad = (model.attach[order] & present).any(axis=1)
+    blocked = np.asarray((model.block[:, order, :] & present[None, :, :]).any(axis=2), dtype=bool)
+    fastener_bad = np.asarray((model.attach[order] & present).any(axis=1), dtype=bool)
 
     big = m
     # unsupported: q present after its last holder left
     E = np.where(model.holders, T[None, :], -1).max(axis=1)
-    unsup = model.held0 & (E >= 0) & (E < big) & (T > E)
+    unsup = model.held0 & (E >= 0) & (big > E) & (T > E)
     unsup[model.base] = False
     unsupported_at = np.where(unsup, E, -1)
     # floating: q present after its bottleneck step
@@ -253,7 +253,9 @@ def check_order(
     disassembly stops there); ``removed_targets`` says whether all targets come out.
     """
     model = (
-        structure if isinstance(structure, SequenceModel) else SequenceModel.build(structure, stability=stability)
+        structure
+        if isinstance(structure, SequenceModel)
+        else SequenceModel.build(structure, stability=stability)
     )
     s = model.structure
     n = model.n
@@ -265,7 +267,9 @@ def check_order(
     base_step = -1
     for k, p in enumerate(raw):
         if not 0 <= p < n:
-            failures.append(StepFailure(k, p, "unknown-part", f"part index {p} is not in the assembly (0..{n - 1})"))
+            failures.append(
+                StepFailure(k, p, "unknown-part", f"part index {p} is not in the assembly (0..{n - 1})")
+            )
             continue
         if p in seen:
             failures.append(

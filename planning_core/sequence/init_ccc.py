@@ -170,7 +170,9 @@ class CCCInitialiser:
         return out
 
 
-def ccc_chromosome(model: SequenceModel, rng: np.random.Generator, init: CCCInitialiser | None = None) -> list[int]:
+def ccc_chromosome(
+    model: SequenceModel, rng: np.random.Generator, init: CCCInitialiser | None = None
+) -> list[int]:
     """A full chromosome: the CCC order, then the parts it leaves in place (shuffled)."""
     ini = init or CCCInitialiser(model)
     head = ini.order(rng)

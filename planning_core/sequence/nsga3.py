@@ -9,9 +9,9 @@ individuals are grouped by ``violations`` (see
 while they fit, and the group that overflows is cut by DEAP's ``tools.selNSGA3``
 (non-dominated sorting + Das-Dennis reference-point niching,
 ``tools.uniform_reference_points``). ``selNSGA3`` draws from Python's global ``random``
-during niching: right before each call that module is seeded from the numpy Generator
-and its previous state restored afterwards, so a run depends on the seed only and does
-not disturb other users of ``random``.
+and numpy's legacy global RNG during niching: right before each call both are seeded
+from the run's numpy Generator and their previous states restored afterwards, so a run
+depends on the seed only and does not disturb other users of those generators.
 
 Hypervolume per generation: exact (``moocore.hypervolume``, the library DEAP itself
 uses) of the *available* individuals' objective vectors — already normalised to [0, 1]
@@ -66,6 +66,46 @@ class GAOperators:
     crossover: Crossover
     mutations: list[tuple[Mutation, float]]  # (operator, per-child probability)
     crossover_rate: float = 0.9
+    repair: Mutation | None = None  # applied to every child after mutation
+
+
+class EliteArchive:
+    """External archive of the best plans seen **(ours)**: the non-dominated members of
+    the least-violating group over all generations (NSGA-III's population may drop a
+    per-objective extreme of a 4-objective front between generations; the archive keeps
+    it). Bounded by ``capacity``: when full, the members nearest to another member in
+    objective space (most crowded) are dropped first."""
+
+    def __init__(self, capacity: int = 200) -> None:
+        self.capacity = capacity
+        self.violations: int | None = None
+        self.members: dict[tuple[int, ...], Member] = {}
+
+    def update(self, pop: list[Member]) -> None:
+        from planning_core.sequence.choose import non_dominated
+
+        vmin = min(m.decoded.violations for m in pop)
+        if self.violations is None or vmin < self.violations:
+            self.violations = vmin
+            self.members = {}
+        elif vmin > self.violations:
+            return
+        for m in pop:
+            if m.decoded.violations == self.violations:
+                self.members.setdefault(m.decoded.prefix, m)
+        items = list(self.members.values())
+        F = np.array([m.decoded.objectives for m in items], dtype=float)
+        keep = [items[i] for i in non_dominated(F)]
+        while len(keep) > self.capacity:
+            G = np.array([m.decoded.objectives for m in keep], dtype=float)
+            d = np.sqrt(((G[:, None, :] - G[None, :, :]) ** 2).sum(-1))
+            np.fill_diagonal(d, np.inf)
+            # never drop a per-objective extreme
+            protected = set(int(i) for i in G.argmin(axis=0))
+            order = np.argsort(d.min(axis=1), kind="stable")
+            drop = next(int(i) for i in order if int(i) not in protected)
+            keep.pop(drop)
+        self.members = {m.decoded.prefix: m for m in keep}
 
 
 @dataclass
@@ -75,6 +115,7 @@ class GAOutcome:
     generations: int
     stop_reason: str
     evaluations: int
+    archive: list[Member] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
 
@@ -92,28 +133,42 @@ def hypervolume(points: npt.NDArray[np.float64]) -> float:
     return float(moocore.hypervolume(np.asarray(points, dtype=float), ref=np.asarray(HV_REFERENCE)))
 
 
-def _nsga3_cut(group: list[Member], k: int, ref: npt.NDArray[np.float64], rng: np.random.Generator) -> list[Member]:
+def _nsga3_cut(
+    group: list[Member], k: int, ref: npt.NDArray[np.float64], rng: np.random.Generator
+) -> list[Member]:
     inds = []
     for i, mem in enumerate(group):
         ind = creator.DisasmSeqIndividual([i])
         ind.fitness.values = mem.decoded.objectives
         inds.append(ind)
+    # selNSGA3's niching draws from Python's `random` and from numpy's legacy global
+    # RNG: seed both from our Generator for this call only, then restore them.
     state = random.getstate()
+    np_state = np.random.get_state()
     random.seed(int(rng.integers(0, 2**63 - 1)))
+    np.random.seed(int(rng.integers(0, 2**32 - 1)))
     try:
-        chosen = tools.selNSGA3(inds, k, ref, nd="standard")
+        chosen = tools.selNSGA3(inds, k, ref, nd="log")
     finally:
         random.setstate(state)
+        np.random.set_state(np_state)
     return [group[ind[0]] for ind in chosen]
 
 
 def environmental_selection(
     members: list[Member], k: int, ref: npt.NDArray[np.float64], rng: np.random.Generator
 ) -> list[Member]:
-    """Constraint-domination fill by violation groups, NSGA-III cut of the last group."""
-    groups: dict[int, list[Member]] = {}
+    """Constraint-domination fill by violation groups, NSGA-III cut of the last group.
+
+    Duplicates (a decoded plan already represented) rank after every distinct plan, as
+    pymoo's duplicate elimination does: it keeps the population diverse instead of
+    filling it with copies of a few plans."""
+    groups: dict[tuple[int, int], list[Member]] = {}
+    seen: set[tuple[int, ...]] = set()
     for mem in members:
-        groups.setdefault(mem.decoded.violations, []).append(mem)
+        dup = mem.decoded.prefix in seen
+        seen.add(mem.decoded.prefix)
+        groups.setdefault((int(dup), mem.decoded.violations), []).append(mem)
     out: list[Member] = []
     for v in sorted(groups):
         g = groups[v]
@@ -184,6 +239,8 @@ def run_nsga3(
         return out
 
     pop = evaluate(initial)
+    archive = EliteArchive()
+    archive.update(pop)
     history = [generation_stats(pop, 0, clock() - t0)]
     best_hv = history[0].hypervolume
     since_gain = 0
@@ -211,9 +268,12 @@ def run_nsga3(
                 for op, rate in operators.mutations:
                     if rng.random() < rate:
                         c = op(c, rng)
+                if operators.repair is not None:
+                    c = operators.repair(c, rng)
                 offspring_genes.append(c)
         offspring = evaluate(offspring_genes[:N])
         pop = environmental_selection(pop + offspring, N, ref, rng)
+        archive.update(pop)
         stats = generation_stats(pop, g, clock() - t0)
         history.append(stats)
         if progress is not None:
@@ -236,6 +296,7 @@ def run_nsga3(
         generations=g,
         stop_reason=stop,
         evaluations=evaluator.evaluations,
+        archive=list(archive.members.values()),
     )
 
 

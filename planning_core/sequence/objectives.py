@@ -173,7 +173,7 @@ class OrderEvaluator:
             available = missing == 0 or self.is_maximal(prefix)
         else:
             violations = (self.n_movers - L) + int(alloc_viol)
-            available = L == self.n_movers or self.is_maximal(prefix)
+            available = self.n_movers == L or self.is_maximal(prefix)
         return Decoded(
             prefix=tuple(int(p) for p in prefix),
             directions=tuple(dirs),

@@ -87,6 +87,16 @@ def insertion_mutation(p: Perm, rng: np.random.Generator) -> Perm:
     return np.insert(rest, j, v).astype(np.int64)
 
 
+def adjacent_swap_mutation(p: Perm, rng: np.random.Generator) -> Perm:
+    """Exchange two neighbouring genes: a small step that fine-tunes an order locally
+    (tool/arm alternation, travel) where a random swap usually breaks feasibility."""
+    c = p.copy()
+    if len(c) >= 2:
+        i = int(rng.integers(len(c) - 1))
+        c[i], c[i + 1] = c[i + 1], c[i]
+    return c
+
+
 def inversion_mutation(p: Perm, rng: np.random.Generator) -> Perm:
     """Reverse a slice."""
     c = p.copy()

@@ -40,11 +40,16 @@ class SequenceOptions:
     first of: ``generations`` reached, ``time_budget_s`` (seconds, wall clock) spent, or
     ``stagnation_generations`` generations without hypervolume gain (> ``hv_tolerance``).
     ``crossover_rate`` is the probability a mating pair is recombined (else copied);
-    ``swap_rate``/``insertion_rate``/``inversion_rate`` are per-child probabilities of
-    each mutation. ``targets_only``: selective disassembly, an order ends as soon as every
+    ``swap_rate``/``insertion_rate``/``inversion_rate``/``adjacent_swap_rate`` are
+    per-child probabilities of each mutation. ``repair``: rewrite every child by priority-list repair
+    (:mod:`planning_core.sequence.repair`; the initial population is never repaired).
+    ``polish_evaluations``: budget per objective of the final local search on its best
+    plan (:mod:`planning_core.sequence.polish`; None = the population size, 0 = off).
+    ``targets_only``: selective disassembly, an order ends as soon as every
     target is out. ``stability``: judge X^S (PLANNING: strict; False = feasibility
-    only, for cells that can turn the product over or hold loose parts). ``choice``: ``"ideal"`` = the front member closest (Euclidean) to the
-    ideal point after min-max normalisation over the front; ``"weighted"`` = smallest
+    only, for cells that can turn the product over or hold loose parts).
+    ``choice``: ``"ideal"`` = the front member closest (Euclidean) to the ideal point
+    after min-max normalisation over the front; ``"weighted"`` = smallest
     ``weights``-weighted sum of normalised objectives. ``target_weights`` (part index ->
     weight) weight the targets in ``f_priority`` (default: equal).
     """
@@ -61,6 +66,9 @@ class SequenceOptions:
     swap_rate: float = 0.2
     insertion_rate: float = 0.2
     inversion_rate: float = 0.2
+    adjacent_swap_rate: float = 0.3
+    repair: bool = True
+    polish_evaluations: int | None = None
     targets_only: bool = False
     stability: bool = True
     choice: ChoiceRule = "ideal"
@@ -79,7 +87,9 @@ class SequenceOptions:
             )
         if self.crossover not in ("ox", "pmx"):
             raise InputError(
-                f"Unknown crossover {self.crossover!r}; use 'ox' or 'pmx'.", code="invalid-option", field="crossover"
+                f"Unknown crossover {self.crossover!r}; use 'ox' or 'pmx'.",
+                code="invalid-option",
+                field="crossover",
             )
         if self.choice not in ("ideal", "weighted"):
             raise InputError(
@@ -95,13 +105,17 @@ class SequenceOptions:
             raise InputError("Time budget must be positive.", code="invalid-option", field="time_budget_s")
         if self.stagnation_generations is not None and self.stagnation_generations < 1:
             raise InputError(
-                "Stagnation window must be >= 1 generation.", code="invalid-option", field="stagnation_generations"
+                "Stagnation window must be >= 1 generation.",
+                code="invalid-option",
+                field="stagnation_generations",
             )
-        for name in ("crossover_rate", "swap_rate", "insertion_rate", "inversion_rate"):
+        for name in ("crossover_rate", "swap_rate", "insertion_rate", "inversion_rate", "adjacent_swap_rate"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise InputError(f"{name} must be within [0, 1], got {v}.", code="invalid-option", field=name)
         if len(self.weights) != 4 or any(w < 0 for w in self.weights) or sum(self.weights) <= 0:
             raise InputError(
-                "weights must be four non-negative numbers, not all zero.", code="invalid-option", field="weights"
+                "weights must be four non-negative numbers, not all zero.",
+                code="invalid-option",
+                field="weights",
             )

@@ -18,8 +18,16 @@ from planning_core.sequence.init_ccc import CCCInitialiser, ccc_chromosome
 from planning_core.sequence.initialise import initialise
 from planning_core.sequence.nsga3 import GAOperators, run_nsga3
 from planning_core.sequence.objectives import Decoded, OrderEvaluator, default_allocation
-from planning_core.sequence.operators import CROSSOVERS, insertion_mutation, inversion_mutation, swap_mutation
+from planning_core.sequence.operators import (
+    CROSSOVERS,
+    adjacent_swap_mutation,
+    insertion_mutation,
+    inversion_mutation,
+    swap_mutation,
+)
 from planning_core.sequence.options import AllocationEvaluator, Cancel, Progress, SequenceOptions
+from planning_core.sequence.polish import polish_extremes
+from planning_core.sequence.repair import PriorityRepair
 from planning_core.sequence.result import LeftInPlace, Objectives, SequenceCandidate, SequenceResult
 from planning_core.sequence.state import SequenceModel, iter_bits
 from planning_core.structure.model import StructureAnalysis
@@ -170,8 +178,10 @@ def plan_sequence(
             (swap_mutation, opts.swap_rate),
             (insertion_mutation, opts.insertion_rate),
             (inversion_mutation, opts.inversion_rate),
+            (adjacent_swap_mutation, opts.adjacent_swap_rate),
         ],
         crossover_rate=opts.crossover_rate,
+        repair=PriorityRepair(model) if opts.repair else None,
     )
     outcome = run_nsga3(
         [np.asarray(c, dtype=np.int64) for c in initial],
@@ -186,11 +196,25 @@ def plan_sequence(
         cancel=cancel,
     )
     notes.append(f"stopped after {outcome.generations} generations: {outcome.stop_reason}")
+    polished = polish_extremes(
+        outcome.population + outcome.archive,
+        evaluator,
+        ops.repair,
+        rng,
+        max_evaluations=opts.polish_evaluations
+        if opts.polish_evaluations is not None
+        else opts.population,
+        cancel=cancel,
+    )
+    if polished:
+        notes.append(f"final local search improved {len(polished)} extreme plan(s)")
 
-    # final non-dominated set among the least-violating members, one entry per plan
-    vmin = min(m.decoded.violations for m in outcome.population)
+    # final non-dominated set among the least-violating members of the final population
+    # and the elite archive, one entry per plan
+    pool = outcome.population + outcome.archive + polished
+    vmin = min(m.decoded.violations for m in pool)
     uniq: dict[tuple[int, ...], Decoded] = {}
-    for m in outcome.population:
+    for m in pool:
         if m.decoded.violations == vmin:
             uniq.setdefault(m.decoded.prefix, m.decoded)
     decs = sorted(uniq.values(), key=lambda d: (d.objectives, d.prefix))

@@ -125,7 +125,9 @@ class SequenceModel:
             m = np.asarray(getattr(structure, name))
             if m.shape != (n, n):
                 raise InputError(
-                    f"{name} matrix has shape {m.shape}, expected {(n, n)}.", code="invalid-structure", field=name
+                    f"{name} matrix has shape {m.shape}, expected {(n, n)}.",
+                    code="invalid-structure",
+                    field=name,
                 )
         eye = np.eye(n, dtype=bool)
         block = blocking & ~eye[None, :, :]
@@ -227,10 +229,15 @@ class SequenceModel:
         """Bit d set when part p can leave along direction d while ``present`` stays."""
         others = present & ~(1 << p)
         out = 0
-        for d in range(self.n_directions):
-            if not self.block_bits[d][p] & others:
+        for d, rows in enumerate(self.block_bits):
+            if not rows[p] & others:
                 out |= 1 << d
         return out
+
+    def any_free(self, p: int, present: int) -> bool:
+        """Some direction is free for p (early exit)."""
+        others = present & ~(1 << p)
+        return any(not rows[p] & others for rows in self.block_bits)
 
     def fastener_free(self, p: int, present: int) -> bool:
         """Rule 1: no fastener fixing p is still present (fasteners themselves are exempt)."""
@@ -262,13 +269,34 @@ class SequenceModel:
                 out |= 1 << q
         return out
 
+    def floating_after(self, p: int, present_after: int) -> int:
+        """Guarded parts left floating when p leaves (``present_after`` excludes p).
+
+        Fast path: when every present tie-neighbour of p reaches the base within two hops
+        avoiding p, any path through p can be rerouted, so nothing starts floating (the
+        state before was tied, by induction); otherwise a BFS decides.
+        """
+        base_bit = 1 << self.base
+        tie = self.tie_bits
+        nbrs = tie[p] & present_after & ~base_bit & self.tied0_bits
+        near = (tie[self.base] & present_after) | base_bit  # the base and its direct neighbours
+        while nbrs:
+            low = nbrs & -nbrs
+            q = low.bit_length() - 1
+            nbrs ^= low
+            # q reaches the base in at most two hops without p
+            if not (near >> q) & 1 and not tie[q] & near:
+                return self.floating_in(present_after)
+        return 0
+
     def floating_in(self, present_after: int) -> int:
         """Guarded parts of ``present_after`` with no tie path to the base."""
         guarded = present_after & self.tied0_bits & ~(1 << self.base)
         return guarded & ~self.tied_component(present_after)
 
     def stable_after(self, p: int, present_after: int) -> bool:
-        return not self.unsupported_after(p, present_after) and not self.floating_in(present_after)
+        """X^S after removing p, assuming the state before was stable."""
+        return not self.unsupported_after(p, present_after) and not self.floating_after(p, present_after)
 
     def removable(self, p: int, present: int) -> tuple[bool, int]:
         """(feasible and stable, free-direction mask) for removing p from ``present``."""

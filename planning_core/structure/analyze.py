@@ -128,14 +128,25 @@ def analyze(
     t0 = time.perf_counter()
     base_dirs = resolve_directions(opts)
     tol = resolve_tolerances(opts, assembly.scale)
-    meshes = [p.mesh for p in parts]
+    meshes = []
+    for part in parts:
+        # Rays rely on outward winding (entering vs leaving). CAD exports keep it even
+        # when open; a part whose signed volume is negative is inside out: flip a copy.
+        if float(part.mesh.volume) < 0:
+            flipped = part.mesh.copy()
+            flipped.invert()
+            meshes.append(flipped)
+            notes.append(f"part {part.name!r} has inward-facing triangles (negative volume): flipped")
+        else:
+            meshes.append(part.mesh)
     bounds = np.array([p.bounds for p in parts], dtype=float)
     samples = []
     for i, m in enumerate(meshes):
         count = face_sample_count(float(m.area), tol.spacing, opts.min_samples, opts.max_samples)
-        samples.append(
-            sample_surface(m, count, opts.max_vertex_samples, np.random.default_rng([opts.seed, i]))
-        )
+        # Vertices in proportion to the surface budget: a finely tessellated screw needs a
+        # few hundred rays, not one per thread vertex.
+        n_vert = min(opts.max_vertex_samples, max(2 * count, 4 * opts.min_samples))
+        samples.append(sample_surface(m, count, n_vert, np.random.default_rng([opts.seed, i])))
         if i % 16 == 0:
             check_cancel()
     scenes = SceneSet(meshes, bounds, margin=2.0 * tol.contact + tol.inward)
@@ -152,6 +163,7 @@ def analyze(
     t0 = time.perf_counter()
     conn = compute_connections(
         parts,
+        meshes,
         contacts.contact,
         scenes,
         tol.contact,
@@ -181,11 +193,17 @@ def analyze(
     # ---- blocking
     t0 = time.perf_counter()
     travel = None
-    if opts.escape_factor is not None:
+    if opts.escape_factor is not None or opts.fastener_escape_factor is not None:
         extent = np.array(
             [[np.ptp(np.asarray(m.vertices) @ d) for m in meshes] for d in cast_dirs], dtype=float
         )
-        travel = opts.escape_factor * extent + 2.0 * tol.contact
+        travel = np.full_like(extent, np.inf)
+        if opts.escape_factor is not None:
+            travel[:] = opts.escape_factor * extent + 2.0 * tol.contact
+        if opts.fastener_escape_factor is not None:
+            fast = np.array([p.is_fastener for p in parts], dtype=bool)
+            local = opts.fastener_escape_factor * extent[:, fast] + 2.0 * tol.contact
+            travel[:, fast] = np.minimum(travel[:, fast], local)
     full = ray_blocking(
         samples,
         scenes,
@@ -198,6 +216,7 @@ def analyze(
         check_cancel,
         progress=lambda f: report("blocking", f),
         travel=travel,
+        overlapping=np.asarray(contacts.overlap.any(axis=1), dtype=bool),
     )
     skipped = apply_axis_model(
         full,
@@ -208,9 +227,9 @@ def analyze(
         conn.geometry,
         opts.fastener_axis_tol_deg,
     )
-    for f, p in skipped:
+    for f, host in skipped:
         notes.append(
-            f"fastener {parts[f].name!r} in {parts[p].name!r}: its axis is not in the direction set; "
+            f"fastener {parts[f].name!r} in {parts[host].name!r}: its axis is not in the direction set; "
             "blocking left to geometry (enable add_fastener_axes)"
         )
     blocking = full[: len(directions)].copy()
@@ -219,10 +238,10 @@ def analyze(
 
     # ---- constraints, stuck parts
     t0 = time.perf_counter()
-    edges, edge_notes = constraint_edges(blocking, conn.connection, directions, assembly.base)
+    names = [p.name for p in parts]
+    edges, edge_notes = constraint_edges(blocking, conn.connection, directions, assembly.base, names)
     notes.extend(edge_notes)
     is_fastener = np.array([p.is_fastener for p in parts], dtype=bool)
-    names = [p.name for p in parts]
     stuck = stuck_parts(
         blocking, conn.connection, is_fastener, assembly.base, names, [direction_name(d) for d in directions]
     )

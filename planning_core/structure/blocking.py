@@ -20,10 +20,16 @@ Rules that make this robust on real CAD (ours):
 * Hits on faces within ``graze_cos`` of parallel to the ray are grazing and ignored.
 * Only samples whose normal faces forwards (``n.d > 0``) emit rays along ``d``: a
   back-face ray crosses its own part and duplicates a front-face ray; a side-face ray
-  runs along its face (edge vertices, whose normals are diagonal, still emit).
+  runs along its face (edge vertices, whose normals are diagonal, still emit). Parts
+  that overlap another part also emit from side faces (``n.d > -0.2``): the front face
+  of a press-fit plug lies inside the bore wall, but rays from its side faces run
+  through the plug and enter the wall - the plug is blocked sideways, the overlap
+  itself still blocks nothing.
 
-Fastener-host overlaps are resolved afterwards in :mod:`connection` (the hole is not
-modelled; the fastener can only leave along its axis).
+Fastener-host pairs are resolved afterwards in :mod:`connection` (the hole is often not
+modelled; the fastener can only leave along its axis). With the local-escape option
+(``StructureOptions.escape_factor``) only hits within the mover's own travel count.
+All rays of all directions go to Embree in one batch (see :mod:`raycast`).
 """
 
 from __future__ import annotations
@@ -40,6 +46,9 @@ from planning_core.structure.sampling import SurfaceSamples
 # ray along d: a side-face ray runs parallel to its face, a back-face ray crosses its own
 # part; front faces and the (diagonal-normal) vertices on their edges cover both.
 _SIDE_COS = 0.0
+# Parts overlapping another part also emit from side faces: their front faces may lie in
+# the overlap (a press-fit plug), and side-face rays cross the plug to the bore wall.
+_SIDE_COS_OVERLAP = -0.2
 
 
 def _basis(d: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -90,12 +99,14 @@ def ray_blocking(
     check_cancel: Callable[[], None],
     progress: Callable[[float], None] | None = None,
     travel: npt.NDArray[np.float64] | None = None,
+    overlapping: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.bool_]:
     """(D, n, n) blocking from geometry alone; ``directions`` must contain all opposites.
 
     ``travel`` (D, n), metres: how far part ``i`` is translated along direction ``d``
     (None: until it leaves the bounding box, PLANNING's definition). A ray from ``j``
     along ``-d`` that enters ``i`` after ``t`` means ``i`` collides after moving ``t``.
+    ``overlapping`` (n,): parts that overlap another part (emit from side faces too).
     """
     n = len(samples)
     pts = np.concatenate([s.points for s in samples]) if n else np.zeros((0, 3))
@@ -108,10 +119,13 @@ def ray_blocking(
     # deepest ray needs once, not once per direction.
     ray_idx, ray_dir = [], []
     union = np.zeros((n, n), dtype=bool)
+    over = np.zeros(n, dtype=bool) if overlapping is None else overlapping
     for k, d in enumerate(directions):
         cand = sweep_candidates(bounds, d, 2 * inward)
         union |= cand
-        emit = np.flatnonzero((nrm @ d > _SIDE_COS) & cand.any(axis=1)[owner])
+        has_cand = np.asarray(cand.any(axis=1), dtype=bool)
+        cos_min = np.where(over[owner], _SIDE_COS_OVERLAP, _SIDE_COS)
+        emit = np.flatnonzero((nrm @ d > cos_min) & has_cand[owner])
         ray_idx.append(emit)
         ray_dir.append(np.full(len(emit), k, dtype=np.int64))
     idx = np.concatenate(ray_idx) if ray_idx else np.zeros(0, dtype=np.int64)
@@ -125,19 +139,16 @@ def ray_blocking(
         targets=union,
         max_hits=max_hits,
         check_cancel=check_cancel,
+        progress=progress,
     )
-    if progress is not None:
-        progress(0.9)
     entering = hits.sense == 1
     mover = owner[idx[hits.ray]]
-    k = kdir[hits.ray]
-    opp = opposite[k]
+    kh = kdir[hits.ray]
+    opp = opposite[kh]
     # The owner moving along d hits the part ahead ...
-    fwd = entering & (hits.t <= reach[k, mover])
-    blocking[k[fwd], mover[fwd], hits.part[fwd]] = True
+    fwd = entering & (hits.t <= reach[kh, mover])
+    blocking[kh[fwd], mover[fwd], hits.part[fwd]] = True
     # ... and the part hit, moving along -d, would hit the owner.
     rev = entering & (opp >= 0) & (hits.t <= reach[np.maximum(opp, 0), hits.part])
     blocking[opp[rev], hits.part[rev], mover[rev]] = True
-    if progress is not None:
-        progress(1.0)
     return blocking

@@ -15,12 +15,15 @@ With the axial coordinate ``t`` (head top -> tip) and the head underside ``t_hea
   underside of its head (normals facing the tip) touches or sinks into ``p`` (clamps).
   A part touching only the head's top or side (a bed resting on flush heads) is not
   fixed by it.
-* a *headless* fastener (nut, washer, set screw, T-slot nut) fixes what it touches or
-  overlaps.
+* a *headless* nut or washer (T-slot nut included) fixes what it overlaps or touches
+  with an end face or its bore; touching only its outer side (a nut next to a wall) is
+  not a fastening. A headless screw (set screw, stud) fixes whatever it touches: its
+  outer side is its thread.
 
 Between two fasteners (ours): a nut fixes the bolt through it (``K[nut, bolt]``: the
-nut comes off first); a screw, bolt or nut fixes the washer it clamps; two screws or a
-washer and anything never fix each other. Headless fasteners then take their axis from
+nut comes off first); a screw, bolt or nut fixes the washer it clamps (a washer under a
+nut is fixed by the nut only, not by the bolt through it); two screws or a washer and
+anything never fix each other. Headless fasteners then take their axis from
 the partner (nut: opposite the bolt's axis, i.e. its tip points into the joint; washer:
 the clamping fastener's axis) or point their tip towards the parts they fix.
 
@@ -89,11 +92,14 @@ class Evidence:
     under: int = 0
     any_contact: int = 0
     inside: int = 0
+    clamp: int = 0  # headless: overlap, or touching with an end face or the bore
     centroid: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
-    def fixes(self, headed: bool) -> bool:
+    def fixes(self, headed: bool, role: Role) -> bool:
         if not headed:
-            return self.any_contact >= _MIN_EVIDENCE
+            # A headless screw (set screw, stud) threads in with its outer side; nuts and
+            # washers hold with their end faces and bore only.
+            return (self.any_contact if role == "threaded" else self.clamp) >= _MIN_EVIDENCE
         return (
             self.shank_inside >= _MIN_EVIDENCE
             or (self.shank_touch >= _MIN_EVIDENCE and self.shank_octants >= _MIN_OCTANTS)
@@ -137,6 +143,7 @@ class _FastenerSamples:
     cos_a: npt.NDArray[np.float64]
     octant: npt.NDArray[np.int64]
     reach: npt.NDArray[np.float64]
+    bore: npt.NDArray[np.bool_]
 
 
 def _features(
@@ -145,7 +152,13 @@ def _features(
     nrm: npt.NDArray[np.float64],
     tol: float,
     inward: float,
-) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+) -> tuple[
+    npt.NDArray[np.bool_],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.bool_],
+]:
     t_ax, _ = geo.axial(pts)
     cos_a = nrm @ geo.axis
     delta = max(tol, 0.04 * geo.length)
@@ -158,7 +171,11 @@ def _features(
     e2 = np.cross(geo.axis, e1)
     rel = pts - geo.center
     octant = (((np.arctan2(rel @ e2, rel @ e1) + np.pi) / (2 * np.pi) * 8).astype(np.int64)) % 8
-    return shank, cos_a, octant, reach
+    # Bore surfaces face the axis (a nut's thread, a washer's hole).
+    radial = rel - np.outer(rel @ geo.axis, geo.axis)
+    rnorm = np.maximum(np.linalg.norm(radial, axis=1), 1e-12)
+    bore = np.einsum("ij,ij->i", nrm, radial) / rnorm < -0.5
+    return shank, cos_a, octant, reach, bore
 
 
 def _gather_evidence(
@@ -170,24 +187,40 @@ def _gather_evidence(
     max_t: npt.NDArray[np.float64],
     max_hits: int,
 ) -> dict[tuple[int, int], Evidence]:
-    """Evidence of every (fastener, candidate part) pair from two ray families."""
+    """Evidence of every (fastener, candidate part) pair from three ray families.
+
+    Touch: along the outward normal, short (``reach``). Inside: the first hit on ``p``
+    leaves it both towards the head (``-axis``; a host's entry face is at most the
+    fastener's length away) and towards the tip (``+axis``, unbounded).
+    """
     n = scenes.n
     origins = fs.points - inward * fs.normals
-    kn, tn, sn = _first_hits(
-        scenes.cast(origins, fs.normals, fs.owner, 0.02, targets=targets, max_t=max_t, max_hits=max_hits), n
-    )
-    ka, _, sa = _first_hits(
-        scenes.cast(origins, fs.axis, fs.owner, 0.02, targets=targets, max_t=max_t, max_hits=max_hits), n
-    )
-    ray = kn // n
-    part = kn % n
+
+    def first(dirs: npt.NDArray[np.float64], limit: npt.NDArray[np.float64] | None):
+        hits = scenes.cast(origins, dirs, fs.owner, 0.02, targets=targets, max_t=limit, max_hits=max_hits)
+        return _first_hits(hits, n)
+
+    kn, tn, sn = first(fs.normals, fs.reach + inward)
+    km, _, sm = first(-fs.axis, max_t)
+    kp, _, sp = first(fs.axis, None)
+
+    def lookup(keys: npt.NDArray[np.int64], vals: npt.NDArray[np.int8], query: npt.NDArray[np.int64]):
+        if len(keys) == 0:
+            return np.zeros(len(query), dtype=np.int8)
+        pos = np.minimum(np.searchsorted(keys, query), len(keys) - 1)
+        return np.where(keys[pos] == query, vals[pos], 0).astype(np.int8)
+
+    allk = np.union1d(kn, km)
+    ray = allk // n
+    part = allk % n
     valid = targets[fs.owner[ray], part]
-    ray, part, tn, sn, kn = ray[valid], part[valid], tn[valid], sn[valid], kn[valid]
-    touch = (sn == 1) & (tn <= fs.reach[ray])
-    pos = np.searchsorted(ka, kn)
-    pos_c = np.minimum(pos, max(len(ka) - 1, 0))
-    a_exit = (len(ka) > 0) & (ka[pos_c] == kn) & (sa[pos_c] == -1) if len(ka) else np.zeros(len(kn), bool)
-    inside = (sn == -1) & a_exit
+    allk, ray, part = allk[valid], ray[valid], part[valid]
+    touch = np.zeros(len(allk), dtype=bool)
+    if len(kn):
+        pos = np.minimum(np.searchsorted(kn, allk), len(kn) - 1)
+        found = kn[pos] == allk
+        touch = found & (sn[pos] == 1) & (tn[pos] <= fs.reach[ray])
+    inside = (lookup(km, sm, allk) == -1) & (lookup(kp, sp, allk) == -1)
     contact = touch | inside
     shank = fs.shank[ray]
     cos_a = fs.cos_a[ray]
@@ -203,6 +236,7 @@ def _gather_evidence(
         ev = Evidence()
         ev.any_contact = int(sel.sum())
         ev.inside = int((sel & inside).sum())
+        ev.clamp = int((sel & (inside | (touch & ((np.abs(cos_a) > 0.5) | fs.bore[ray])))).sum())
         ev.centroid = fs.points[ray[sel]].mean(axis=0)
         if geometry[f].has_head:
             ev.shank_inside = int((sel & inside & shank).sum())
@@ -219,6 +253,7 @@ def _gather_evidence(
 
 def compute_connections(
     parts: list[Part],
+    meshes: list[trimesh.Trimesh],
     contact: npt.NDArray[np.bool_],
     scenes: SceneSet,
     tol: float,
@@ -228,7 +263,10 @@ def compute_connections(
     max_hits: int,
     check_cancel: Callable[[], None],
 ) -> ConnectionResult:
-    """Connection matrix, fastener axes and roles (see module docstring)."""
+    """Connection matrix, fastener axes and roles (see module docstring).
+
+    ``meshes[i]`` is part ``i``'s mesh with outward winding (analyze flips inside-out ones).
+    """
     n = len(parts)
     fasteners = [p.index for p in parts if p.is_fastener]
     geometry: dict[int, FastenerGeometry] = {}
@@ -240,7 +278,7 @@ def compute_connections(
     targets = np.zeros((n, n), dtype=bool)
     for f in fasteners:
         check_cancel()
-        mesh: trimesh.Trimesh = parts[f].mesh
+        mesh = meshes[f]
         geo = fastener_geometry(mesh)
         geometry[f] = geo
         roles[f] = fastener_role(parts[f], geo)
@@ -260,16 +298,17 @@ def compute_connections(
             cos_a=np.concatenate([x[1] for x in feats]),
             octant=np.concatenate([x[2] for x in feats]),
             reach=np.concatenate([x[3] for x in feats]),
+            bore=np.concatenate([x[4] for x in feats]),
         )
-        # Rays need not go further than a few fastener sizes: an overlap is left nearby.
-        size = {f: float(np.linalg.norm(parts[f].mesh.extents)) for f, _, _ in chunks}
-        max_t = np.array([4.0 * size[int(f)] + 10 * tol for f in fs.owner])
+        # Rays need not go much further than the fastener's size: an overlap is left nearby.
+        size = {f: float(np.linalg.norm(meshes[f].extents)) for f, _, _ in chunks}
+        max_t = np.array([1.5 * size[int(f)] + 10 * tol for f in fs.owner])
         check_cancel()
         evidence = _gather_evidence(fs, targets, scenes, geometry, inward, max_t, max_hits)
 
     K = np.zeros((n, n), dtype=bool)
     for (f, p), ev in evidence.items():
-        if not ev.fixes(geometry[f].has_head):
+        if not ev.fixes(geometry[f].has_head, roles[f]):
             continue
         if not parts[p].is_fastener:
             K[f, p] = True
@@ -279,6 +318,21 @@ def compute_connections(
             K[p, f] = True
         elif (rf == "nut" and rp == "threaded") or (rf in ("threaded", "nut") and rp == "washer"):
             K[f, p] = True
+
+    # A washer under a nut is clamped by the nut, not by the bolt through it: it may come
+    # off between the nut and the bolt.
+    for w in fasteners:
+        if roles[w] != "washer":
+            continue
+        nuts = [int(g) for g in np.flatnonzero(K[:, w]) if roles.get(int(g)) == "nut"]
+        for g in np.flatnonzero(K[:, w]):
+            if roles.get(int(g)) == "threaded" and any(K[nut, int(g)] for nut in nuts):
+                K[int(g), w] = False
+
+    def washer_holder(w: int) -> int | None:
+        holders = [int(g) for g in np.flatnonzero(K[:, w]) if int(g) in geometry]
+        holders.sort(key=lambda g: roles[g] != "nut")  # a nut's washer follows the nut
+        return holders[0] if holders else None
 
     # Orient headless fasteners: from the partner bolt / clamping fastener, else the host side.
     for f in fasteners:
@@ -291,9 +345,9 @@ def compute_connections(
             if bolts:
                 partner = (int(bolts[0]), -1.0)
         elif roles[f] == "washer":
-            clampers = [g for g in np.flatnonzero(K[:, f]) if int(g) in geometry]
-            if clampers:
-                partner = (int(clampers[0]), 1.0)
+            holder = washer_holder(f)
+            if holder is not None:
+                partner = (holder, 1.0)
         if partner is not None and geometry[partner[0]].oriented:
             geometry[f] = with_axis(geo, verts[f], partner[1] * geometry[partner[0]].axis)
             continue
@@ -306,9 +360,9 @@ def compute_connections(
     for f in fasteners:
         if roles[f] != "washer":
             continue
-        clampers = [int(g) for g in np.flatnonzero(K[:, f]) if int(g) in geometry]
-        if clampers:
-            geometry[f] = with_axis(geometry[f], verts[f], geometry[clampers[0]].axis)
+        holder = washer_holder(f)
+        if holder is not None:
+            geometry[f] = with_axis(geometry[f], verts[f], geometry[holder].axis)
 
     # Every fastener must hold something: fall back to the best-evidenced contact partner.
     for f in fasteners:

@@ -6,6 +6,8 @@ Constraint edges (PLANNING.md, ours): directed ``a -> b`` (a leaves before b).
 * a part ``b`` with no free direction in the full assembly gets ``a -> b`` for every
   blocker ``a`` of ``b`` in the direction with the fewest blockers. Ties go to the
   direction closest to +z (against gravity), then to the lower direction index.
+  Directions with a blocker that must already leave after ``b`` (e.g. the part a
+  fastener fixes) are passed over while another direction is available.
   Directions in which the base blocks ``b`` are not eligible (the base never leaves
   before anything); when all are, ``b`` gets no such edge and is reported stuck.
 
@@ -53,17 +55,23 @@ def greedy_peel(
     """
     n = blocking.shape[1]
     present = np.ones(n, dtype=bool)
+    others = ~np.eye(n, dtype=bool)
+    # Incremental counts: blockers still present per (direction, part), fasteners still on.
+    n_blockers = (blocking & others[None]).sum(axis=2)  # (D, n)
+    n_holders = connection.sum(axis=0)  # (n,)
     order: list[int] = []
     while True:
-        cand = [
-            i for i in range(n) if present[i] and i != base and removable(i, present, blocking, connection)
-        ]
-        if not cand:
+        ok = present & (n_holders == 0) & (n_blockers == 0).any(axis=0)
+        ok[base] = False
+        cand = np.flatnonzero(ok)
+        if len(cand) == 0:
             return order
-        fast = [i for i in cand if is_fastener[i]]
-        pick = fast[0] if fast else cand[0]
+        fast = cand[is_fastener[cand]]
+        pick = int(fast[0] if len(fast) else cand[0])
         present[pick] = False
         order.append(pick)
+        n_blockers -= blocking[:, :, pick] & others[None, :, pick]
+        n_holders -= connection[pick]
 
 
 def _direction_priority(directions: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
@@ -76,13 +84,19 @@ def constraint_edges(
     connection: npt.NDArray[np.bool_],
     directions: npt.NDArray[np.float64],
     base: int,
+    names: list[str] | None = None,
 ) -> tuple[list[tuple[int, int]], list[str]]:
     """Constraint edges (see module docstring) and notes about dropped edges."""
     n = blocking.shape[1]
     notes: list[str] = []
+
+    def label(i: int) -> str:
+        return names[i] if names is not None else str(i)
+
     graph = nx.DiGraph()
     graph.add_nodes_from(range(n))
     edges: list[tuple[int, int]] = []
+    dropped: list[tuple[int, int]] = []
     for f, p in zip(*np.nonzero(connection), strict=True):
         graph.add_edge(int(f), int(p))
         edges.append((int(f), int(p)))
@@ -95,16 +109,25 @@ def constraint_edges(
         eligible = [d for d in priority if not blocking[d, b, base]]
         if not eligible:
             continue
-        best = min(eligible, key=lambda d: counts[d, b])  # stable: priority order breaks ties
-        for a in np.flatnonzero(blocking[best, b] & others[b]):
-            a = int(a)
+        # Prefer directions whose blockers may all leave before b (no blocker already
+        # ordered after b, e.g. the part a fastener fixes).
+        after_b = nx.descendants(graph, b)
+        acyclic = [d for d in eligible if not any(int(a) in after_b for a in np.flatnonzero(blocking[d, b]))]
+        best = min(acyclic or eligible, key=lambda d: counts[d, b])  # stable: priority breaks ties
+        for blocker in np.flatnonzero(blocking[best, b] & others[b]):
+            a = int(blocker)
             if graph.has_edge(a, b):
                 continue
             if nx.has_path(graph, b, a):
-                notes.append(f"constraint edge {a}->{b} dropped: it would close a cycle (interlocked parts)")
+                dropped.append((a, b))
                 continue
             graph.add_edge(a, b)
             edges.append((a, b))
+    if dropped:
+        notes.append(
+            f"{len(dropped)} constraint edges dropped because they would close a cycle "
+            "(interlocked parts): " + ", ".join(f"{label(a)}->{label(b)}" for a, b in dropped)
+        )
     return edges, notes
 
 

@@ -7,7 +7,7 @@ holds only its triangles whose boxes meet a candidate partner's box grown by ``t
 every pair of points closer than ``tol`` survives this clipping. A BVH is a surface,
 so a part lying entirely inside another reports neither: when one box contains the
 other, a point of the inner part is tested for being inside the outer one with rays
-(first hit on the outer part leaves it, in two opposite directions).
+(the first hit on the outer part leaves it, along +z, -z and +x).
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def _box_contains(outer: npt.NDArray[np.float64], inner: npt.NDArray[np.float64]
 
 
 def point_inside(scenes: SceneSet, point: npt.NDArray[np.float64], part: int, owner: int) -> bool:
-    """True when ``point`` lies inside ``part``: the first hit on it, along +z and -z, leaves it."""
+    """True when ``point`` lies inside ``part``: the first hit on it along +z, -z and +x leaves it."""
     dirs = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
     hits = scenes.cast(np.repeat(point[None, :], 3, axis=0), dirs, np.full(3, owner), graze_cos=0.0)
     for r in range(3):

@@ -45,7 +45,8 @@ class StructureOptions:
     to the ray are grazing and ignored.
     ``sample_spacing``: mean spacing of the surface samples that emit rays; None -> bbox
     diagonal / 200. ``min_samples`` / ``max_samples`` bound the per-part face-sample
-    count (vertices are used in addition, at most ``max_vertex_samples`` of them).
+    count (vertices are used in addition: at most ``max_vertex_samples`` and at most
+    max(2 x face samples, 4 x min_samples) of them, evenly subsampled).
     ``fastener_samples``: surface samples per fastener for the connection analysis.
     ``escape_factor``: None (default) - a part blocks another when it lies anywhere on
     the straight path out of the product's bounding box (PLANNING.md). A number k -
@@ -53,7 +54,16 @@ class StructureOptions:
     2 x tol_contact of travel is checked, i.e. the part only has to clear its own
     footprint; the rest of the path is left to the motion level. Internal screws of a
     closed box (CR-10 controller box) are then removable along their axis although a far
-    wall lies on the straight line.
+    wall lies on the straight line - but so is a part under a cover with a gap larger than
+    its own size (a terminal block 50 mm under the top cover of the generated condenser
+    becomes removable first), so the default stays the straight path out of the box.
+    ``fastener_escape_factor``: the local-escape rule applied to fasteners only **(ours)**,
+    default 2: a screw, bolt or nut has to travel k x its own extent along d clear of the
+    other parts (thread disengaged, head clear), not all the way out of the product - it
+    leaves on the driver's bit, and whether the tool can get there and back is what the
+    motion level checks (it reports the part, never a fake path). Internal screws of a
+    closed box whose axis points at a far wall (the CR-10 controller box's fan screws) are
+    then removable; regular parts keep the straight path out. None: fasteners too.
     ``seed``: seed of the generator that places surface samples (deterministic).
     """
 
@@ -66,10 +76,11 @@ class StructureOptions:
     min_samples: int = 48
     max_samples: int = 1500
     max_vertex_samples: int = 1500
-    fastener_samples: int = 1200
+    fastener_samples: int = 600
     fastener_axis_tol_deg: float = 12.0
     max_ray_hits: int = 200
     escape_factor: float | None = None
+    fastener_escape_factor: float | None = 2.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -85,6 +96,12 @@ class StructureOptions:
             np.isfinite(self.escape_factor) and self.escape_factor > 0
         ):
             raise InputError("escape_factor must be a positive number or None", field="escape_factor")
+        if self.fastener_escape_factor is not None and not (
+            np.isfinite(self.fastener_escape_factor) and self.fastener_escape_factor > 0
+        ):
+            raise InputError(
+                "fastener_escape_factor must be a positive number or None", field="fastener_escape_factor"
+            )
         if self.fastener_samples < 50:
             raise InputError("fastener_samples must be at least 50", field="fastener_samples")
 

@@ -127,6 +127,7 @@ class SceneSet:
         max_t: float | npt.NDArray[np.float64] | None = None,
         max_hits: int = 200,
         check_cancel: Callable[[], None] | None = None,
+        progress: Callable[[float], None] | None = None,
     ) -> RayHits:
         """Cast rays (metres, unit directions) and return every hit on a non-owner part.
 
@@ -145,11 +146,11 @@ class SceneSet:
             else np.broadcast_to(np.asarray(max_t, dtype=float) * self.scale, (len(org),))
         )
         out: list[RayHits] = []
-        for sc in self.scenes:
+        for k, sc in enumerate(self.scenes):
             if targets is not None:
                 # Only rays whose owner has a target in this scene (Embree culls the rest
                 # cheaply; a per-ray box test in numpy costs more than it saves).
-                wanted = targets[:, sc.parts].any(axis=1)
+                wanted = np.asarray(targets[:, sc.parts].any(axis=1), dtype=bool)
                 rays = np.flatnonzero(wanted[owner])
             else:
                 rays = np.arange(len(org))
@@ -158,6 +159,8 @@ class SceneSet:
             if check_cancel is not None:
                 check_cancel()
             out.append(self._cast_scene(sc, org, dirs, owner, rays, graze_cos, limit, max_hits, check_cancel))
+            if progress is not None:
+                progress((k + 1) / len(self.scenes))
         return RayHits.concat(out)
 
     def _cast_scene(
@@ -180,10 +183,10 @@ class SceneSet:
         last_prim = np.full(len(rays), -1, dtype=np.int64)
         live = np.arange(len(rays))
         rec_ray, rec_part, rec_t, rec_sense = [], [], [], []
-        for rnd in range(max_hits):
+        for _ in range(max_hits):
             if len(live) == 0:
                 break
-            if check_cancel is not None and rnd % 8 == 7:
+            if check_cancel is not None:
                 check_cancel()
             res = sc.scene.run(org[live].astype(np.float32), dirs32[live], output=1)
             prim = res["primID"].astype(np.int64)

@@ -157,14 +157,13 @@ class _Operators:
 
     def mutate(self, arms: IntArray) -> IntArray:
         out = arms.copy()
-        flip = self.rng.random(self.n) < self.mutation_prob
-        if flip.any():
-            scores = self.rng.random((self.n, self.m)) * self.reach
+        rows = np.flatnonzero(self.rng.random(self.n) < self.mutation_prob)
+        if rows.size:
+            scores = self.rng.random((rows.size, self.m)) * self.reach[rows]
             # Prefer another reachable arm than the current one, where there is one.
-            other = self.n_reach > 1
-            rows = np.flatnonzero(other)
-            scores[rows, out[rows]] = -1.0
-            out[flip] = scores[flip].argmax(axis=1)
+            other = self.n_reach[rows] > 1
+            scores[np.flatnonzero(other), out[rows[other]]] = -1.0
+            out[rows] = scores.argmax(axis=1)
         if self.n > 1 and self.rng.random() < self.options.segment_mutation_prob:
             i, j = sorted(int(x) for x in self.rng.choice(self.n + 1, 2, replace=False))
             arm = int(self.rng.integers(self.m))
@@ -402,12 +401,12 @@ def optimise_allocation(
         alloc.notes.append(
             "no arm can reach steps " + ", ".join(str(int(k)) for k in unreachable) + " (assigned anyway)"
         )
+    # Notes are part of the (reproducible) plan: no wall-clock figures in them.
     alloc.notes.append(
         f"NSGA-III: {run.generations} generations ({run.stop_reason}), {run.evaluations} distinct "
-        f"assignments evaluated, front of {len(front)}, choice rule {options.choice!r}, "
-        f"{time.monotonic() - started:.2f} s"
+        f"assignments evaluated, front of {len(front)}, choice rule {options.choice!r}"
     )
-    log.debug("task GA done: %s", alloc.notes[-1])
+    log.debug("task GA done in %.2f s: %s", time.monotonic() - started, alloc.notes[-1])
     return alloc
 
 

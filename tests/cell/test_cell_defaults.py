@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+import planning_core.cell
 from planning_core.assembly.model import Tool
 from planning_core.cell import Cell, default_cell, dump_cell, load_cell, validate_cell
 from planning_core.errors import InputError
@@ -123,3 +126,32 @@ def test_cameras_above_and_beside(cell: Cell) -> None:
     side = cams["side"]
     assert abs(side[2, 2]) < 0.1  # looks horizontally
     assert np.linalg.norm(side[:2, 3]) > cell.config.stage.radius_m
+
+
+@pytest.mark.parametrize(
+    ("stage", "name"), [(True, "default_cell.yaml"), (False, "default_cell_no_stage.yaml")]
+)
+def test_shipped_yaml_templates_match_default_cell(stage: bool, name: str) -> None:
+    path = Path(planning_core.cell.__file__).parent / "data" / name
+    assert load_cell(path) == default_cell(stage)
+
+
+def test_three_arm_cell_builds() -> None:
+    """Nothing assumes two arms: a third KR16 at +y facing the stage."""
+    d = default_cell().model_dump(mode="json")
+    third = {
+        **d["arms"][0],
+        "name": "kr16_c",
+        "base_pose": {"xyz": [0.0, 1.05, -0.75], "rpy": [0.0, 0.0, -np.pi / 2]},
+        "tool_station": {
+            "pose": {"xyz": [-0.75, 0.75, -0.3], "rpy": [np.pi, 0.0, 0.0]},
+            "change_time_s": 5.0,
+        },
+        "dropoff": {"xyz": [0.75, 0.75, -0.2], "rpy": [np.pi, 0.0, 0.0]},
+    }
+    d["arms"].append(third)
+    c = Cell.build(load_cell(d))
+    assert [a.index for a in c.arms] == [0, 1, 2]
+    assert c.tools_for(2, Tool.SUCTION) == c.tools_for(0, Tool.SUCTION)  # shares arm 0's tool names
+    assert "tool_station.kr16_c" in c.static_names
+    assert c.arms[2].ik(c.tool_station_pose(2)) is not None

@@ -182,3 +182,34 @@ def test_closed_form_ik_is_deterministic_and_globally_closest(cell: Cell) -> Non
             near = near[np.all((near >= arm.lower) & (near <= arm.upper), axis=1)]
             if len(near):
                 assert np.linalg.norm(q1 - seed) <= np.min(np.linalg.norm(near - seed, axis=1)) + 1e-4
+
+
+def test_irb140_near_closed_form_is_deterministic() -> None:
+    robot = load_robot("builtin:abb_irb140")
+    assert robot.has_analytic_ik and not robot.analytic_is_exact
+    arm = _standalone_arm(robot, base=np.eye(4))
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        target = arm.fk(rng.uniform(arm.lower, arm.upper))
+        q1 = arm.ik(target, rng=np.random.default_rng(1))
+        q2 = arm.ik(target, rng=np.random.default_rng(2))
+        assert (q1 is None) == (q2 is None)
+        if q1 is not None and q2 is not None:
+            assert np.allclose(q1, q2, atol=1e-9)
+
+
+def test_ik_all_lists_every_branch_closest_first(cell: Cell) -> None:
+    arm = cell.arms[0]
+    T = cell.tool_station_pose(0)
+    sols = arm.ik_all(T, seed=arm.home_q)
+    assert len(sols) >= 2
+    d = [float(np.linalg.norm(q - arm.home_q)) for q in sols]
+    assert d == sorted(d)
+    best = arm.ik(T, seed=arm.home_q)
+    assert best is not None
+    assert np.array_equal(sols[0], best)
+    for q in sols:
+        assert arm.within_limits(q)
+        assert np.allclose(arm.fk(q), T, atol=1e-6)
+    # distinct branches
+    assert all(np.linalg.norm(a - b) > 1e-4 for i, a in enumerate(sols) for b in sols[i + 1 :])

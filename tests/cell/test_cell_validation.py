@@ -226,3 +226,15 @@ def test_initial_tool_hitting_the_cell_at_home() -> None:
     d["tools"][2]["geometry"]["length_m"] = 1.5
     d["arms"][0]["initial_tool"] = d["tools"][2]["name"]
     _expect(d, "arms.0.home_q", "home-collision")
+
+
+def test_load_cell_from_one_line_json_text_and_duplicate_names() -> None:
+    import json
+
+    d = _cfg()
+    assert load_cell(json.dumps(d)) == load_cell(d)  # one line, longer than a file name may be
+    d["tools"][1]["name"] = d["tools"][0]["name"]
+    d["arms"][0]["tools"] = [d["tools"][0]["name"]]
+    with pytest.raises(InputError) as e:
+        load_cell(d)
+    assert e.value.field == "tools"

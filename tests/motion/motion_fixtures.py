@@ -44,7 +44,9 @@ def _mesh(spec: Spec) -> trimesh.Trimesh:
         c = trimesh.creation.cylinder(radius=r, height=h, sections=16)
         c.apply_translation([cx, cy, z0 + h / 2])
         meshes.append(c)
-    return trimesh.util.concatenate(meshes)
+    mesh = trimesh.util.concatenate(meshes)
+    assert isinstance(mesh, trimesh.Trimesh)
+    return mesh
 
 
 def _boxes(spec: Spec) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -62,7 +64,9 @@ def _touch(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -
     return bool(np.all(a[0] <= b[1] + 1e-4) and np.all(b[0] <= a[1] + 1e-4))
 
 
-def _sweep(box: tuple[np.ndarray, np.ndarray], d: np.ndarray, far: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+def _sweep(
+    box: tuple[np.ndarray, np.ndarray], d: np.ndarray, far: float = 10.0
+) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = box[0].copy(), box[1].copy()
     for k in range(3):
         if d[k] > 0:
@@ -75,7 +79,9 @@ def _sweep(box: tuple[np.ndarray, np.ndarray], d: np.ndarray, far: float = 10.0)
 def build(specs: list[Spec], name: str = "box-product") -> tuple[Assembly, StructureAnalysis]:
     parts = []
     for i, s in enumerate(specs):
-        label = Label(kind=s.kind, tool=s.tool, fastener_type=s.fastener, reason="test fixture", source="manifest")
+        label = Label(
+            kind=s.kind, tool=s.tool, fastener_type=s.fastener, reason="test fixture", source="manifest"
+        )
         parts.append(Part(index=i, name=s.name, mesh=_mesh(s), label=label))
     base = next(i for i, s in enumerate(specs) if s.kind is PartKind.BASE)
     asm = Assembly(name=name, parts=parts, base=base)

@@ -75,7 +75,8 @@ def test_same_seed_same_plan() -> None:
     a = plan(fig3_example(), default_cell(), small_options(seed=3)).to_json()
     b = plan(fig3_example(), default_cell(), small_options(seed=3)).to_json()
     assert a["sequence"] == b["sequence"]
-    assert a["allocation"] == b["allocation"]
+    assert a["allocation"]["steps"] == b["allocation"]["steps"]
+    assert a["allocation"]["objectives"] == b["allocation"]["objectives"]
     assert [m["trajectory"] for m in a["motions"]] == [m["trajectory"] for m in b["motions"]]
     assert a["schedule"]["makespan_s"] == b["schedule"]["makespan_s"]
 

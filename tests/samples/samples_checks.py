@@ -45,9 +45,12 @@ def first_hits(
     # Vertices miss obstacles facing the middle of a face: add seeded surface samples.
     samples, _ = trimesh.sample.sample_surface(moving, 2000, seed=0)
     origins = np.vstack([np.asarray(moving.vertices), samples])
-    hit: set[int] = set()
-    for k, other in enumerate(others):
-        locs, idx, _ = other.ray.intersects_location(origins, np.tile(d, (len(origins), 1)))
-        if len(idx) and (np.linalg.norm(locs - origins[idx], axis=1) > min_dist).any():
-            hit.add(k)
-    return hit
+    # One scene for all obstacles; a triangle's owner is recovered from face offsets.
+    scene = trimesh.util.concatenate(others)
+    assert isinstance(scene, trimesh.Trimesh)
+    owner = np.repeat(np.arange(len(others)), [len(m.faces) for m in others])
+    locs, ray_idx, tri = scene.ray.intersects_location(
+        origins, np.tile(d, (len(origins), 1)), multiple_hits=True
+    )
+    far = np.linalg.norm(locs - origins[ray_idx], axis=1) > min_dist
+    return {int(k) for k in np.unique(owner[tri[far]])}

@@ -170,6 +170,20 @@ def test_fastener_directions_and_hidden_fasteners(products):
     assert checked >= 6
 
 
+def test_internal_fasteners_are_hidden_under_the_cover(products):
+    """Every upward-facing screw inside the enclosure is covered by a regular part (the
+    top cover, a shelf, a board or a motor): none is reachable before something is removed."""
+    a, recs = products["condenser"].assembly, products["condenser"].records
+    regular = [i for i, p in enumerate(a.parts) if not p.is_fastener]
+    inside = [f for f, r in enumerate(recs) if r.axis == "+z" and r.module != "shell"]
+    assert len(inside) >= 10
+    for f in inside:
+        hosts = set(recs[f].hosts)
+        obstacles = [i for i in regular if i not in hosts]
+        hit = first_hits(a.parts[f].mesh, [a.parts[i].mesh for i in obstacles], (0, 0, 1))
+        assert hit, recs[f].name
+
+
 def test_motor_is_enclosed(products):
     a = products["condenser"].assembly
     m = a.index_of("motor")

@@ -138,3 +138,12 @@ def test_bad_problems_are_input_errors() -> None:
         solve(ScheduleProblem(jobs=[job, job]))
     with pytest.raises(InputError):
         solve(ScheduleProblem(jobs=[dataclasses.replace(job, tool_change_s=float("nan"))]))
+
+
+def test_same_problem_same_schedule() -> None:
+    p = synthetic_problem(74, np.random.default_rng(11))
+    p.ordered_setups = True
+    a, ra = solve_detailed(p)
+    b, rb = solve_detailed(p)
+    assert ra.reproducible and rb.reproducible
+    assert a.tasks == b.tasks

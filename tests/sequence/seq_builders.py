@@ -44,9 +44,9 @@ def from_relations(
     blocking = np.zeros((6, n, n), dtype=bool)
     for i, j, dirs in blocks:
         for d in dirs:
-            k = DIR[d]
-            blocking[k, i, j] = True
-            blocking[OPP[k], j, i] = True
+            di = DIR[d]
+            blocking[di, i, j] = True
+            blocking[OPP[di], j, i] = True
     contact = np.zeros((n, n), dtype=bool)
     for i, j in contacts:
         contact[i, j] = contact[j, i] = True

@@ -16,7 +16,9 @@ from planning_core.sequence.objectives import OrderEvaluator, default_allocation
 from planning_core.structure.model import StructureAnalysis
 
 
-def shares(s: StructureAnalysis, method: str, count: int, seed: int = 0) -> tuple[float, float, list[list[int]]]:
+def shares(
+    s: StructureAnalysis, method: str, count: int, seed: int = 0
+) -> tuple[float, float, list[list[int]]]:
     model = SequenceModel.build(s)
     ev = OrderEvaluator(model, default_allocation(model, None, 2))
     chroms = initialise(model, method, count, np.random.default_rng(seed))
@@ -81,11 +83,15 @@ def test_same_seed_same_chromosomes() -> None:
         a = initialise(s, method, 8, np.random.default_rng(5))
         b = initialise(s, method, 8, np.random.default_rng(5))
         assert a == b
-    assert initialise(s, "ccc", 8, np.random.default_rng(5)) != initialise(s, "ccc", 8, np.random.default_rng(6))
+    assert initialise(s, "ccc", 8, np.random.default_rng(5)) != initialise(
+        s, "ccc", 8, np.random.default_rng(6)
+    )
 
 
 @pytest.mark.parametrize("name", sorted(SHARED_CASES))
-def test_ccc_all_available_on_shared_assemblies(name: str, real_structure: Callable[[str], StructureAnalysis]) -> None:
+def test_ccc_all_available_on_shared_assemblies(
+    name: str, real_structure: Callable[[str], StructureAnalysis]
+) -> None:
     assert_ccc_all_available(real_structure(name), count=10)
 
 
@@ -94,4 +100,4 @@ def test_ccc_all_available_on_generated_products(n: int, generated_structure) ->
     s = generated_structure(n)
     assert_ccc_all_available(s, count=4)
     share, removed, _ = shares(s, "ccc", 4)
-    assert share == 1.0
+    assert share == 1.0 and removed == s.n - 1  # generated products come apart completely

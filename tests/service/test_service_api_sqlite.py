@@ -14,13 +14,13 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from service_support import zip_bytes, zip_folder
 from sqlalchemy import create_engine, inspect
 
 from app.auth import create_tenant
 from app.db.migrate import downgrade, upgrade
 from app.main import create_app
 from app.settings import Settings
-from tests.service.conftest import zip_bytes, zip_folder
 
 KEY = "sqlite-test-key-a"
 PROBLEM = "application/problem+json"
@@ -272,3 +272,14 @@ def test_pagination(client: TestClient, ylimit: dict[str, Any]) -> None:
 def test_zip_with_path_traversal_is_refused(client: TestClient) -> None:
     data = zip_bytes({"../evil.stl": b"solid x\nendsolid x\n", "ok.stl": b"solid y\nendsolid y\n"})
     assert_problem(upload(client, data, "evil.zip"), 422)
+
+
+def test_readyz_is_503_when_the_broker_is_unreachable(tmp_path: Path) -> None:
+    port_with_nothing = 1  # privileged port nobody listens on
+    settings = Settings(data_dir=tmp_path, api_key=KEY, broker_url=f"redis://127.0.0.1:{port_with_nothing}/0")
+    upgrade(settings.resolved_database_url)
+    with TestClient(create_app(settings)) as c:
+        r = c.get("/readyz")
+        assert r.status_code == 503
+        assert [f.split(":")[0] for f in r.json()["failures"]] == ["broker"]
+        assert c.get("/healthz").status_code == 200  # the process itself is fine

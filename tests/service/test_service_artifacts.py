@@ -22,7 +22,9 @@ def test_openapi_document_has_not_drifted() -> None:
         "openapi/openapi.json is stale: run `python -m app.openapi_export`"
     )
     doc = json.loads(current)
-    assert {"/v1/assemblies", "/v1/cells", "/v1/jobs", "/v1/jobs/{job_id}/schedule", "/readyz"} <= set(doc["paths"])
+    assert {"/v1/assemblies", "/v1/cells", "/v1/jobs", "/v1/jobs/{job_id}/schedule", "/readyz"} <= set(
+        doc["paths"]
+    )
     assert doc["paths"]["/v1/jobs"]["post"]["responses"]["202"]
     assert "application/problem+json" in doc["paths"]["/v1/jobs"]["post"]["responses"]["422"]["content"]
     assert doc["components"]["securitySchemes"]["APIKeyHeader"]["name"] == "X-API-Key"

@@ -11,6 +11,7 @@ private Redis, and a fresh PostgreSQL database — nothing mocked.
 from __future__ import annotations
 
 import json
+import os
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -19,6 +20,17 @@ from typing import Any
 import httpx
 import pytest
 import redis
+from service_support import (
+    API_KEY_A,
+    CR10_MANIFEST,
+    FAST_OPTIONS,
+    SLOW_OPTIONS,
+    YLIMIT_OPTIONS,
+    RedisServer,
+    Service,
+    poll_job,
+    zip_folder,
+)
 from sqlalchemy import create_engine, func, select
 from sqlalchemy.orm import Session
 
@@ -26,15 +38,6 @@ from app.auth import create_tenant
 from app.db.models import JobEvent, ResultRow
 from app.db.session import make_sessionmaker
 from planning_core.schedule import check_schedule
-from tests.service.conftest import (
-    API_KEY_A,
-    CR10_MANIFEST,
-    FAST_OPTIONS,
-    RedisServer,
-    Service,
-    poll_job,
-    zip_folder,
-)
 from worker.documents import problem_from_json, schedule_from_json
 
 pytestmark = pytest.mark.integration
@@ -71,6 +74,22 @@ def controller_box(
 ) -> dict[str, Any]:
     z = zip_folder(
         shared_assemblies / "cr10" / "Controller_Box", tmp_path_factory.mktemp("cb") / "Controller_Box.zip"
+    )
+    with z.open("rb") as fh:
+        r = client.post(
+            "/v1/assemblies", files={"file": (z.name, fh)}, data={"manifest": json.dumps(CR10_MANIFEST)}
+        )
+    assert r.status_code == 201, r.text
+    return r.json()  # type: ignore[no-any-return]
+
+
+@pytest.fixture(scope="module")
+def ylimit(
+    client: httpx.Client, shared_assemblies: Path, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Any]:
+    """cr10/Y_limit_components (6 parts): jobs of a few seconds for the fault tests."""
+    z = zip_folder(
+        shared_assemblies / "cr10" / "Y_limit_components", tmp_path_factory.mktemp("yl") / "yl.zip"
     )
     with z.open("rb") as fh:
         r = client.post(
@@ -121,12 +140,17 @@ def test_e2e_two_real_assemblies(
     assert len(as1["parts"]) == 18 and len(controller_box["parts"]) == 49
     worker = service.start_worker(concurrency=2)
     try:
-        jobs = [submit(client, as1["id"], FAST_OPTIONS), submit(client, controller_box["id"], FAST_OPTIONS)]
+        selective = {
+            **FAST_OPTIONS,
+            "targets": ["Power_Supply"],
+            "sequence": {**FAST_OPTIONS["sequence"], "targets_only": True},
+        }
+        jobs = [submit(client, as1["id"], FAST_OPTIONS), submit(client, controller_box["id"], selective)]
         seen_running = False
         done = []
         for jid in jobs:
             body = poll_job(client, jid, {"succeeded", "failed", "cancelled"}, JOB_TIMEOUT, service)
-            assert body["status"] == "succeeded", body
+            assert body["status"] == "succeeded", f"{body['status']}: {body['error']}"
             done.append(body)
             seen_running = seen_running or body["started_at"] is not None
         assert seen_running
@@ -138,6 +162,7 @@ def test_e2e_two_real_assemblies(
             assert plan.status_code == 200
             doc = plan.json()
             assert doc["status"] == "succeeded" and doc["seed"] == FAST_OPTIONS["seed"]
+            assert doc["sequence"], "no removal step planned"
             assert doc["schedule"]["makespan_s"] == pytest.approx(sched["makespan_s"])
             # ETag / If-None-Match on every download
             for path in ("plan", "schedule", "gantt.svg", "gantt.png"):
@@ -172,34 +197,39 @@ def test_tenant_b_gets_404(service: Service, client: httpx.Client, pg_url: str, 
 
 
 def test_kill_9_worker_mid_job_second_worker_finishes(
-    service: Service, client: httpx.Client, db: Session, as1: dict[str, Any]
+    service: Service, client: httpx.Client, db: Session, ylimit: dict[str, Any]
 ) -> None:
-    first = service.start_worker(concurrency=1)
-    jid = submit(client, as1["id"], {**FAST_OPTIONS, "seed": 21})
-    body = poll_job(client, jid, {"running"}, 60, service)
-    # let it get into planning (progress written) before the kill
-    deadline = time.monotonic() + 60
-    while body["level"] is None and time.monotonic() < deadline:
-        time.sleep(0.2)
-        body = client.get(f"/v1/jobs/{jid}").json()
-    assert body["status"] == "running" and body["level"] is not None, body
-    service.kill_worker(first)  # SIGKILL the whole worker process group
-    second = service.start_worker(concurrency=1)
+    pair = [service.start_worker(concurrency=1), service.start_worker(concurrency=1)]
     try:
+        jid = submit(client, ylimit["id"], {**SLOW_OPTIONS, "seed": 21})
+        body = poll_job(client, jid, {"running"}, 90, service)
+        # let it get into planning (progress written) before the kill
+        deadline = time.monotonic() + 60
+        while body["level"] is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+            body = client.get(f"/v1/jobs/{jid}").json()
+        assert body["status"] == "running" and body["level"] is not None, body
+        # "host:pid" of the pool process running it; its process group is its worker's
+        group = os.getpgid(int(body["worker"].rsplit(":", 1)[1]))
+        victim = next(w for w in pair if w.pid == group)
+        service.kill_worker(victim)  # SIGKILL the whole worker: main process and pool children
         body = poll_job(client, jid, {"succeeded", "failed", "cancelled"}, JOB_TIMEOUT, service)
+        finisher = os.getpgid(int(body["worker"].rsplit(":", 1)[1])) if body["worker"] else None
     finally:
-        service.stop_worker(second)
-    assert body["status"] == "succeeded", body
+        for w in pair:
+            service.stop_worker(w)
+    assert body["status"] == "succeeded", f"{body['status']}: {body['error']}"
     assert body["attempts"] == 2 and claims(db, jid) == 2
+    assert finisher is not None and finisher != group  # the other worker finished it
     assert results_count(db, jid) == 1
     validate_schedule(client, jid)
 
 
 def test_redis_restart_while_queued_loses_no_job(
-    service: Service, client: httpx.Client, redis_server: RedisServer, as1: dict[str, Any]
+    service: Service, client: httpx.Client, redis_server: RedisServer, ylimit: dict[str, Any]
 ) -> None:
     assert all(w.poll() is not None for w in service.workers), "no worker may run during this test"
-    jid = submit(client, as1["id"], {**FAST_OPTIONS, "seed": 33})
+    jid = submit(client, ylimit["id"], {**YLIMIT_OPTIONS, "seed": 33})
     r = redis.Redis(port=redis_server.port)
     assert r.llen("disasm.plan") >= 1  # the message is in Redis ...
     r.close()
@@ -213,7 +243,7 @@ def test_redis_restart_while_queued_loses_no_job(
         body = poll_job(client, jid, {"succeeded", "failed", "cancelled"}, JOB_TIMEOUT, service)
     finally:
         service.stop_worker(worker)
-    assert body["status"] == "succeeded", body
+    assert body["status"] == "succeeded", f"{body['status']}: {body['error']}"
     assert httpx.get(service.base_url + "/readyz").status_code == 200
 
 
@@ -231,10 +261,9 @@ def test_cancel_running_job_within_seconds(
             body = client.get(f"/v1/jobs/{jid}").json()
         r = client.delete(f"/v1/jobs/{jid}")
         assert r.status_code == 202 and r.json()["cancel_requested"] is True
-        t0 = time.monotonic()
+        # the worker re-reads the cancel flag every 0.5 s; 30 s is only the give-up bound
         body = poll_job(client, jid, {"cancelled", "succeeded", "failed"}, 30, service)
-        assert body["status"] == "cancelled", body
-        print(f"cancelled {time.monotonic() - t0:.1f} s after DELETE")
+        assert body["status"] == "cancelled", f"{body['status']}: {body['error']}"
         assert client.get(f"/v1/jobs/{jid}/plan").status_code == 409
     finally:
         service.stop_worker(worker)

@@ -37,7 +37,7 @@ def test_no_server_error(fuzz_app: Any) -> None:
     operations = 0
     calls = 0
     for result in api.get_all_operations():
-        op = result.ok()
+        op = result.ok()  # type: ignore[union-attr]  # an invalid operation raises here
         operations += 1
 
         @given(case=op.as_strategy())

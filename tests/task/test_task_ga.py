@@ -11,7 +11,9 @@ from planning_core.assembly.model import Tool
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.task import (
     TaskContext,
+    TaskObjectives,
     TaskOptions,
+    choose,
     evaluate,
     greedy_allocation,
     make_allocation_evaluator,
@@ -162,3 +164,24 @@ def test_allocation_evaluator_shares_the_objective_definition() -> None:
         assert ga_viol == 0 and ga_obj.total <= expect.total + 1e-12
     with pytest.raises(InputError):
         greedy_eval([0, 99])
+
+
+def test_choice_rules() -> None:
+    ctx, _, *_ = random_case(4, 0)
+    a = np.array([0, 0, 0, 0], dtype=np.int64)
+    b = np.array([0, 1, 0, 1], dtype=np.int64)
+    c = np.array([1, 1, 0, 0], dtype=np.int64)
+    front = [
+        (a, TaskObjectives(0.0, 0.9, 0.9)),  # best parallel, worst elsewhere
+        (b, TaskObjectives(0.5, 0.5, 0.5)),  # balanced: closest to the ideal point
+        (c, TaskObjectives(0.9, 0.0, 0.2)),  # smallest sum
+    ]
+    assert choose(ctx, front, "min_total") == 2
+    assert choose(ctx, front, "ideal") == 1
+
+
+def test_time_budget_stops_early() -> None:
+    ctx, tools, *_ = random_case(40, 6)
+    alloc = optimise_allocation(ctx, TaskOptions(population=16, generations=10_000, time_budget_s=0.3), tools)
+    assert any("time budget" in note for note in alloc.notes)
+    assert unreachable_steps(ctx, np.array(alloc.arms)) == 0

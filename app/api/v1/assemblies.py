@@ -14,7 +14,7 @@ from app import idempotency
 from app.api.v1.common import problems
 from app.auth import Ctx, TenantId
 from app.db.models import AssemblyRow, new_id, utcnow
-from app.problems import ProblemError, ProblemItem, from_validation_error, not_found
+from app.problems import ProblemError, ProblemItem, from_validation_error
 from app.schemas.assemblies import AssemblyOut, AssemblyPatch
 from app.services import assemblies as service
 from app.storage import TooLarge
@@ -148,6 +148,3 @@ def patch_assembly(ctx: Ctx, tenant: TenantId, assembly_id: str, body: AssemblyP
         row.summary = summary
         row.updated_at = utcnow()
     return service.to_out(row)
-
-
-__all__ = ["not_found", "router"]

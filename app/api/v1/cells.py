@@ -21,7 +21,7 @@ ENDPOINT = "POST /v1/cells"
 
 def _replay(ctx: Ctx, tenant: str, cell_id: str, status: int, response: Response) -> CellOut:
     with ctx.sessions() as s:
-        _, _ = service.resolve(s, tenant, cell_id)
+        service.resolve(s, tenant, cell_id)  # 404 unless it is the tenant's
         row = s.get(CellRow, cell_id)
         assert row is not None
         response.status_code = status

@@ -140,7 +140,7 @@ def job_schedule_problem(ctx: Ctx, tenant: TenantId, job_id: str, request: Reque
         res = service.result_of(s, tenant, job_id, "schedule")
         if res.schedule_problem is None:
             raise ProblemError(409, "not-ready", "This job stored no scheduling problem.")
-        return document_response(request, res.schedule_problem, res.schedule_sha256 or "", JSON)
+        return document_response(request, res.schedule_problem, f"{res.schedule_sha256}-problem", JSON)
 
 
 @router.get(

@@ -1,0 +1,300 @@
+"""Service benchmark: N concurrent job submissions plus polling against a running server
+with two workers (loopback only, bounded in count and time).
+
+    python bench/service.py                   # starts redis-server, a fresh PostgreSQL DB,
+                                              # the API (uvicorn) and 2 workers itself
+    python bench/service.py --jobs 50         # fewer jobs
+    python bench/service.py --url http://127.0.0.1:8000 --api-key KEY   # existing server
+
+Prints p50/p99 latency of submit and status calls, jobs per minute, and the integrity
+checks: no failed request, no lost job (every submission ends succeeded), no duplicate
+(distinct ids; with the self-started stack, one result row and one claim per job).
+Needs PostgreSQL (``DISASM_TEST_DATABASE_URL``, default postgres@127.0.0.1:5432) and
+redis-server on PATH when it starts the stack itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+from sqlalchemy import create_engine, func, select, text
+from sqlalchemy.engine import make_url
+
+REPO = Path(__file__).resolve().parents[1]
+OPTIONS: dict[str, Any] = {
+    "sequence": {"population": 8, "generations": 2},
+    "task": {"population": 6, "generations": 2},
+    "motion": {"rrt_time_s": 0.05, "offset_attempts": 0, "grasp_candidates": 2},
+    "schedule": {"time_limit_s": 2, "second_pass_time_limit_s": 0.5},
+}
+TERMINAL = {"succeeded", "failed", "cancelled"}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_http(url: str, timeout: float = 90) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(url, timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    raise RuntimeError(f"{url} did not answer")
+
+
+class Stack:
+    """redis-server + fresh PostgreSQL database + API + two workers, all on loopback."""
+
+    def __init__(self, workdir: Path, workers: int) -> None:
+        self.workdir = workdir
+        self.procs: list[subprocess.Popen[bytes]] = []
+        base = make_url(
+            os.environ.get("DISASM_TEST_DATABASE_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
+        )
+        self.admin = create_engine(base.set(database="postgres"), isolation_level="AUTOCOMMIT")
+        self.db_name = f"disasm_bench_{secrets.token_hex(4)}"
+        with self.admin.connect() as c:
+            c.execute(text(f'CREATE DATABASE "{self.db_name}"'))
+        self.db_url = base.set(database=self.db_name).render_as_string(hide_password=False)
+        from app.db.migrate import upgrade
+
+        upgrade(self.db_url)
+        redis_bin = shutil.which("redis-server")
+        if redis_bin is None:
+            raise SystemExit("redis-server not found on PATH")
+        rport = free_port()
+        self._spawn(
+            [redis_bin, "--port", str(rport), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"],
+            "redis",
+        )
+        self.api_key = "bench-" + secrets.token_hex(8)
+        port = free_port()
+        self.url = f"http://127.0.0.1:{port}"
+        self.env = {k: v for k, v in os.environ.items() if not k.startswith("DISASM_")} | {
+            "PYTHONPATH": str(REPO),
+            "DISASM_DATA_DIR": str(workdir / "data"),
+            "DISASM_DATABASE_URL": self.db_url,
+            "DISASM_BROKER_URL": f"redis://127.0.0.1:{rport}/0",
+            "DISASM_API_KEY": self.api_key,
+            "DISASM_LOG_LEVEL": "WARNING",
+        }
+        self._spawn(
+            [
+                sys.executable,
+                "-m",
+                "uvicorn",
+                "--factory",
+                "app.main:create_app",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--log-level",
+                "warning",
+            ],
+            "api",
+        )
+        wait_http(self.url + "/healthz")
+        for i in range(workers):
+            self._spawn(
+                [sys.executable, "-c", "from worker.main import run_worker; run_worker(concurrency=1)"],
+                f"worker{i}",
+            )
+
+    def _spawn(self, cmd: list[str], name: str) -> None:
+        log = open(self.workdir / f"{name}.log", "ab")  # noqa: SIM115 - lives as long as the process
+        env = getattr(self, "env", None)
+        self.procs.append(
+            subprocess.Popen(
+                cmd, cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+            )
+        )
+
+    def integrity(self, job_ids: list[str]) -> dict[str, int]:
+        from app.db.models import JobEvent, ResultRow
+
+        eng = create_engine(self.db_url)
+        with eng.connect() as c:
+            results = c.execute(
+                select(ResultRow.job_id, func.count())
+                .where(ResultRow.job_id.in_(job_ids))
+                .group_by(ResultRow.job_id)
+            ).all()
+            claims = c.execute(
+                select(JobEvent.job_id, func.count())
+                .where(JobEvent.job_id.in_(job_ids), JobEvent.kind == "claimed")
+                .group_by(JobEvent.job_id)
+            ).all()
+        eng.dispose()
+        return {
+            "jobs with a result row": len(results),
+            "jobs with >1 result row": sum(1 for _, n in results if n > 1),
+            "jobs run more than once": sum(1 for _, n in claims if n > 1),
+        }
+
+    def close(self) -> None:
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                p.terminate()  # warm shutdown of the main process only
+        for p in self.procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+        with self.admin.connect() as c:
+            c.execute(text(f'DROP DATABASE IF EXISTS "{self.db_name}" WITH (FORCE)'))
+        self.admin.dispose()
+
+
+def upload_fig3(url: str, key: str, workdir: Path) -> str:
+    from planning_core.samples import export_zip, fig3_example
+
+    z = export_zip(fig3_example(), workdir / "fig3.zip")
+    with z.open("rb") as fh:
+        r = httpx.post(
+            url + "/v1/assemblies", files={"file": (z.name, fh)}, headers={"X-API-Key": key}, timeout=120
+        )
+    r.raise_for_status()
+    return str(r.json()["id"])
+
+
+async def run(url: str, key: str, assembly_id: str, n_jobs: int, timeout_s: float) -> dict[str, Any]:
+    submit_lat: list[float] = []
+    status_lat: list[float] = []
+    errors: list[str] = []
+    limits = httpx.Limits(max_connections=64, max_keepalive_connections=64)
+    async with httpx.AsyncClient(
+        base_url=url, headers={"X-API-Key": key}, timeout=60, limits=limits
+    ) as client:
+
+        async def submit(i: int) -> str | None:
+            body = {"assembly_id": assembly_id, "cell_id": "default", "options": {**OPTIONS, "seed": i}}
+            t0 = time.perf_counter()
+            try:
+                r = await client.post("/v1/jobs", json=body, headers={"Idempotency-Key": f"bench-{i}"})
+            except httpx.HTTPError as err:
+                errors.append(f"submit {i}: {type(err).__name__}")
+                return None
+            submit_lat.append(time.perf_counter() - t0)
+            if r.status_code != 202:
+                errors.append(f"submit {i}: HTTP {r.status_code}")
+                return None
+            return str(r.json()["id"])
+
+        t_start = time.perf_counter()
+        ids = await asyncio.gather(*(submit(i) for i in range(n_jobs)))
+        job_ids = [j for j in ids if j is not None]
+        t_submitted = time.perf_counter()
+        pending = set(job_ids)
+        final: dict[str, str] = {}
+        sem = asyncio.Semaphore(32)
+
+        async def status(jid: str) -> None:
+            async with sem:
+                t0 = time.perf_counter()
+                try:
+                    r = await client.get(f"/v1/jobs/{jid}")
+                except httpx.HTTPError as err:
+                    errors.append(f"status {jid}: {type(err).__name__}")
+                    return
+                status_lat.append(time.perf_counter() - t0)
+                if r.status_code != 200:
+                    errors.append(f"status {jid}: HTTP {r.status_code}")
+                    return
+                s = r.json()["status"]
+                if s in TERMINAL:
+                    final[jid] = s
+                    pending.discard(jid)
+
+        deadline = time.monotonic() + timeout_s
+        while pending and time.monotonic() < deadline:
+            await asyncio.gather(*(status(j) for j in list(pending)))
+            await asyncio.sleep(0.5)
+        t_end = time.perf_counter()
+    return {
+        "submit_lat": submit_lat,
+        "status_lat": status_lat,
+        "errors": errors,
+        "job_ids": job_ids,
+        "final": final,
+        "pending": sorted(pending),
+        "submit_s": t_submitted - t_start,
+        "total_s": t_end - t_start,
+    }
+
+
+def pct(values: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(values) * 1000.0, q)) if values else float("nan")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--jobs", type=int, default=200)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=900.0, help="give up polling after this many seconds")
+    ap.add_argument("--url", help="use this running server instead of starting one")
+    ap.add_argument("--api-key", help="API key for --url")
+    args = ap.parse_args()
+
+    with tempfile.TemporaryDirectory(prefix="disasm-bench-") as tmp:
+        workdir = Path(tmp)
+        stack = None if args.url else Stack(workdir, args.workers)
+        try:
+            url = args.url or stack.url  # type: ignore[union-attr]
+            key = args.api_key or stack.api_key  # type: ignore[union-attr]
+            assembly_id = upload_fig3(url, key, workdir)
+            res = asyncio.run(run(url, key, assembly_id, args.jobs, args.timeout))
+            integrity = stack.integrity(res["job_ids"]) if stack else {}
+        finally:
+            if stack is not None:
+                stack.close()
+
+    succeeded = sum(1 for s in res["final"].values() if s == "succeeded")
+    rows = [
+        ("jobs submitted (concurrently)", args.jobs),
+        ("distinct job ids", len(set(res["job_ids"]))),
+        ("failed requests", len(res["errors"])),
+        ("jobs succeeded", succeeded),
+        ("jobs not finished (lost?)", len(res["pending"])),
+        ("jobs failed/cancelled", len(res["final"]) - succeeded),
+        ("submit p50 ms", round(pct(res["submit_lat"], 50), 1)),
+        ("submit p99 ms", round(pct(res["submit_lat"], 99), 1)),
+        ("status calls", len(res["status_lat"])),
+        ("status p50 ms", round(pct(res["status_lat"], 50), 1)),
+        ("status p99 ms", round(pct(res["status_lat"], 99), 1)),
+        ("all submissions took s", round(res["submit_s"], 2)),
+        ("first submit -> last job done s", round(res["total_s"], 1)),
+        ("jobs per minute", round(60.0 * succeeded / res["total_s"], 1) if res["total_s"] else 0),
+        *integrity.items(),
+    ]
+    width = max(len(k) for k, _ in rows)
+    print(f"disasm service benchmark ({args.workers} workers, {os.cpu_count()} cores)")
+    for k, v in rows:
+        print(f"  {k:<{width}}  {v}")
+    if res["errors"]:
+        print("errors:", json.dumps(res["errors"][:10]))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+# The built-in default cell (planning_core.cell.default_cell(False)), as an editable template.
+# Cell frame: origin on the rotary-stage axis at the stage top, +z up. Metres, radians, seconds.
+# Poses: xyz + rpy (fixed-axis roll-pitch-yaw). Load with planning_core.cell.load_cell(path).
+# Regenerate after changing defaults.py (a test checks they agree).
+schema_version: 1
+name: default-no-stage
+arms:
+- name: kr16_a
+  urdf: builtin:kuka_kr16
+  base_link: null
+  tip_link: null
+  base_pose:
+    xyz: [-0.95, 0.0, -0.75]
+    rpy: [0.0, 0.0, 0.0]
+  tools: [a_gripper, a_suction, a_driver]
+  initial_tool: a_gripper
+  home_q: [0.0, -2.4, 2.3, 0.0, 1.65, 0.0]
+  joint_speed_rad_s: null
+  joint_accel_rad_s2: null
+  speed_scale: 0.5
+  tool_station:
+    pose:
+      xyz: [-0.6, -0.7, -0.3]
+      rpy: [3.141592653589793, 0.0, 0.0]
+    change_time_s: 8.0
+  dropoff:
+    xyz: [-0.6, 0.7, -0.2]
+    rpy: [3.141592653589793, 0.0, 0.0]
+- name: kr16_b
+  urdf: builtin:kuka_kr16
+  base_link: null
+  tip_link: null
+  base_pose:
+    xyz: [0.95, 0.0, -0.75]
+    rpy: [0.0, 0.0, 3.141592653589793]
+  tools: [b_gripper, b_suction, b_driver]
+  initial_tool: b_gripper
+  home_q: [0.0, -2.4, 2.3, 0.0, 1.65, 0.0]
+  joint_speed_rad_s: null
+  joint_accel_rad_s2: null
+  speed_scale: 0.5
+  tool_station:
+    pose:
+      xyz: [0.6, 0.7, -0.3]
+      rpy: [3.141592653589793, 0.0, 0.0]
+    change_time_s: 8.0
+  dropoff:
+    xyz: [0.6, -0.7, -0.2]
+    rpy: [3.141592653589793, 0.0, 0.0]
+tools:
+- name: a_gripper
+  kind: gripper
+  tcp:
+    xyz: [0.0, 0.0, 0.18]
+    rpy: [0.0, 0.0, 0.0]
+  geometry: {radius_m: 0.045, length_m: 0.14}
+  operation_time_s: 1.5
+  max_opening_m: 0.085
+  min_opening_m: 0.005
+  payload_kg: 5.0
+- name: a_suction
+  kind: suction
+  tcp:
+    xyz: [0.0, 0.0, 0.16]
+    rpy: [0.0, 0.0, 0.0]
+  geometry: {radius_m: 0.03, length_m: 0.15}
+  operation_time_s: 1.0
+  max_opening_m: 0.04
+  min_opening_m: 0.0
+  payload_kg: 2.0
+- name: a_driver
+  kind: driver
+  tcp:
+    xyz: [0.0, 0.0, 0.22]
+    rpy: [0.0, 0.0, 0.0]
+  geometry: {radius_m: 0.035, length_m: 0.2}
+  operation_time_s: 4.0
+  max_opening_m: 0.02
+  min_opening_m: 0.002
+  payload_kg: 1.0
+- name: b_gripper
+  kind: gripper
+  tcp:
+    xyz: [0.0, 0.0, 0.18]
+    rpy: [0.0, 0.0, 0.0]
+  geometry: {radius_m: 0.045, length_m: 0.14}
+  operation_time_s: 1.5
+  max_opening_m: 0.085
+  min_opening_m: 0.005
+  payload_kg: 5.0
+- name: b_suction
+  kind: suction
+  tcp:
+    xyz: [0.0, 0.0, 0.16]
+    rpy: [0.0, 0.0, 0.0]
+  geometry: {radius_m: 0.03, length_m: 0.15}
+  operation_time_s: 1.0
+  max_opening_m: 0.04
+  min_opening_m: 0.0
+  payload_kg: 2.0
+- name: b_driver
+  kind: driver
+  tcp:
+    xyz: [0.0, 0.0, 0.22]
+    rpy: [0.0, 0.0, 0.0]
+  geometry: {radius_m: 0.035, length_m: 0.2}
+  operation_time_s: 4.0
+  max_opening_m: 0.02
+  min_opening_m: 0.002
+  payload_kg: 1.0
+stage:
+  enabled: false
+  axis: [0.0, 0.0, 1.0]
+  allowed_angles_rad: [0.0]
+  pose_adjust_time_s: 2.0
+  max_offset_m: 0.0
+  radius_m: 0.3
+  height_m: 0.1
+cameras:
+- name: top
+  pose:
+    xyz: [0.0, 0.0, 1.4]
+    rpy: [3.141592653589793, 0.0, 0.0]
+  fov_rad: 1.0471975511965976
+  facing_tolerance_rad: 0.5235987755982988
+- name: side
+  pose:
+    xyz: [0.0, -1.2, 0.25]
+    rpy: [-1.5707963267948966, 0.0, 0.0]
+  fov_rad: 1.0471975511965976
+  facing_tolerance_rad: 0.5235987755982988
+product_pose:
+  xyz: [0.0, 0.0, 0.0]
+  rpy: [0.0, 0.0, 0.0]

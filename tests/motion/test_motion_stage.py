@@ -1,0 +1,82 @@
+"""Stage-angle choice and the camera rule for fastener heads (default cell)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning_core.cell import Cell
+from planning_core.motion.options import MotionOptions
+from planning_core.motion.stage import (
+    allowed_angles,
+    arm_facing,
+    facing_camera,
+    fastener_head,
+    rank_stage_choices,
+)
+
+DIRS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
+
+
+def _screw_vertices(axis: np.ndarray) -> np.ndarray:
+    """Vertices of a screw-like point set along ``axis`` (head -> tip), head wider."""
+    axis = axis / np.linalg.norm(axis)
+    u = np.cross(axis, [0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.cross(axis, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    w = np.cross(axis, u)
+    ang = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    ring = np.outer(np.cos(ang), u) + np.outer(np.sin(ang), w)
+    head = np.vstack([0.006 * ring, 0.006 * ring + 0.004 * axis])
+    shank = np.vstack([0.003 * ring + 0.004 * axis, 0.003 * ring + 0.02 * axis])
+    return np.vstack([head, shank]) + np.array([0.0, 0.0, 0.05])
+
+
+def test_fastener_head_is_at_the_head_end() -> None:
+    axis = np.array([0.0, 0.0, -1.0])
+    head = fastener_head(_screw_vertices(axis), axis)
+    np.testing.assert_allclose(head.normal, [0.0, 0.0, 1.0])
+    assert head.point[2] > 0.045  # head end (top), not the tip (z = 0.03)
+    assert abs(head.radius - 0.006) < 1e-3
+
+
+def test_camera_facing_rule(stage_cell: Cell) -> None:
+    cams = list(stage_cell.config.cameras)
+    centre = np.array([0.0, 0.0, 0.05])
+    assert facing_camera(centre, np.array([0.0, 0.0, 1.0]), cams) == "top"
+    assert facing_camera(centre, np.array([0.0, -1.0, 0.0]), cams) == "side"
+    assert facing_camera(centre, np.array([1.0, 0.0, 0.0]), cams) is None
+    assert facing_camera(centre, np.array([0.0, 0.0, -1.0]), cams) is None
+
+
+def test_stage_turns_a_sideways_head_to_a_camera(stage_cell: Cell) -> None:
+    axis = np.array([-1.0, 0.0, 0.0])  # head faces +x: no camera at angle 0
+    head = fastener_head(_screw_vertices(axis), axis)
+    choices, reasons = rank_stage_choices(stage_cell, 0, DIRS, [0], head.point, 0.0, MotionOptions(), head)
+    assert choices, reasons
+    assert all(c.camera is not None for c in choices)
+    assert all(abs(c.angle) > 1e-6 for c in choices)  # angle 0 is ruled out
+    assert any("faces no camera" in r for r in reasons)
+    T = stage_cell.product_transform(choices[0].angle)
+    assert facing_camera(
+        T[:3, :3] @ head.point + T[:3, 3], T[:3, :3] @ head.normal, list(stage_cell.config.cameras)
+    )
+
+
+def test_removal_side_turns_toward_the_arm_and_keeps_a_working_angle(stage_cell: Cell) -> None:
+    point = np.array([0.0, 0.0, 0.05])
+    opts = MotionOptions()
+    for arm in range(len(stage_cell.arms)):
+        choices, _ = rank_stage_choices(stage_cell, arm, DIRS, [0], point, 0.0, opts)
+        best = choices[0]
+        T = stage_cell.product_transform(best.angle)
+        f = arm_facing(T[:3, :3] @ DIRS[0], point, stage_cell.arms[arm].base_transform[:3, 3])
+        assert f > 0.9  # +x removal turned to face the arm
+    # an upward removal works at every angle: the current one is kept
+    for current in allowed_angles(stage_cell):
+        choices, _ = rank_stage_choices(stage_cell, 0, DIRS, [4], point, current, opts)
+        assert abs(choices[0].angle - current) < 1e-9
+
+
+def test_no_stage_allows_only_angle_zero(fixed_cell: Cell) -> None:
+    assert allowed_angles(fixed_cell) == [0.0]
+    choices, _ = rank_stage_choices(fixed_cell, 0, DIRS, [0, 4], np.zeros(3), 0.0, MotionOptions())
+    assert {c.angle for c in choices} == {0.0}
