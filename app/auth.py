@@ -10,6 +10,8 @@ from __future__ import annotations
 import hashlib
 import logging
 import secrets
+import threading
+import time
 from typing import Annotated
 
 from fastapi import Depends, Security
@@ -97,24 +99,54 @@ def _unauthorized(detail: str) -> ProblemError:
     )
 
 
+class _KeyCache:
+    """Recently seen key digests -> tenant, for ``ttl_s`` (saves a query per request).
+    A revoked key keeps working for at most ``ttl_s``."""
+
+    def __init__(self, ttl_s: float = 30.0, size: int = 1024) -> None:
+        self.ttl_s = ttl_s
+        self.size = size
+        self._lock = threading.Lock()
+        self._items: dict[str, tuple[str, float]] = {}
+
+    def get(self, digest: str) -> str | None:
+        with self._lock:
+            hit = self._items.get(digest)
+        if hit is None or time.monotonic() - hit[1] > self.ttl_s:
+            return None
+        return hit[0]
+
+    def put(self, digest: str, tenant_id: str) -> None:
+        with self._lock:
+            if len(self._items) >= self.size:
+                self._items.clear()
+            self._items[digest] = (tenant_id, time.monotonic())
+
+
+_key_cache = _KeyCache()
+
+
 def current_tenant(
     ctx: Annotated[ServiceContext, Depends(get_context)],
     api_key: Annotated[str | None, Security(api_key_header)] = None,
 ) -> str:
     """Tenant id of the request; 401 problem when the key is missing or unknown."""
+    if not ctx.settings.auth_disabled and not api_key:
+        raise _unauthorized("An X-API-Key header is required.")
+    digest = hash_key(api_key or "")
+    cached = _key_cache.get(f"{id(ctx)}:{digest}")
+    if cached is not None:
+        return cached
     with ctx.sessions() as s:
         if ctx.settings.auth_disabled:
             tenant = _default_tenant(s)
             if tenant is None:
                 raise ProblemError(503, "not-initialised", "The default tenant does not exist yet.")
             return tenant.id
-        if not api_key:
-            raise _unauthorized("An X-API-Key header is required.")
-        row = s.scalars(
-            select(ApiKey).where(ApiKey.key_hash == hash_key(api_key), ApiKey.revoked_at.is_(None))
-        ).first()
+        row = s.scalars(select(ApiKey).where(ApiKey.key_hash == digest, ApiKey.revoked_at.is_(None))).first()
         if row is None:
             raise _unauthorized("The API key is not valid.")
+        _key_cache.put(f"{id(ctx)}:{digest}", row.tenant_id)
         return row.tenant_id
 
 

@@ -88,6 +88,14 @@ class Settings(BaseSettings):
         None, ge=1, description="Planning processes per worker; default: the number of CPU cores."
     )
 
+    worker_nice: int = Field(
+        10,
+        ge=0,
+        le=19,
+        description="Niceness of the planning processes: planning is batch work and must not starve "
+        "the API's latency when both share a machine (0 keeps the normal priority).",
+    )
+
     # service
     page_size_max: int = Field(200, ge=1, description="Largest page of GET /v1/jobs.")
     log_level: str = Field("INFO", description="Log level of the API and the workers.")

@@ -43,6 +43,7 @@ OPTIONS: dict[str, Any] = {
     "schedule": {"time_limit_s": 2, "second_pass_time_limit_s": 0.5},
 }
 TERMINAL = {"succeeded", "failed", "cancelled"}
+POLL_PERIOD_S = 2.0
 
 
 def free_port() -> int:
@@ -227,14 +228,26 @@ async def run(url: str, key: str, assembly_id: str, n_jobs: int, timeout_s: floa
                     final[jid] = s
                     pending.discard(jid)
 
+        # One client polling one job at a time while the workers plan: the service time of a
+        # status call without client-side queueing.
+        seq_lat: list[float] = []
+        for jid in (job_ids * 2)[:200]:
+            t0 = time.perf_counter()
+            r = await client.get(f"/v1/jobs/{jid}")
+            seq_lat.append(time.perf_counter() - t0)
+            if r.status_code != 200:
+                errors.append(f"sequential status {jid}: HTTP {r.status_code}")
+        # Then every pending job is polled each POLL_PERIOD_S (32 requests in flight at most).
         deadline = time.monotonic() + timeout_s
         while pending and time.monotonic() < deadline:
+            t_round = time.monotonic()
             await asyncio.gather(*(status(j) for j in list(pending)))
-            await asyncio.sleep(0.5)
+            await asyncio.sleep(max(0.0, POLL_PERIOD_S - (time.monotonic() - t_round)))
         t_end = time.perf_counter()
     return {
         "submit_lat": submit_lat,
         "status_lat": status_lat,
+        "seq_lat": seq_lat,
         "errors": errors,
         "job_ids": job_ids,
         "final": final,
@@ -280,9 +293,11 @@ def main() -> None:
         ("jobs failed/cancelled", len(res["final"]) - succeeded),
         ("submit p50 ms", round(pct(res["submit_lat"], 50), 1)),
         ("submit p99 ms", round(pct(res["submit_lat"], 99), 1)),
-        ("status calls", len(res["status_lat"])),
-        ("status p50 ms", round(pct(res["status_lat"], 50), 1)),
-        ("status p99 ms", round(pct(res["status_lat"], 99), 1)),
+        ("status p50 ms, one client", round(pct(res["seq_lat"], 50), 1)),
+        ("status p99 ms, one client", round(pct(res["seq_lat"], 99), 1)),
+        ("status calls (polling all jobs)", len(res["status_lat"])),
+        ("status p50 ms, polling all", round(pct(res["status_lat"], 50), 1)),
+        ("status p99 ms, polling all", round(pct(res["status_lat"], 99), 1)),
         ("all submissions took s", round(res["submit_s"], 2)),
         ("first submit -> last job done s", round(res["total_s"], 1)),
         ("jobs per minute", round(60.0 * succeeded / res["total_s"], 1) if res["total_s"] else 0),

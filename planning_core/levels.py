@@ -71,6 +71,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
             time_budget_s=o.time_budget_s,
             stagnation_generations=o.stagnation_generations,
             targets_only=o.targets_only,
+            stability=o.stability,
         ),
         allocation=evaluator,
         reachable=reach.matrix,

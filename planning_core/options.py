@@ -23,6 +23,13 @@ class SequenceSection(_Section):
     time_budget_s: float | None = Field(None, gt=0)
     stagnation_generations: int | None = Field(None, ge=1)
     targets_only: bool = Field(False, description="stop once every target part is out")
+    stability: bool = Field(
+        True,
+        description=(
+            "check X^S (no part left floating or unsupported after a step); false for cells that "
+            "can hold loose parts or turn the product over"
+        ),
+    )
 
 
 class TaskSection(_Section):

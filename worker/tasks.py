@@ -50,6 +50,8 @@ def context() -> ServiceContext:
 @worker_process_init.connect
 def _child_started(**_: Any) -> None:
     _contexts.clear()  # forget the parent's engine without touching its sockets
+    if settings.worker_nice:
+        os.nice(settings.worker_nice)  # planning yields the CPU to the API on shared machines
 
 
 @worker_ready.connect

@@ -65,11 +65,13 @@ class Reachability:
 
 def _least_blocked(structure: StructureAnalysis, part: int, k: int) -> list[int]:
     """Up to ``k`` directions with the fewest blockers, never one the base blocks (the base
-    stays: a part it blocks cannot leave that way)."""
+    stays: a part it blocks cannot leave that way); ties go to the more upward direction
+    (top access is the common case and the one the cell's tools reach best)."""
     block = structure.blocking[:, part, :].copy()
     block[:, part] = False
     counts = block.sum(axis=1)
-    open_dirs = [int(d) for d in np.argsort(counts, kind="stable") if not block[d, structure.base]]
+    order = np.lexsort((-structure.directions[:, 2], counts))  # primary: count; then upward
+    open_dirs = [int(d) for d in order if not block[d, structure.base]]
     return open_dirs[:k]
 
 

@@ -201,9 +201,7 @@ def plan_sequence(
         evaluator,
         ops.repair,
         rng,
-        max_evaluations=opts.polish_evaluations
-        if opts.polish_evaluations is not None
-        else opts.population,
+        max_evaluations=opts.polish_evaluations if opts.polish_evaluations is not None else opts.population,
         cancel=cancel,
     )
     if polished:

@@ -137,6 +137,13 @@ class SequenceModel:
         attach = conn.T & ~is_f[:, None]  # attach[p, f]: fastener f fixes regular p
         tie = (np.asarray(structure.contact, dtype=bool) | conn | conn.T) & ~eye
         holders = (np.asarray(structure.gravity_blocking, dtype=bool) | conn | conn.T) & ~eye
+        if structure.grounded is not None:
+            # Parts standing on the stage top are held and tied by the fixture, i.e. the base.
+            grounded = np.asarray(structure.grounded, dtype=bool).copy()
+            grounded[base] = False
+            holders[grounded, base] = True
+            tie[grounded, base] = True
+            tie[base, grounded] = True
 
         # tied0: the base's component of the tie graph in the full assembly.
         tied0 = np.zeros(n, dtype=bool)

@@ -273,4 +273,16 @@ def analyze(
         stuck=stuck,
         timings=timings,
         notes=notes,
+        grounded=_grounded(bounds, assembly.base, tol.contact),
     )
+
+
+def _grounded(bounds: npt.NDArray[np.float64], base: int, tol: float) -> npt.NDArray[np.bool_]:
+    """Parts whose lowest point lies on the product's lowest plane (the stage top) **(ours)**.
+
+    The product stands on the stage, so such a part is held against gravity by the
+    fixture even once everything that fastened it is gone; the base is excluded.
+    """
+    grounded = np.asarray(bounds[:, 0, 2] <= float(bounds[:, 0, 2].min()) + tol, dtype=bool)
+    grounded[base] = False
+    return grounded

@@ -57,6 +57,9 @@ class StructureAnalysis:
     stuck: list[StuckPart] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
     notes: list[str] = field(default_factory=list)
+    # (n,) parts resting on the product's lowest plane (the stage top): held against gravity
+    # by the fixture (stability), though not blocked by it. None: unknown (hand-made input).
+    grounded: npt.NDArray[np.bool_] | None = None
 
     @property
     def n(self) -> int:
@@ -99,6 +102,7 @@ class StructureAnalysis:
             "blocking": {str(d): pairs(self.blocking[d]) for d in range(len(self.directions))},
             "gravity_blocking": pairs(self.gravity_blocking),
             "constraint_edges": [[a, b] for a, b in self.constraint_edges],
+            "grounded": [] if self.grounded is None else [int(i) for i in np.flatnonzero(self.grounded)],
             "stuck": [
                 {"part": s.part, "name": self.part_names[s.part], "reason": s.reason} for s in self.stuck
             ],

@@ -18,6 +18,7 @@ Normalised: ``f_parallel = C_parallel / n``, ``f_change = C_change / (n - 1)``,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -129,33 +130,42 @@ def greedy_allocation(ctx: TaskContext) -> npt.NDArray[np.int64]:
     marginal cost (same-arm repeat, tool change, travel), ties to the arm used least.
     O(n * m); no search. Steps no arm can reach go to arm 0 (and count as violations
     in :func:`unreachable_steps`).
+
+    It runs once per fitness evaluation of the sequence GA (thousands of times per
+    run), and each step depends on the previous ones, so it is a scalar loop over plain
+    Python lists: numpy per-step calls cost ~10x more at these sizes (measured).
     """
     n, m = ctx.n, ctx.n_arms
-    arms = np.zeros(n, dtype=np.int64)
-    last_tool = ctx.initial_tools.copy()
-    last_pos: list[npt.NDArray[np.float64] | None] = [None] * m
-    used = np.zeros(m, dtype=np.int64)
+    tools = ctx.tools.tolist()
+    reach = ctx.reachable.tolist()
+    cx, cy, cz = (ctx.centroids[:, i].tolist() for i in range(3))
+    last_tool = ctx.initial_tools.tolist()
+    last_step = [-1] * m
+    used = [0] * m
+    arms = [0] * n
     w_par, w_chg, w_dst = 1.0 / max(n, 1), 1.0 / max(n - 1, 1), 1.0 / (max(n, 1) * ctx.f_max)
     prev_arm = -1
     for k in range(n):
-        best, best_cost = 0, np.inf
+        best, best_cost = 0, math.inf
+        tk, rk = tools[k], reach[k]
         for a in range(m):
-            if not ctx.reachable[k, a]:
+            if not rk[a]:
                 continue
-            cost = w_par * (a == prev_arm)
-            cost += w_chg * (last_tool[a] >= 0 and last_tool[a] != ctx.tools[k])
-            lp = last_pos[a]
-            if lp is not None:
-                cost += w_dst * float(np.linalg.norm(ctx.centroids[k] - lp))
+            cost = w_par if a == prev_arm else 0.0
+            if last_tool[a] >= 0 and last_tool[a] != tk:
+                cost += w_chg
+            j = last_step[a]
+            if j >= 0:
+                cost += w_dst * math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
             cost += 1e-9 * used[a]
             if cost < best_cost:
                 best, best_cost = a, cost
         arms[k] = best
-        last_tool[best] = ctx.tools[k]
-        last_pos[best] = ctx.centroids[k]
+        last_tool[best] = tk
+        last_step[best] = k
         used[best] += 1
         prev_arm = best
-    return arms
+    return np.asarray(arms, dtype=np.int64)
 
 
 def tool_change_count(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:

@@ -92,8 +92,18 @@ def test_controller_box_end_to_end(shared_assemblies: Path) -> None:
     assembly = load_assembly(shared_assemblies / "cr10" / "Controller_Box", manifest=CR10)
     result = plan(assembly, default_cell(), small_options())
     assert_plan_consistent(result, assembly)
-    # the independent greedy peeling reaches 43 of 49 parts (base included): we must do as well
-    assert len(result.sequence.chosen.steps) + 1 >= 43
+    # Standing on its bottom cover, the box cannot drop that cover (the power supply and the
+    # boards resting on it would fall): the stable plan stops there and says so.
+    removed = len(result.sequence.chosen.steps)
+    assert removed >= 36
+    left = {result.structure.part_names[p.part]: p.reason for p in result.sequence.left_in_place}
+    assert "unsupported" in left["Bottom_cover"]
+    # Without the stability rule (a cell that holds loose parts) every part comes out: the
+    # structural analysis lets the planner beat the independent peeling's 43 of 49.
+    loose = small_options()
+    loose.sequence.stability = False
+    relaxed = plan(assembly, default_cell(), loose, stop_after="sequence")
+    assert len(relaxed.sequence.chosen.steps) + 1 >= 43
 
 
 def test_cancellation_stops_the_run() -> None:

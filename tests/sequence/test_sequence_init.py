@@ -6,8 +6,8 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from conftest import SHARED_CASES
 from seq_builders import fig3_structure, stacked_product
+from seq_cases import SHARED_CASES
 
 from planning_core.errors import InputError
 from planning_core.sequence import SequenceModel, check_order, initialise

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import box, cylinder, drilled, make_assembly, screw
+from structure_builders import box, cylinder, drilled, make_assembly, screw
 
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.structure import (
