@@ -53,11 +53,20 @@ class Pose(BaseModel):
 
 
 class ToolGeometry(BaseModel):
-    """Collision geometry of a tool, a cylinder along the TCP z axis from the flange."""
+    """Collision geometry of a tool: a body cylinder along the TCP z axis from the flange,
+    optionally followed by a slim tip (bit / socket) cylinder that ends at the TCP.
+
+    The tip models e.g. a nut-runner's socket in front of its motor body: ``tip_radius_m`` is
+    its outer radius (for a driver: the largest socket of the set; the motion level fits a
+    socket to each fastener head, never larger than this) and ``tip_length_m`` its length,
+    measured back from the TCP. Without a tip (``tip_radius_m`` None) only the body exists.
+    """
 
     model_config = ConfigDict(extra="forbid")
     radius_m: float = Field(0.04, gt=0)
     length_m: float = Field(0.15, gt=0)
+    tip_radius_m: float | None = Field(None, gt=0, description="bit / socket outer radius")
+    tip_length_m: float = Field(0.0, ge=0, description="bit / socket length, ending at the TCP")
 
 
 class ToolConfig(BaseModel):

@@ -71,9 +71,13 @@ def _tools(prefix: str) -> list[ToolConfig]:
             name=f"{prefix}_driver",
             kind=Tool.DRIVER,
             tcp=Pose(xyz=[0.0, 0.0, 0.22]),
-            geometry=ToolGeometry(radius_m=0.035, length_m=0.2),
+            # An air nut-runner: motor body (r 30 mm) ending 70 mm above the TCP, then a slim
+            # socket / bit extension (70 mm) down to the head. The socket set covers heads up to
+            # 30 mm across corners (M10-M12 hex nuts); the planner fits the socket of the set
+            # to each head (head radius + 2.5 mm wall, whole mm), at most 17.5 mm outer radius.
+            geometry=ToolGeometry(radius_m=0.03, length_m=0.15, tip_radius_m=0.0175, tip_length_m=0.07),
             operation_time_s=4.0,
-            max_opening_m=0.02,  # largest fastener head diameter
+            max_opening_m=0.03,  # largest fastener head (across corners) of the socket set
             min_opening_m=0.002,
             payload_kg=1.0,
         ),

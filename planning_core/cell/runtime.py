@@ -271,6 +271,27 @@ class Cell:
         pose[:3, 3] = tcp[:3, :3] @ np.array([0.0, 0.0, L / 2])
         return fcl.Cylinder(t.geometry.radius_m, L), pose
 
+    def tool_geometries(
+        self, tool_name: str, tip_radius_m: float | None = None
+    ) -> list[tuple[fcl.CollisionGeometry, np.ndarray]]:
+        """All collision cylinders of a tool with their 4x4 poses in the flange frame.
+
+        The body (:meth:`tool_geometry`) and, when the tool has a tip (bit / socket,
+        ``ToolGeometry.tip_radius_m``), a cylinder of ``tip_length_m`` ending at the TCP, on
+        the TCP z axis. ``tip_radius_m`` overrides the configured tip radius (a smaller
+        socket of the set, fitted to a fastener head); it is capped at the configured one.
+        """
+        out = [self.tool_geometry(tool_name)]
+        g = self._tool(tool_name).geometry
+        if g.tip_radius_m is not None and g.tip_length_m > 0:
+            r = g.tip_radius_m if tip_radius_m is None else min(float(tip_radius_m), g.tip_radius_m)
+            tcp = self.tool_tcp(tool_name)
+            pose = np.eye(4)
+            pose[:3, :3] = tcp[:3, :3]
+            pose[:3, 3] = tcp[:3, 3] - tcp[:3, :3] @ np.array([0.0, 0.0, g.tip_length_m / 2])
+            out.append((fcl.Cylinder(r, g.tip_length_m), pose))
+        return out
+
     def tools_for(self, arm: int, kind: Tool) -> list[str]:
         """Names of the tools of ``kind`` that arm ``arm`` can mount (config order)."""
         return [t.name for t in self.config.tools_of_kind(arm, kind)]
@@ -435,6 +456,15 @@ def _build_arm(config: CellConfig, i: int) -> ArmModel:
     )
 
 
+def _tool_reach(config: CellConfig, name: str) -> float:
+    """How far (m) a tool's collision geometry reaches from the flange along its axis."""
+    t = config.tool(name)
+    g = t.geometry
+    if g.tip_radius_m is not None and g.tip_length_m > 0:
+        return max(g.length_m, float(np.linalg.norm(t.tcp.xyz)))
+    return g.length_m
+
+
 def _box_object(extents: np.ndarray, T: np.ndarray) -> fcl.CollisionObject:
     return fcl.CollisionObject(fcl.Box(*[float(e) for e in extents]), _fcl_transform(T))
 
@@ -498,7 +528,7 @@ def _static_objects(
             )
         )
     for a, ac in zip(arms, config.arms, strict=True):
-        longest = max((config.tool(t).geometry.length_m for t in ac.tools), default=0.0)
+        longest = max((_tool_reach(config, t) for t in ac.tools), default=0.0)
         rack = _pedestal_below(
             f"tool_station.{a.name}", ac.tool_station.pose.matrix(), longest, (0.5, 0.25), floor_top
         )

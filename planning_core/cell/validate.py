@@ -192,12 +192,12 @@ def _ik_solutions(arm: ArmModel, pose: np.ndarray, rng: np.random.Generator) -> 
 def _tool_hits_static(cell: Cell, tool: str, flange: np.ndarray) -> str | None:
     from planning_core.cell.runtime import _fcl_transform
 
-    geom, pose = cell.tool_geometry(tool)
-    obj = fcl.CollisionObject(geom, _fcl_transform(flange @ pose))
     req = fcl.CollisionRequest()
-    for name, s in zip(cell.static_names, cell.static_objects, strict=True):
-        if fcl.collide(obj, s, req, fcl.CollisionResult()):
-            return name
+    for geom, pose in cell.tool_geometries(tool):
+        obj = fcl.CollisionObject(geom, _fcl_transform(flange @ pose))
+        for name, s in zip(cell.static_names, cell.static_objects, strict=True):
+            if fcl.collide(obj, s, req, fcl.CollisionResult()):
+                return name
     return None
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
-from planning_core.assembly.model import Assembly, PartKind, Tool
+from planning_core.assembly.model import Assembly, FastenerType, PartKind, Tool
 from planning_core.motion.grasps import AnalyticGraspSampler, GraspSampler, GraspTarget
 from planning_core.motion.options import MotionOptions
 from planning_core.motion.planner import RRTConnect
@@ -36,6 +36,30 @@ if TYPE_CHECKING:
     from planning_core.structure.model import StructureAnalysis
 
 FloatArray = npt.NDArray[np.float64]
+
+
+SOCKET_WALL_M = 0.002
+"""Wall thickness of a driver socket around a hex head, at the corners (thin-wall sockets:
+~2 mm)."""
+
+BIT_MIN_RADIUS_M = 0.0035
+"""Smallest bit holder radius (a 1/4-inch hex bit in a slim holder, ~7 mm across)."""
+
+
+def socket_radius(head_radius_m: float, external_hex: bool, largest_m: float) -> float:
+    """Outer radius (m) of the driver tip the set uses on a head of ``head_radius_m``
+    (across corners / 2), at most the set's largest tip ``largest_m``.
+
+    Bolts and nuts (``external_hex``) take a socket that closes around the head: head +
+    wall, rounded up to half millimetres (a set has discrete sizes). Screws are driven by a
+    bit in their recess (cross, hex socket, Torx): the bit holder is no wider than the head,
+    and never thinner than :data:`BIT_MIN_RADIUS_M`.
+    """
+    if external_hex:
+        r = float(np.ceil((head_radius_m + SOCKET_WALL_M) * 2000.0 - 1e-6) / 2000.0)
+    else:
+        r = max(float(head_radius_m), BIT_MIN_RADIUS_M)
+    return min(r, largest_m)
 
 
 @dataclass
@@ -121,10 +145,24 @@ class MotionContext:
             "product is not placed on the stage (" + "; ".join(problems) + "): check the cell's product_pose"
         )
 
-    def tool(self, name: str) -> ToolSpec:
-        if name not in self.tools:
-            self.tools[name] = ToolSpec.of(self.cell, name, self.margin)
-        return self.tools[name]
+    def tool(self, name: str, part: int | None = None) -> ToolSpec:
+        """The tool ``name`` as used on ``part``: a driver's socket is fitted to the part's
+        fastener head (:func:`socket_radius`), other tools are the same for every part."""
+        tip: float | None = None
+        bore: float | None = None
+        cfg = self.cell.config.tool(name).geometry
+        if part is not None and part in self.heads and cfg.tip_radius_m is not None:
+            ftype = self.assembly.parts[part].label.fastener_type
+            hex_head = ftype in (FastenerType.BOLT, FastenerType.NUT)
+            tip = socket_radius(self.heads[part].radius, hex_head, cfg.tip_radius_m)
+            if ftype is FastenerType.NUT:
+                # a deep socket: its hex bore (across flats / 2 = cos 30 deg x across corners
+                # / 2) takes the bolt end / threaded rod that protrudes from the nut
+                bore = float(np.cos(np.pi / 6)) * self.heads[part].radius
+        key = name if tip is None else f"{name}@{tip:.4f}/{bore or 0.0:.4f}"
+        if key not in self.tools:
+            self.tools[key] = ToolSpec.of(self.cell, name, self.margin, tip, bore)
+        return self.tools[key]
 
     def needs_camera(self, part: int) -> bool:
         label = self.assembly.parts[part].label
@@ -174,7 +212,17 @@ class MotionContext:
             ]
         )
         static = list(self.cell.static_objects)
-        world = CollisionWorld(static + product_objects(self.parts, remaining, T) + others)
+        labels = (
+            list(self.cell.static_names)
+            + [self.assembly.parts[j].name for j in remaining]
+            + [
+                f"arm {self.cell.arms[b].name}"
+                for b, col in enumerate(self.colliders)
+                if b != arm and arm_q is not None
+                for _ in col.arm.collision_geometries
+            ]
+        )
+        world = CollisionWorld(static + product_objects(self.parts, remaining, T) + others, labels)
         if sliding is None:
             return SceneWorlds(world)
         keep = [j for j in remaining if j not in set(sliding)]
@@ -187,8 +235,10 @@ class MotionContext:
         tool: str,
         worlds: SceneWorlds,
         carried: tuple[int, FloatArray] | None = None,
+        part: int | None = None,
     ) -> TaskScene:
-        """Validity checker of ``arm`` with ``tool``; ``carried`` = (part, flange -> assembly)."""
+        """Validity checker of ``arm`` with ``tool``; ``carried`` = (part, flange -> assembly);
+        ``part`` (or the carried part) is the part worked on: it sizes a driver's socket."""
         c = None
         if carried is not None:
             part, in_flange = carried
@@ -199,7 +249,8 @@ class MotionContext:
             c = Carried(
                 part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=(centre, radius)
             )
-        return TaskScene(self.colliders[arm], worlds, self.tool(tool), c, counter=self.checks)
+        worked = carried[0] if carried is not None else part
+        return TaskScene(self.colliders[arm], worlds, self.tool(tool, worked), c, counter=self.checks)
 
     def clearance_distance(
         self,

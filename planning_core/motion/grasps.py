@@ -109,8 +109,25 @@ def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> t
 
 
 def _collision_free(tcp: FloatArray, spec: ToolSpec, obstacles: list[CollisionWorld]) -> bool:
-    obj = spec.object_at_tcp(tcp)
-    return not any(w.collides(obj) for w in obstacles)
+    return not spec.collides_at_tcp(tcp, obstacles)
+
+
+HULL_CONTACT_TOL_M = 0.0015
+"""A finger contact found on the convex hull of an open mesh must lie this close to the real
+surface (m)."""
+
+
+def _what_is_hit(tcp: FloatArray, spec: ToolSpec, obstacles: list[CollisionWorld]) -> str:
+    """'<names> (best candidate)': what the tool at the best-scored candidate hits, per piece
+    (body / tip), so a reason says e.g. which not-yet-removed cover is in the way."""
+    pieces = ["body", "tip"]
+    out = []
+    for k, obj in enumerate(spec.objects_at_tcp(tcp)):
+        names = sorted({n for w in obstacles for n in w.hits(obj)})
+        if names:
+            shown = ", ".join(names[:4]) + (f" +{len(names) - 4}" if len(names) > 4 else "")
+            out.append(f"{pieces[min(k, 1)]}: {shown}")
+    return (" / ".join(out) if out else "the product or the cell") + " (best candidate)"
 
 
 class AnalyticGraspSampler:
@@ -164,8 +181,8 @@ class AnalyticGraspSampler:
             self.last_reason = none
         elif not out:
             self.last_reason = (
-                f"all {len(cands)} {cfg.kind.value} grasp candidates: "
-                "the tool collides with the product or the cell"
+                f"all {len(cands)} {cfg.kind.value} grasp candidates: the tool collides with "
+                + _what_is_hit(cands[0].tcp, spec, obstacles)
             )
         else:
             self.last_reason = ""
@@ -173,6 +190,32 @@ class AnalyticGraspSampler:
 
     # -- parallel gripper ------------------------------------------------------------------
     def _antipodal(
+        self, part: GraspTarget, mesh: trimesh.Trimesh, cfg: ToolConfig, rng: np.random.Generator
+    ) -> list[Grasp]:
+        """Antipodal pairs; on an open / non-watertight mesh (exported CAD shells, single-sided
+        faces) the ray from a face often finds no opposite face, so the search runs on the
+        convex hull instead and a pair is kept only when both hull contacts lie on the real
+        surface (within ``HULL_CONTACT_TOL_M``): the fingers close onto the outermost
+        surface, which is where the hull touches the part."""
+        if mesh.is_watertight:
+            return self._antipodal_on(part, mesh, cfg, rng)
+        try:
+            hull = mesh.convex_hull
+        except Exception:  # degenerate (flat / collinear) geometry has no 3-D hull
+            return self._antipodal_on(part, mesh, cfg, rng)
+        out = self._antipodal_on(part, hull, cfg, rng)
+        if not out:
+            return self._antipodal_on(part, mesh, cfg, rng)
+        # both finger contacts (centre -+ width/2 along the closing axis x) on the real mesh
+        c = np.array([g.tcp[:3, 3] for g in out])
+        x = np.array([g.tcp[:3, 0] for g in out])
+        w = np.array([g.width_m for g in out])[:, None]
+        contacts = np.vstack([c - 0.5 * w * x, c + 0.5 * w * x])
+        _, dist, _ = trimesh.proximity.closest_point(mesh, contacts)
+        ok = (dist[: len(out)] <= HULL_CONTACT_TOL_M) & (dist[len(out) :] <= HULL_CONTACT_TOL_M)
+        return [g for g, k in zip(out, ok, strict=True) if k]
+
+    def _antipodal_on(
         self, part: GraspTarget, mesh: trimesh.Trimesh, cfg: ToolConfig, rng: np.random.Generator
     ) -> list[Grasp]:
         pts, nrm = sample_surface(mesh, self.surface_samples, rng)

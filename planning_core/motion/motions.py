@@ -214,7 +214,7 @@ class MotionPlanner:
         neighbours = ctx.sliding_neighbours(part, direction, remaining)
         worlds = ctx.worlds(remaining, T, arm, arm_q, sliding=neighbours)
         cfg = cell.config.tool(tool)
-        spec = ctx.tool(tool)
+        spec = ctx.tool(tool, part)
         c.grasp_attempts += 1
         grasps = ctx.sampler.sample(
             ctx.target(part, direction, T),
@@ -241,7 +241,7 @@ class MotionPlanner:
                 None,
                 f"extraction: the part is not clear of its neighbours within {o.max_extraction_m:.2f} m",
             )
-        free_scene = ctx.scene(arm, tool, worlds)
+        free_scene = ctx.scene(arm, tool, worlds, part=part)
         free = PhaseChecker(free_scene, False, o.validity_resolution_rad)
         q0 = arm_q[arm]
         drop = cell.dropoff_pose(arm)

@@ -149,7 +149,7 @@ def reachability(
                             ctx.target(p, d, T0),
                             ctx.part_mesh(p, T0),
                             [world0],
-                            (cell.config.tool(tool), ctx.tool(tool)),
+                            (cell.config.tool(tool), ctx.tool(tool, p)),
                             rng,
                             o.reach_grasp_candidates,
                         )
@@ -158,7 +158,7 @@ def reachability(
                     if not grasps:
                         why = "grasp: " + (none_reason or f"no collision-free {kind.value} grasp")
                         continue
-                    ok, why_g = _any_reachable(ctx, a, tool, grasps, T @ T0_inv, others, T, rng)
+                    ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng)
                     if ok:
                         matrix[p, a] = True
                         witness[(p, a)] = angle
@@ -179,6 +179,7 @@ def _any_reachable(
     ctx: MotionContext,
     arm: int,
     tool: str,
+    part: int,
     grasps: list[Grasp],
     rotate: npt.NDArray[np.float64],
     others: list[int],
@@ -188,12 +189,12 @@ def _any_reachable(
     """First grasp (carried to the stage angle by ``rotate``) the arm reaches collision-free."""
     o = ctx.options
     a = ctx.cell.arms[arm]
-    spec = ctx.tool(tool)
+    spec = ctx.tool(tool, part)
     why = "IK: no solution at the grasp"
     worlds: SceneWorlds | None = None
     for g in grasps:
         tcp = rotate @ g.tcp
-        if ctx.static.collides(spec.object_at_tcp(tcp)):
+        if spec.collides_at_tcp(tcp, [ctx.static]):
             why = "grasp: tool hits the cell"
             continue
         q = a.ik(spec.flange_from_tcp(tcp), seed=a.home_q, rng=rng, attempts=o.reach_ik_attempts)
@@ -207,7 +208,7 @@ def _any_reachable(
             continue
         if worlds is None:
             worlds = ctx.worlds(others, T, arm, None)
-        scene = ctx.scene(arm, tool, worlds)
+        scene = ctx.scene(arm, tool, worlds, part=part)
         if not scene.valid(q):
             why = "collision: arm at the grasp configuration"
             continue

@@ -82,9 +82,9 @@ def _check_task(
     T = cell.product_transform(task.stage_angle_rad, np.asarray(task.stage_offset_m))
     remaining = [int(j) for j in np.flatnonzero(present) if j != part]
     plain = ctx.worlds(remaining, T, task.arm, arm_q)
-    spec = ctx.tool(tool)
+    spec = ctx.tool(tool, part)
     G = np.asarray(task.grasp_pose)
-    if plain.world.collides(spec.object_at_tcp(G)):
+    if spec.collides_at_tcp(G, [plain.world]):
         viol.append("tool collides at the grasp pose")
     Q = np.array([w.q for w in task.trajectory])
     times = np.array([w.t_s for w in task.trajectory])
@@ -119,7 +119,7 @@ def _check_task(
     worlds = ctx.worlds(
         remaining, T, task.arm, arm_q, sliding=ctx.sliding_neighbours(part, direction, remaining)
     )
-    free = ctx.scene(task.arm, tool, worlds)
+    free = ctx.scene(task.arm, tool, worlds, part=part)
     carry = ctx.scene(task.arm, tool, worlds, carried=(part, in_flange))
     for i in range(len(Q) - 1):
         n = max(1, int(np.ceil(float(np.max(np.abs(Q[i + 1] - Q[i]))) / o.recheck_step_rad)))

@@ -112,8 +112,10 @@ def set_pose(obj: fcl.CollisionObject, T: FloatArray) -> None:
 class CollisionWorld:
     """Fixed objects in a broad-phase manager; answers 'does this object hit anything?'."""
 
-    def __init__(self, objects: list[fcl.CollisionObject]) -> None:
+    def __init__(self, objects: list[fcl.CollisionObject], labels: list[str] | None = None) -> None:
         self.objects = objects
+        # names of the objects (diagnostics only: failure reasons say what was hit)
+        self.labels = labels if labels is not None and len(labels) == len(objects) else None
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         if objects:
             self.manager.registerObjects(objects)
@@ -126,6 +128,17 @@ class CollisionWorld:
         self.manager.collide(obj, data, _first_hit)
         return data.hit
 
+    def hits(self, obj: fcl.CollisionObject) -> list[str]:
+        """Labels of every object ``obj`` collides with (narrow phase on all; diagnostics)."""
+        if self.labels is None:
+            return ["?"] if self.collides(obj) else []
+        req = fcl.CollisionRequest()
+        return [
+            name
+            for name, o in zip(self.labels, self.objects, strict=True)
+            if fcl.collide(obj, o, req, fcl.CollisionResult()) > 0
+        ]
+
 
 def product_objects(
     parts: PartGeometries, indices: list[int] | npt.NDArray[np.int_], product_T: FloatArray
@@ -135,34 +148,95 @@ def product_objects(
     return [fcl.CollisionObject(parts.bvh(int(i)), tf) for i in indices]
 
 
+TIP_MARGIN_M = 0.0005
+
+
+def piece_radius(g: fcl.CollisionGeometry) -> float:
+    """Radius (m) of a sphere about the geometry's origin that contains it (+1 mm)."""
+    if isinstance(g, fcl.Cylinder):
+        return float(np.hypot(g.radius, g.lz / 2)) + 1e-3
+    return float("inf")
+
+
+"""Planning clearance of a tool tip (bit / socket); the dense re-check uses none."""
+
+
 @dataclass
 class ToolSpec:
-    """A mounted tool: flange -> TCP, and its collision geometry posed in the flange frame."""
+    """A mounted tool: flange -> TCP, and its collision cylinders posed in the flange frame.
+
+    ``geometry`` / ``geometry_pose`` are the body; ``extra`` holds further pieces (the slim
+    bit / socket in front of a driver's body, see ``Cell.tool_geometries``).
+    """
 
     name: str
     tcp: FloatArray
     geometry: fcl.CollisionGeometry
     geometry_pose: FloatArray
+    extra: tuple[tuple[fcl.CollisionGeometry, FloatArray], ...] = ()
+    radii: tuple[float, ...] = ()  # bounding-sphere radius of each piece about its pose
 
     @staticmethod
-    def of(cell: Cell, name: str, margin: float = 0.0) -> ToolSpec:
-        """The tool of the cell; ``margin`` grows the cylinder's radius (not its length: the
-        tip must reach the part)."""
-        geom, pose = cell.tool_geometry(name)
-        if margin > 0 and isinstance(geom, fcl.Cylinder):
-            cfg = cell.config.tool(name).geometry
-            geom = fcl.Cylinder(cfg.radius_m + margin, cfg.length_m)
+    def of(
+        cell: Cell,
+        name: str,
+        margin: float = 0.0,
+        tip_radius_m: float | None = None,
+        tip_bore_m: float | None = None,
+    ) -> ToolSpec:
+        """The tool of the cell; ``margin`` grows the cylinders' radii (not their length: the
+        tip must reach the part); ``tip_radius_m`` picks a smaller bit / socket (see
+        ``Cell.tool_geometries``); ``tip_bore_m`` makes the tip a deep socket, a tube with that
+        inner radius (a bolt end or threaded rod protruding from a nut goes into the bore; the
+        tube is a closed surface mesh, so what stays inside the bore touches nothing)."""
+        pieces = cell.tool_geometries(name, tip_radius_m)
+        grown: list[tuple[fcl.CollisionGeometry, FloatArray]] = []
+        radii: list[float] = []
+        for k, (geom, pose) in enumerate(pieces):
+            # the tip works in contact with the head it engages, next to what the fastener
+            # holds: it gets at most TIP_MARGIN_M of planning clearance, the body the full one
+            m = margin if k == 0 else min(margin, TIP_MARGIN_M)
+            if not isinstance(geom, fcl.Cylinder):
+                pass
+            elif k > 0 and tip_bore_m is not None and 0 < tip_bore_m < geom.radius:
+                r_out = geom.radius + m
+                tube = trimesh.creation.annulus(tip_bore_m, r_out, geom.lz, sections=24)
+                radii.append(float(np.hypot(r_out, geom.lz / 2)) + 1e-3)
+                grown.append((mesh_bvh(tube), np.asarray(pose)))
+                continue
+            elif m > 0:
+                geom = fcl.Cylinder(geom.radius + m, geom.lz)
+            radii.append(piece_radius(geom))
+            grown.append((geom, np.asarray(pose)))
         return ToolSpec(
-            name=name, tcp=np.asarray(cell.tool_tcp(name)), geometry=geom, geometry_pose=np.asarray(pose)
+            name=name,
+            tcp=np.asarray(cell.tool_tcp(name)),
+            geometry=grown[0][0],
+            geometry_pose=grown[0][1],
+            extra=tuple(grown[1:]),
+            radii=tuple(radii),
         )
+
+    @property
+    def pieces(self) -> list[tuple[fcl.CollisionGeometry, FloatArray]]:
+        """Every collision piece (body first) with its pose in the flange frame."""
+        return [(self.geometry, self.geometry_pose), *self.extra]
 
     def flange_from_tcp(self, tcp_pose: FloatArray) -> FloatArray:
         return tcp_pose @ np.linalg.inv(self.tcp)
 
     def object_at_tcp(self, tcp_pose: FloatArray) -> fcl.CollisionObject:
-        return fcl.CollisionObject(
-            self.geometry, fcl_transform(self.flange_from_tcp(tcp_pose) @ self.geometry_pose)
-        )
+        """The body only (kept for callers that need one object); see :meth:`objects_at_tcp`."""
+        return self.objects_at_tcp(tcp_pose)[0]
+
+    def objects_at_tcp(self, tcp_pose: FloatArray) -> list[fcl.CollisionObject]:
+        """Every piece of the tool placed with its TCP at ``tcp_pose`` (cell frame)."""
+        F = self.flange_from_tcp(tcp_pose)
+        return [fcl.CollisionObject(g, fcl_transform(F @ P)) for g, P in self.pieces]
+
+    def collides_at_tcp(self, tcp_pose: FloatArray, worlds: list[CollisionWorld]) -> bool:
+        """Does any piece of the tool at ``tcp_pose`` hit anything in ``worlds``?"""
+        return any(w.collides(o) for o in self.objects_at_tcp(tcp_pose) for w in worlds)
 
 
 def _kdop_directions() -> FloatArray:
@@ -377,7 +451,8 @@ class TaskScene:
         self.worlds = worlds
         self.tool = tool
         self.carried = carried
-        self.tool_obj = fcl.CollisionObject(tool.geometry, fcl.Transform())
+        self.tool_objs = [fcl.CollisionObject(g, fcl.Transform()) for g, _ in tool.pieces]
+        self._tool_poses = np.asarray([P for _, P in tool.pieces])  # (K, 4, 4) in the flange frame
         self.carried_obj = (
             fcl.CollisionObject(carried.geometry, fcl.Transform()) if carried is not None else None
         )
@@ -389,26 +464,31 @@ class TaskScene:
         # one broad-phase manager for the moving links + tool: a single manager-vs-manager
         # query per state instead of one query per object
         self.robot_manager = fcl.DynamicAABBTreeCollisionManager()
-        self.robot_manager.registerObjects([collider.objects[i] for i in collider.moving] + [self.tool_obj])
+        self.robot_manager.registerObjects([collider.objects[i] for i in collider.moving] + self.tool_objs)
         self.robot_manager.setup()
         # links the tool touches at home are its mounting neighbours, not obstacles
         flange, poses = collider.chain.poses(arm.home_q)
         collider.pose_links(poses)
-        set_pose(self.tool_obj, flange @ tool.geometry_pose)
+        for o, P in zip(self.tool_objs, self._tool_poses, strict=True):
+            set_pose(o, flange @ P)
         self.tool_links = np.asarray(
             [
                 i
                 for i in collider.tool_check_links
-                if fcl.collide(self.tool_obj, collider.objects[i], _REQUEST, fcl.CollisionResult()) == 0
+                if all(
+                    fcl.collide(o, collider.objects[i], _REQUEST, fcl.CollisionResult()) == 0
+                    for o in self.tool_objs
+                )
             ],
             dtype=int,
         )
         pairs = np.asarray(collider.self_pairs, dtype=int).reshape(-1, 2)
         self._pi, self._pj = pairs[:, 0], pairs[:, 1]
         self._pr = collider.sphere_r[self._pi] + collider.sphere_r[self._pj]
-        g = tool.geometry
-        r_tool = float(np.hypot(g.radius, g.lz / 2)) + 1e-3 if isinstance(g, fcl.Cylinder) else float("inf")
-        self._tool_sphere = (np.zeros(3), r_tool)  # the cylinder is centred on its pose
+        # one bounding sphere per tool piece (each piece is centred on its pose)
+        self._tool_r = np.asarray(
+            tool.radii if len(tool.radii) == len(tool.pieces) else [piece_radius(g) for g, _ in tool.pieces]
+        )
         self._carried_sphere = carried.sphere if carried is not None else (np.zeros(3), float("inf"))
 
     # ------------------------------------------------------------------------------------
@@ -465,7 +545,7 @@ class TaskScene:
         objs = col.objects
         w = self.worlds
         n = len(flange)
-        tool_T = flange @ self.tool.geometry_pose
+        tool_T = np.einsum("nij,kjl->nkil", flange, self._tool_poses)  # (N, K, 4, 4)
         centres = np.einsum("nlij,lj->nli", poses[:, :, :3, :3], col.sphere_c) + poses[:, :, :3, 3]
         # bounding-sphere pre-tests, vectorised over the batch
         self_hit = (
@@ -474,11 +554,11 @@ class TaskScene:
             else np.zeros((n, 0), dtype=bool)
         )
         links = self.tool_links
-        c_tool = tool_T[:, :3, 3]
+        c_tool = tool_T[:, :, :3, 3]  # (N, K, 3)
         tool_near = (
-            np.linalg.norm(centres[:, links] - c_tool[:, None], axis=2)
-            <= col.sphere_r[links] + self._tool_sphere[1]
-        )
+            np.linalg.norm(centres[:, links][:, :, None] - c_tool[:, None], axis=3)
+            <= col.sphere_r[links][:, None] + self._tool_r[None]
+        )  # (N, L, K)
         carry = carrying and self.carried_obj is not None and self.carried is not None
         if carry:
             assert self.carried is not None
@@ -495,7 +575,8 @@ class TaskScene:
             self.checks += 1
             self.counter[0] += 1
             col.pose_links(poses[k])
-            set_pose(self.tool_obj, tool_T[k])
+            for o, Tk in zip(self.tool_objs, tool_T[k], strict=True):
+                set_pose(o, Tk)
             self.robot_manager.update()
             data = _HitData()
             self.robot_manager.collide(w.world.manager, data, _first_hit)
@@ -504,8 +585,8 @@ class TaskScene:
             for p in np.flatnonzero(self_hit[k]):
                 if fcl.collide(objs[self._pi[p]], objs[self._pj[p]], _REQUEST, fcl.CollisionResult()) > 0:
                     return False
-            for li in links[tool_near[k]]:
-                if fcl.collide(self.tool_obj, objs[li], _REQUEST, fcl.CollisionResult()) > 0:
+            for li_pos, ti in zip(*np.nonzero(tool_near[k]), strict=True):
+                if fcl.collide(self.tool_objs[ti], objs[links[li_pos]], _REQUEST, fcl.CollisionResult()) > 0:
                     return False
             if carry:
                 o = self.carried_obj

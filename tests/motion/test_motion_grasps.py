@@ -109,6 +109,6 @@ def test_grasps_are_collision_free_against_obstacles(stage_cell: Cell) -> None:
     )
     assert len(free) < len(unconstrained)
     for g in free:
-        obj = spec.object_at_tcp(g.tcp)
-        for o in objs:
-            assert fcl.collide(obj, o, fcl.CollisionRequest(), fcl.CollisionResult()) == 0
+        for obj in spec.objects_at_tcp(g.tcp):
+            for o in objs:
+                assert fcl.collide(obj, o, fcl.CollisionRequest(), fcl.CollisionResult()) == 0

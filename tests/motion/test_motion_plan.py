@@ -92,7 +92,7 @@ def test_grasp_poses_are_collision_free_with_nominal_geometry(
         remaining = [int(j) for j in np.flatnonzero(present) if j != step.part]
         world = ctx.worlds(remaining, T, t.arm, arm_q).world
         tool = stage_cell.tools_for(t.arm, t.tool)[0]
-        assert not world.collides(ctx.tool(tool).object_at_tcp(np.asarray(t.grasp_pose)))
+        assert not ctx.tool(tool, step.part).collides_at_tcp(np.asarray(t.grasp_pose), [world])
         present[step.part] = False
         arm_q[t.arm] = np.asarray(t.trajectory[-1].q)
 

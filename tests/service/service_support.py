@@ -144,6 +144,7 @@ class Service:
     base_url: str = ""
     api: subprocess.Popen[bytes] | None = None
     workers: list[subprocess.Popen[bytes]] = field(default_factory=list)
+    stopped: set[int] = field(default_factory=set)  # pids we stopped or killed on purpose
 
     def _spawn(self, args: list[str], log_name: str) -> subprocess.Popen[bytes]:
         log = open(self.workdir / log_name, "ab")  # noqa: SIM115 - kept open for the process
@@ -196,12 +197,14 @@ class Service:
 
     def kill_worker(self, proc: subprocess.Popen[bytes]) -> None:
         """SIGKILL the worker's whole process group (main process and pool children)."""
+        self.stopped.add(proc.pid)
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
 
     def stop_worker(self, proc: subprocess.Popen[bytes]) -> None:
         """Warm shutdown (SIGTERM to the main process only), SIGKILL after 20 s."""
+        self.stopped.add(proc.pid)
         if proc.poll() is None:
             proc.terminate()
             try:
@@ -234,6 +237,10 @@ def poll_job(
     deadline = time.monotonic() + timeout
     body: dict[str, Any] = {}
     while time.monotonic() < deadline:
+        if svc is not None:
+            died = [w.pid for w in svc.workers if w.poll() is not None and w.pid not in svc.stopped]
+            if died:
+                pytest.fail(f"worker process(es) {died} exited on their own:\n{svc.logs()}", pytrace=False)
         r = client.get(f"/v1/jobs/{job_id}")
         assert r.status_code == 200, r.text
         body = r.json()

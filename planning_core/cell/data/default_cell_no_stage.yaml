@@ -73,9 +73,10 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.22]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.035, length_m: 0.2}
+  # air nut-runner: motor body, then a slim socket (largest of the set) ending at the TCP
+  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: 0.0175, tip_length_m: 0.07}
   operation_time_s: 4.0
-  max_opening_m: 0.02
+  max_opening_m: 0.03
   min_opening_m: 0.002
   payload_kg: 1.0
 - name: b_gripper
@@ -103,9 +104,10 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.22]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.035, length_m: 0.2}
+  # air nut-runner: motor body, then a slim socket (largest of the set) ending at the TCP
+  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: 0.0175, tip_length_m: 0.07}
   operation_time_s: 4.0
-  max_opening_m: 0.02
+  max_opening_m: 0.03
   min_opening_m: 0.002
   payload_kg: 1.0
 stage:
