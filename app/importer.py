@@ -50,18 +50,7 @@ def load_for_planning(
         assembly = relabel(assembly, label_ov)
     targets = overrides.get("targets")
     if targets is not None:
-        idx = []
-        for name in targets:
-            try:
-                idx.append(assembly.index_of(name))
-            except KeyError:
-                raise InputError(
-                    f"target part {name!r} is not in the assembly",
-                    code="unknown-part",
-                    part=name,
-                    field="targets",
-                ) from None
-        assembly.targets = idx
+        assembly.targets = assembly.indices_of(targets, field="targets")
     return assembly
 
 

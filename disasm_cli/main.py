@@ -136,30 +136,27 @@ def _run_levels(args: argparse.Namespace, upto: str) -> Any:
     return plan(assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto)
 
 
-def cmd_sequence(args: argparse.Namespace) -> int:
-    from planning_core.document import sequence_text
+def _level_command(args: argparse.Namespace, level: str, keys: tuple[str, ...]) -> int:
+    """Run up to ``level`` and print its text summary, or the listed plan-document keys as JSON."""
+    from planning_core import document
 
-    result = _run_levels(args, "sequence")
+    result = _run_levels(args, level)
+    text = document.sequence_text(result) if level == "sequence" else document.motion_text(result)
     doc = result.to_json()
-    _emit(
-        {k: doc[k] for k in ("status", "failure", "sequence", "pareto_front", "history", "left_in_place")},
-        args.json,
-        sequence_text(result),
-    )
+    _emit({k: doc[k] for k in keys}, args.json, text)
     return 0 if result.status == "succeeded" else 1
+
+
+def cmd_sequence(args: argparse.Namespace) -> int:
+    return _level_command(
+        args, "sequence", ("status", "failure", "sequence", "pareto_front", "history", "left_in_place")
+    )
 
 
 def cmd_motion(args: argparse.Namespace) -> int:
-    from planning_core.document import motion_text
-
-    result = _run_levels(args, "motion")
-    doc = result.to_json()
-    _emit(
-        {k: doc[k] for k in ("status", "failure", "sequence", "allocation", "motions", "tool_changes")},
-        args.json,
-        motion_text(result),
+    return _level_command(
+        args, "motion", ("status", "failure", "sequence", "allocation", "motions", "tool_changes")
     )
-    return 0 if result.status == "succeeded" else 1
 
 
 def cmd_plan(args: argparse.Namespace) -> int:

@@ -165,20 +165,8 @@ class _Reporter:
 
 
 def _apply_targets(assembly: Assembly, targets: list[str] | None) -> None:
-    if targets is None:
-        return
-    idx = []
-    for name in targets:
-        try:
-            idx.append(assembly.index_of(name))
-        except KeyError:
-            raise InputError(
-                f"target part {name!r} is not in the assembly",
-                code="unknown-part",
-                part=name,
-                field="options.targets",
-            ) from None
-    assembly.targets = idx
+    if targets is not None:
+        assembly.targets = assembly.indices_of(targets, field="options.targets")
 
 
 def plan(

@@ -141,6 +141,18 @@ class Assembly:
                 return p.index
         raise KeyError(name)
 
+    def indices_of(self, names: list[str], field: str) -> list[int]:
+        """Part indices of ``names``; an unknown name is an InputError naming it and ``field``."""
+        from planning_core.errors import InputError
+
+        by_name = {p.name: p.index for p in self.parts}
+        for name in names:
+            if name not in by_name:
+                raise InputError(
+                    f"part {name!r} is not in the assembly", code="unknown-part", part=name, field=field
+                )
+        return [by_name[name] for name in names]
+
     @property
     def bounds(self) -> npt.NDArray[np.float64]:
         """(2, 3) bounds of the whole product, metres."""
