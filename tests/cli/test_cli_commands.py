@@ -110,3 +110,16 @@ def test_console_script_is_installed() -> None:
     res = subprocess.run([exe, "samples"], capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0
     assert "sample:condenser" in res.stdout and "sample:fig3" in res.stdout
+
+
+def test_compare_prints_both_cells_side_by_side(
+    small_options_file: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc = main(["compare", "sample:fig3", "--options", small_options_file])
+    out = capsys.readouterr().out
+    assert rc == 0
+    lines = {line.split("  ")[0].strip(): line for line in out.splitlines() if "rotary stage" in line}
+    assert set(lines) == {"without rotary stage", "with rotary stage"}
+    for line in lines.values():
+        makespan = float(line.split()[3])
+        assert makespan > 0 and "succeeded" in line
