@@ -14,7 +14,8 @@ Layout (cell frame: origin on the stage axis at the stage top, +z up, metres):
 * Each arm has its own tool station (parallel gripper, suction cup, air driver: all three
   kinds on both arms, one set per station) beside it on its -y/+y side and a drop-off bin on
   the opposite side.
-* Cameras: one 1.4 m above the stage looking down, one at the -y side looking at the stage.
+* Cameras: one 1.4 m above the stage looking down, one at each of the -y and +y sides looking
+  at the stage (heads facing up, -y or +y; the stage turns the others toward them).
 
 The arms' home configuration folds the arm up and back (flange ~0.43 m in front of the
 base, pointing down, ~1 m above the floor) so both arms are clear of the product and of
@@ -53,8 +54,9 @@ def _tools(prefix: str) -> list[ToolConfig]:
             # The body ends 4 cm before the TCP: the thin fingers are not modelled.
             geometry=ToolGeometry(radius_m=0.045, length_m=0.14),
             operation_time_s=1.5,
+            # a Robotiq 2F-85-like stroke (0-85 mm); below 2 mm a pinch is not reliable
             max_opening_m=0.085,
-            min_opening_m=0.005,
+            min_opening_m=0.002,
             payload_kg=5.0,
         ),
         ToolConfig(
@@ -71,11 +73,11 @@ def _tools(prefix: str) -> list[ToolConfig]:
             name=f"{prefix}_driver",
             kind=Tool.DRIVER,
             tcp=Pose(xyz=[0.0, 0.0, 0.22]),
-            # An air nut-runner: motor body (r 30 mm) ending 70 mm above the TCP, then a slim
-            # socket / bit extension (70 mm) down to the head. The socket set covers heads up to
+            # An inline air nut-runner: motor body (r 25 mm) ending 80 mm above the TCP, then a slim
+            # socket / bit extension (80 mm) down to the head. The socket set covers heads up to
             # 30 mm across corners (M10-M12 hex nuts); the planner fits the socket of the set
             # to each head (head radius + 2.5 mm wall, whole mm), at most 17.5 mm outer radius.
-            geometry=ToolGeometry(radius_m=0.03, length_m=0.15, tip_radius_m=0.0175, tip_length_m=0.07),
+            geometry=ToolGeometry(radius_m=0.025, length_m=0.14, tip_radius_m=0.0175, tip_length_m=0.08),
             operation_time_s=4.0,
             max_opening_m=0.03,  # largest fastener head (across corners) of the socket set
             min_opening_m=0.002,
@@ -127,6 +129,14 @@ def default_cell(rotary_stage: bool = True) -> CellConfig:
             CameraConfig(
                 name="side",
                 pose=Pose(xyz=[0.0, -1.2, 0.25], rpy=[-np.pi / 2, 0.0, 0.0]),
+                fov_rad=float(np.deg2rad(60)),
+            ),
+            # ... and its twin from +y (Rx(+90 deg): +z is -y). Without the stage, heads facing
+            # +y are seen too; heads facing +-x point at the arms (no fixed camera fits there)
+            # and heads facing down (into the stage) can never be inspected.
+            CameraConfig(
+                name="side_b",
+                pose=Pose(xyz=[0.0, 1.2, 0.25], rpy=[np.pi / 2, 0.0, 0.0]),
                 fov_rad=float(np.deg2rad(60)),
             ),
         ],

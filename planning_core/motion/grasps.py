@@ -12,12 +12,15 @@ replace :class:`AnalyticGraspSampler` by implementing the protocol):
   along -n to the opposite surface q with normal n_q, ``n . n_q <= -cos(cone)`` and the
   width |p - q| within the finger opening range; the approach is perpendicular to the
   closing axis, as close as possible to the reverse removal direction (the tool comes from
-  the side the part leaves toward), rotated about the closing axis for alternatives;
+  the side the part leaves toward), rotated about the closing axis for alternatives; on an
+  open or inconsistently wound mesh (exported CAD shells) the search runs on the convex hull
+  and keeps pairs whose two contacts lie on the real surface;
 * suction: flat-patch seals; a point whose tangent plane coincides with the surface on a
   ring of the cup's radius (rays along -n land within ``suction_flatness_m``), normal facing
   out of the product (toward the removal direction), approach = -n;
 * driver: coaxial approach onto the fastener head, approach = fastener axis (head -> tip),
-  TCP at the head centre, rotated about the axis; only when the head fits the bit.
+  TCP at the head centre, rotated about the axis; only when the head fits the largest
+  socket of the set (``max_opening_m``, across corners).
 
 Every returned grasp has its tool geometry collision-free against ``obstacles`` (the
 remaining parts and the cell's static objects).
@@ -194,18 +197,24 @@ class AnalyticGraspSampler:
     ) -> list[Grasp]:
         """Antipodal pairs; on an open / non-watertight mesh (exported CAD shells, single-sided
         faces) the ray from a face often finds no opposite face, so the search runs on the
-        convex hull instead and a pair is kept only when both hull contacts lie on the real
-        surface (within ``HULL_CONTACT_TOL_M``): the fingers close onto the outermost
-        surface, which is where the hull touches the part."""
-        if mesh.is_watertight:
-            return self._antipodal_on(part, mesh, cfg, rng)
+        convex hull instead (for a closed mesh: when the direct search finds nothing) and a
+        pair is kept only when both hull contacts lie on the real surface (within
+        ``HULL_CONTACT_TOL_M``): the fingers close onto the outermost surface, which is where
+        the hull touches the part."""
+        closed = mesh.is_watertight and mesh.is_winding_consistent
+        if closed:
+            direct = self._antipodal_on(part, mesh, cfg, rng)
+            if direct:
+                return direct
+            # a closed mesh whose faces never oppose within the cone (threads, knurls, fine
+            # facets on a round part) may still be pinched on its outermost surface: the hull
         try:
             hull = mesh.convex_hull
         except Exception:  # degenerate (flat / collinear) geometry has no 3-D hull
-            return self._antipodal_on(part, mesh, cfg, rng)
+            return [] if closed else self._antipodal_on(part, mesh, cfg, rng)
         out = self._antipodal_on(part, hull, cfg, rng)
         if not out:
-            return self._antipodal_on(part, mesh, cfg, rng)
+            return [] if closed else self._antipodal_on(part, mesh, cfg, rng)
         # both finger contacts (centre -+ width/2 along the closing axis x) on the real mesh
         c = np.array([g.tcp[:3, 3] for g in out])
         x = np.array([g.tcp[:3, 0] for g in out])

@@ -20,7 +20,7 @@ class MotionOptions:
     surface_samples: int = 160  # surface points drawn per part to look for grasps
     antipodal_cone_rad: float = 0.26  # ~15 deg: normals anti-parallel within this cone
     suction_flatness_m: float = 0.0015  # max deviation of the patch from the tangent plane
-    approach_rotations: int = 6  # gripper: 0, +-30, +-60, 90 deg about the closing axis
+    approach_rotations: int = 7  # gripper: 0, +-30, +-60, +-90 deg about the closing axis
     # --- IK and Cartesian segments --------------------------------------------------------
     pregrasp_backoff_m: float = 0.06  # pre-grasp = grasp moved back along the approach axis
     extraction_margin_m: float = 0.03  # lift = part extent along the removal direction + this

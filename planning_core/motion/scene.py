@@ -7,12 +7,18 @@ What can be hit, and by what:
   posts, floor), the *remaining* parts of the product (not yet removed, the moving part
   excluded) placed by ``Cell.product_transform(angle, offset)``, and the other arms frozen
   at their current configuration (nominal link hulls);
-* **moving**: the links of the planning arm and its tool (geometry from
-  ``Cell.tool_geometry``), in a second manager queried against the fixed one once per state,
-  and, after the grasp, the carried part rigidly attached to the flange.
+* **moving**: the links of the planning arm and its tool (every piece from
+  ``Cell.tool_geometries``: the body and, for a driver, the slim bit / socket in front of it,
+  sized per fastener head by ``MotionContext.tool``; a nut's socket is a deep tube whose bore
+  takes the protruding bolt end), in a second manager queried against the fixed one once per
+  state, and, after the grasp, the carried part rigidly attached to the flange. The tool
+  never checks against the part it works on (that part is not in the fixed world): the bit
+  touching its own fastener head is the engagement, not a collision; it checks against every
+  other part.
 
-Planning clearance: the moving links are 26-DOPs around the link meshes and the tool
-cylinder's radius is grown, both by ``MotionOptions.clearance_m`` (states are checked at
+Planning clearance: the moving links are 26-DOPs around the link meshes and the tool body's
+radius is grown, both by ``MotionOptions.clearance_m`` (a tool tip by at most
+``TIP_MARGIN_M``: it works next to what the fastener holds; states are checked at
 discrete joint steps); :func:`planning_core.motion.recheck_plan` re-checks with the nominal
 geometry at a finer step.
 

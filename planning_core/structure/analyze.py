@@ -193,16 +193,16 @@ def analyze(
     # ---- blocking
     t0 = time.perf_counter()
     travel = None
-    if opts.escape_factor is not None or opts.fastener_escape_factor is not None:
+    if opts.escape_factor is not None or opts.fastener_approach_m is not None:
         extent = np.array(
             [[np.ptp(np.asarray(m.vertices) @ d) for m in meshes] for d in cast_dirs], dtype=float
         )
         travel = np.full_like(extent, np.inf)
         if opts.escape_factor is not None:
             travel[:] = opts.escape_factor * extent + 2.0 * tol.contact
-        if opts.fastener_escape_factor is not None:
+        if opts.fastener_approach_m is not None:
             fast = np.array([p.is_fastener for p in parts], dtype=bool)
-            local = opts.fastener_escape_factor * extent[:, fast] + 2.0 * tol.contact
+            local = extent[:, fast] + opts.fastener_approach_m + 2.0 * tol.contact
             travel[:, fast] = np.minimum(travel[:, fast], local)
     full = ray_blocking(
         samples,

@@ -57,13 +57,14 @@ class StructureOptions:
     wall lies on the straight line - but so is a part under a cover with a gap larger than
     its own size (a terminal block 50 mm under the top cover of the generated condenser
     becomes removable first), so the default stays the straight path out of the box.
-    ``fastener_escape_factor``: the local-escape rule applied to fasteners only **(ours)**,
-    default 2: a screw, bolt or nut has to travel k x its own extent along d clear of the
-    other parts (thread disengaged, head clear), not all the way out of the product - it
-    leaves on the driver's bit, and whether the tool can get there and back is what the
-    motion level checks (it reports the part, never a fake path). Internal screws of a
-    closed box whose axis points at a far wall (the CR-10 controller box's fan screws) are
-    then removable; regular parts keep the straight path out. None: fasteners too.
+    ``fastener_approach_m``: the rule for fasteners **(ours)**, default 0.15 m: a screw,
+    bolt or nut is free along d when it can travel its own length (thread disengaged)
+    plus this clear straight approach along d - the room a nut-runner (bit, socket and
+    body, about the default tool's length) needs on the fastener's axis. It then leaves on
+    the driver and the motion level plans how the tool gets there and back (or reports
+    the part). A screw under a cover nearer than that waits for the cover; an internal
+    screw of a closed box whose axis points at a far wall (more than the approach away)
+    does not. None: fasteners too must travel straight out of the bounding box.
     ``seed``: seed of the generator that places surface samples (deterministic).
     """
 
@@ -80,7 +81,7 @@ class StructureOptions:
     fastener_axis_tol_deg: float = 12.0
     max_ray_hits: int = 200
     escape_factor: float | None = None
-    fastener_escape_factor: float | None = 2.0
+    fastener_approach_m: float | None = 0.15
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -96,11 +97,11 @@ class StructureOptions:
             np.isfinite(self.escape_factor) and self.escape_factor > 0
         ):
             raise InputError("escape_factor must be a positive number or None", field="escape_factor")
-        if self.fastener_escape_factor is not None and not (
-            np.isfinite(self.fastener_escape_factor) and self.fastener_escape_factor > 0
+        if self.fastener_approach_m is not None and not (
+            np.isfinite(self.fastener_approach_m) and self.fastener_approach_m >= 0
         ):
             raise InputError(
-                "fastener_escape_factor must be a positive number or None", field="fastener_escape_factor"
+                "fastener_approach_m must be a length >= 0 in metres or None", field="fastener_approach_m"
             )
         if self.fastener_samples < 50:
             raise InputError("fastener_samples must be at least 50", field="fastener_samples")

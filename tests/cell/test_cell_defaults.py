@@ -150,6 +150,8 @@ def test_three_arm_cell_builds() -> None:
         "dropoff": {"xyz": [0.75, 0.75, -0.2], "rpy": [np.pi, 0.0, 0.0]},
     }
     d["arms"].append(third)
+    # the third arm takes the +y side, where the default cell has its second side camera
+    d["cameras"] = [c for c in d["cameras"] if c["pose"]["xyz"][1] < 0.5]
     c = Cell.build(load_cell(d))
     assert [a.index for a in c.arms] == [0, 1, 2]
     assert c.tools_for(2, Tool.SUCTION) == c.tools_for(0, Tool.SUCTION)  # shares arm 0's tool names

@@ -92,10 +92,11 @@ def test_controller_box_end_to_end(shared_assemblies: Path) -> None:
     assembly = load_assembly(shared_assemblies / "cr10" / "Controller_Box", manifest=CR10)
     result = plan(assembly, default_cell(), small_options())
     assert_plan_consistent(result, assembly)
-    # Standing on its bottom cover, the box cannot drop that cover (the power supply and the
-    # boards resting on it would fall): the stable plan stops there and says so.
+    # Standing on its bottom cover, the box cannot drop that cover (the power supply resting
+    # on it would fall), and the screws inside the casing have no room for a driver until
+    # it is open: the stable plan stops there and says so for each part left.
     removed = len(result.sequence.chosen.steps)
-    assert removed >= 36
+    assert removed >= 20
     left = {result.structure.part_names[p.part]: p.reason for p in result.sequence.left_in_place}
     assert "unsupported" in left["Bottom_cover"]
     # Without the stability rule (a cell that holds loose parts) every part comes out: the

@@ -129,8 +129,8 @@ def test_controller_box_peeling_out_of_bbox_and_local_escape(
 ) -> None:
     asm, s = cr10["Controller_Box"]
     assert s.part_names[s.base] == "Casing"
-    # Default: fasteners only need to clear their own length (they leave on the driver's
-    # bit); the independent reference peeling reaches 43 of 49, base included.
+    # Default: fasteners need their own length plus a driver's approach clear on their axis
+    # (they leave on the driver); the independent reference peeling reaches 43 of 49.
     assert peel(s) + 1 >= 43
     stuck = {s.part_names[x.part] for x in s.stuck}
     assert "M3X18_Combination_Screw" not in stuck
@@ -143,7 +143,7 @@ def test_controller_box_peeling_out_of_bbox_and_local_escape(
     # Straight out of the bounding box for fasteners too (PLANNING.md literally): the fan
     # screws inside the casing run into its far wall ~0.19 m away, so the fan stack and
     # what it covers stay, each with the blockers per direction in its reason.
-    straight = analyze(asm, StructureOptions(fastener_escape_factor=None))
+    straight = analyze(asm, StructureOptions(fastener_approach_m=None))
     assert peel(straight) >= 34
     straight_stuck = {straight.part_names[x.part] for x in straight.stuck}
     assert {"M3X18_Combination_Screw", "5010_Fan", "4025Fan"} <= straight_stuck

@@ -56,7 +56,7 @@ tools:
   geometry: {radius_m: 0.045, length_m: 0.14}
   operation_time_s: 1.5
   max_opening_m: 0.085
-  min_opening_m: 0.005
+  min_opening_m: 0.002
   payload_kg: 5.0
 - name: a_suction
   kind: suction
@@ -74,7 +74,7 @@ tools:
     xyz: [0.0, 0.0, 0.22]
     rpy: [0.0, 0.0, 0.0]
   # air nut-runner: motor body, then a slim socket (largest of the set) ending at the TCP
-  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: 0.0175, tip_length_m: 0.07}
+  geometry: {radius_m: 0.025, length_m: 0.14, tip_radius_m: 0.0175, tip_length_m: 0.08}
   operation_time_s: 4.0
   max_opening_m: 0.03
   min_opening_m: 0.002
@@ -87,7 +87,7 @@ tools:
   geometry: {radius_m: 0.045, length_m: 0.14}
   operation_time_s: 1.5
   max_opening_m: 0.085
-  min_opening_m: 0.005
+  min_opening_m: 0.002
   payload_kg: 5.0
 - name: b_suction
   kind: suction
@@ -105,7 +105,7 @@ tools:
     xyz: [0.0, 0.0, 0.22]
     rpy: [0.0, 0.0, 0.0]
   # air nut-runner: motor body, then a slim socket (largest of the set) ending at the TCP
-  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: 0.0175, tip_length_m: 0.07}
+  geometry: {radius_m: 0.025, length_m: 0.14, tip_radius_m: 0.0175, tip_length_m: 0.08}
   operation_time_s: 4.0
   max_opening_m: 0.03
   min_opening_m: 0.002
@@ -129,6 +129,12 @@ cameras:
   pose:
     xyz: [0.0, -1.2, 0.25]
     rpy: [-1.5707963267948966, 0.0, 0.0]
+  fov_rad: 1.0471975511965976
+  facing_tolerance_rad: 0.5235987755982988
+- name: side_b
+  pose:
+    xyz: [0.0, 1.2, 0.25]
+    rpy: [1.5707963267948966, 0.0, 0.0]
   fov_rad: 1.0471975511965976
   facing_tolerance_rad: 0.5235987755982988
 product_pose:
