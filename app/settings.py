@@ -134,6 +134,8 @@ class Settings(BaseSettings):
                 "data_folder_in": str(folder / "out"),
                 "data_folder_out": str(folder / "out"),
                 "processed_folder": str(folder / "processed"),
+                # kombu otherwise puts its broadcast (pidbox) exchanges in ./control
+                "control_folder": str(folder / "control"),
                 "store_processed": False,
             }
         return {"visibility_timeout": int(self.job_hard_time_limit_s * 1.5) + 60}
@@ -143,7 +145,7 @@ class Settings(BaseSettings):
         self.data_dir.mkdir(parents=True, exist_ok=True)
         self.resolved_storage_dir.mkdir(parents=True, exist_ok=True)
         if self.embedded_broker:
-            for key in ("data_folder_in", "processed_folder"):
+            for key in ("data_folder_in", "processed_folder", "control_folder"):
                 Path(str(self.broker_transport_options[key])).mkdir(parents=True, exist_ok=True)
 
 
