@@ -119,6 +119,7 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
             generations=o.generations,
             seed=plan.options.seed,
             time_budget_s=o.time_budget_s,
+            choice=o.choice,
         ),
         tools_by_step=[structure.tools[p] for p in order],
         progress=progress,

@@ -36,6 +36,13 @@ class TaskSection(_Section):
     population: int = Field(60, ge=4, le=2000)
     generations: int = Field(60, ge=0, le=10000)
     time_budget_s: float | None = Field(None, gt=0)
+    choice: Literal["min_total", "ideal", "fewest_changes"] = Field(
+        "min_total",
+        description=(
+            "which allocation of the front is used: smallest objective sum, closest to the ideal "
+            "point, or fewest tool changes"
+        ),
+    )
 
 
 class MotionSection(_Section):

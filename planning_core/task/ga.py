@@ -261,7 +261,9 @@ def choose(ctx: TaskContext, front: Sequence[tuple[IntArray, TaskObjectives]], r
     level's ``f_allocation`` uses the same sum), ties -> fewer tool changes -> closer
     to the ideal point. ``ideal``: the smallest Euclidean distance to the ideal point
     after normalising each objective to [0, 1] over the front, ties -> fewer tool
-    changes -> smaller sum. Remaining ties go to the lexicographically smallest arms.
+    changes -> smaller sum. ``fewest_changes``: the fewest tool changes (tool wear), ties
+    -> smaller sum -> closer to the ideal point. Remaining ties go to the
+    lexicographically smallest arms.
     """
     vec = np.array([[o.parallel, o.change, o.distance] for _, o in front], dtype=float)
     lo, hi = vec.min(axis=0), vec.max(axis=0)
@@ -274,6 +276,8 @@ def choose(ctx: TaskContext, front: Sequence[tuple[IntArray, TaskObjectives]], r
         arms = tuple(int(x) for x in front[i][0])
         if rule == "ideal":
             return (ideal_dist[i], changes[i], total[i], arms)
+        if rule == "fewest_changes":
+            return (changes[i], total[i], ideal_dist[i], arms)
         return (total[i], changes[i], ideal_dist[i], arms)
 
     return min(range(len(front)), key=key)

@@ -20,6 +20,7 @@ from planning_core.task import (
     optimise_allocation,
     unreachable_steps,
 )
+from planning_core.task.objectives import tool_change_count
 
 TOOLS = list(Tool)
 
@@ -178,6 +179,8 @@ def test_choice_rules() -> None:
     ]
     assert choose(ctx, front, "min_total") == 2
     assert choose(ctx, front, "ideal") == 1
+    counts = [tool_change_count(ctx, arms) for arms, _ in front]
+    assert counts[choose(ctx, front, "fewest_changes")] == min(counts)
 
 
 def test_time_budget_stops_early() -> None:
