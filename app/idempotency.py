@@ -12,7 +12,8 @@ import json
 from typing import Any
 
 from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
 
 from app.db.models import IdempotencyRecord
 from app.problems import ProblemError, ProblemItem
@@ -69,3 +70,31 @@ def remember(
             resource_id=resource_id,
         )
     )
+
+
+def insert_once(
+    sessions: sessionmaker[Session],
+    row: Any,
+    tenant_id: str,
+    endpoint: str,
+    key: str | None,
+    digest: str,
+    status_code: int,
+) -> IdempotencyRecord | None:
+    """Insert ``row`` and, with a key, its record in one transaction.
+
+    Returns None when stored; when a concurrent request with the same key won the race
+    (unique constraint), returns the winner's record so the caller answers as its replay.
+    """
+    try:
+        with sessions() as s, s.begin():
+            s.add(row)
+            if key is not None:
+                remember(s, tenant_id, endpoint, key, digest, status_code, row.id)
+    except IntegrityError:
+        with sessions() as s:
+            rec = lookup(s, tenant_id, endpoint, key or "", digest)
+        if rec is None:
+            raise
+        return rec
+    return None

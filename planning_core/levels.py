@@ -24,13 +24,11 @@ Cancel = Callable[[], bool]
 
 def _cell_runtime(plan: Plan) -> Any:
     """The kinematic cell model, built once per plan (URDFs are cached per file)."""
-    cached = getattr(plan, "_cell_runtime", None)
-    if cached is None:
+    if plan.cell_runtime is None:
         from planning_core.cell import Cell
 
-        cached = Cell.build(plan.cell)
-        plan._cell_runtime = cached  # type: ignore[attr-defined]
-    return cached
+        plan.cell_runtime = Cell.build(plan.cell)
+    return plan.cell_runtime
 
 
 def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
@@ -182,12 +180,6 @@ def _independent_steps(plan: Plan) -> set[tuple[int, int]]:
     assert plan.structure is not None and plan.sequence is not None
     s = plan.structure
     rel = s.contact | s.connection | s.connection.T | s.blocking.any(axis=0) | s.blocking.any(axis=0).T
-    order = plan.sequence.chosen.order
-    out: set[tuple[int, int]] = set()
-    o = np.asarray(order)
-    sub = rel[np.ix_(o, o)]
-    for a in range(len(order)):
-        for b in range(a + 1, len(order)):
-            if not sub[a, b]:
-                out.add((a, b))
-    return out
+    o = np.asarray(plan.sequence.chosen.order)
+    a, b = np.nonzero(np.triu(~rel[np.ix_(o, o)], k=1))
+    return {(int(i), int(j)) for i, j in zip(a, b, strict=True)}

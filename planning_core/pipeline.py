@@ -87,6 +87,7 @@ class Plan:
     failure_reason: str | None = None
     structure: StructureAnalysis | None = None
     sequence: SequenceResult | None = None
+    cell_runtime: Any = None  # planning_core.cell.Cell built from ``cell`` (kinematics, collision)
     reachable: Any = None  # (n_parts, n_arms) bool array from the motion level
     reachability_reasons: dict[str, str] = field(default_factory=dict)
     allocation: Allocation | None = None

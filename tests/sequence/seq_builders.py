@@ -54,14 +54,30 @@ def from_relations(
     for f, p in connections:
         connection[f, p] = True
         contact[f, p] = contact[p, f] = True
-    if tools is None:
-        tools = [Tool.DRIVER if k is PartKind.FASTENER else Tool.GRIPPER for k in kinds]
     if centroids is None:
         centroids = np.array([[0.05 * i, 0.01 * (i % 3), 0.02 * (i % 2)] for i in range(n)], dtype=float)
-    axes = np.full((n, 3), np.nan)
-    for i, k in enumerate(kinds):
-        if k is PartKind.FASTENER:
-            axes[i] = [0.0, 0.0, -1.0]
+    return _analysis(
+        names, kinds, tools, base, targets, contact, blocking, connection, list(constraints), centroids
+    )
+
+
+def _analysis(
+    names: Sequence[str],
+    kinds: Sequence[PartKind],
+    tools: Sequence[Tool] | None,
+    base: int,
+    targets: Sequence[int],
+    contact: np.ndarray,
+    blocking: np.ndarray,
+    connection: np.ndarray,
+    constraints: list[tuple[int, int]],
+    centroids: np.ndarray,
+) -> StructureAnalysis:
+    """The StructureAnalysis of explicit relations: six axis directions, fasteners along -z."""
+    if tools is None:
+        tools = [Tool.DRIVER if k is PartKind.FASTENER else Tool.GRIPPER for k in kinds]
+    axes = np.full((len(kinds), 3), np.nan)
+    axes[[k is PartKind.FASTENER for k in kinds]] = [0.0, 0.0, -1.0]
     return StructureAnalysis(
         part_names=list(names),
         kinds=list(kinds),
@@ -73,7 +89,7 @@ def from_relations(
         blocking=blocking,
         gravity_blocking=blocking[DIR["-z"]].copy(),
         connection=connection,
-        constraint_edges=list(constraints),
+        constraint_edges=constraints,
         centroids=np.asarray(centroids, dtype=float),
         fastener_axes=axes,
     )
@@ -175,26 +191,8 @@ def voxel_structure(
         if p != base:
             constraints.add((f, p))
     cent = np.array([c.mean(axis=0) * 0.01 if len(c) else np.zeros(3) for c in cells], dtype=float)
-    if tools is None:
-        tools = [Tool.DRIVER if k is PartKind.FASTENER else Tool.GRIPPER for k in kinds]
-    axes = np.full((n, 3), np.nan)
-    for i, k in enumerate(kinds):
-        if k is PartKind.FASTENER:
-            axes[i] = [0.0, 0.0, -1.0]
-    return StructureAnalysis(
-        part_names=list(names),
-        kinds=list(kinds),
-        tools=list(tools),
-        base=base,
-        targets=list(targets),
-        directions=AXIS6.copy(),
-        contact=contact,
-        blocking=blocking,
-        gravity_blocking=blocking[DIR["-z"]].copy(),
-        connection=connection,
-        constraint_edges=sorted(constraints),
-        centroids=cent,
-        fastener_axes=axes,
+    return _analysis(
+        names, kinds, tools, base, targets, contact, blocking, connection, sorted(constraints), cent
     )
 
 

@@ -8,7 +8,6 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Header, Response, UploadFile
 from pydantic import ValidationError
-from sqlalchemy.exc import IntegrityError
 
 from app import idempotency
 from app.api.v1.common import problems
@@ -106,17 +105,8 @@ def create_assembly(
         overrides={},
         summary=summary,
     )
-    try:
-        with ctx.sessions() as s, s.begin():
-            s.add(row)
-            if key is not None:
-                idempotency.remember(s, tenant, ENDPOINT, key, digest, 201, row.id)
-    except IntegrityError:
-        # A concurrent request with the same Idempotency-Key won: answer as its replay.
-        with ctx.sessions() as s:
-            rec = idempotency.lookup(s, tenant, ENDPOINT, key or "", digest)
-        if rec is None:
-            raise
+    rec = idempotency.insert_once(ctx.sessions, row, tenant, ENDPOINT, key, digest, 201)
+    if rec is not None:  # a concurrent request with the same Idempotency-Key won
         return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
     response.headers["Location"] = f"/v1/assemblies/{row.id}"
     log.info("assembly %s stored for tenant %s (%d parts)", row.id, tenant, len(summary["parts"]))

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Header, Response
-from sqlalchemy.exc import IntegrityError
 
 from app import idempotency
 from app.api.v1.common import problems
@@ -47,16 +46,8 @@ def create_cell(
             return _replay(ctx, tenant, rec.resource_id, rec.status_code, response)
     config = service.validate_config(data)
     row = CellRow(id=new_id("cell"), tenant_id=tenant, name=body.name, config=config)
-    try:
-        with ctx.sessions() as s, s.begin():
-            s.add(row)
-            if key is not None:
-                idempotency.remember(s, tenant, ENDPOINT, key, digest, 201, row.id)
-    except IntegrityError:
-        with ctx.sessions() as s:
-            rec = idempotency.lookup(s, tenant, ENDPOINT, key or "", digest)
-        if rec is None:
-            raise
+    rec = idempotency.insert_once(ctx.sessions, row, tenant, ENDPOINT, key, digest, 201)
+    if rec is not None:  # a concurrent request with the same Idempotency-Key won
         return _replay(ctx, tenant, rec.resource_id, rec.status_code, response)
     response.headers["Location"] = f"/v1/cells/{row.id}"
     return service.row_out(row)
