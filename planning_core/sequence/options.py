@@ -44,7 +44,8 @@ class SequenceOptions:
     per-child probabilities of each mutation. ``repair``: rewrite every child by priority-list repair
     (:mod:`planning_core.sequence.repair`; the initial population is never repaired).
     ``polish_evaluations``: budget per objective of the final local search on its best
-    plan (:mod:`planning_core.sequence.polish`; None = the population size, 0 = off).
+    plans (:mod:`planning_core.sequence.polish`; None =
+    :func:`~planning_core.sequence.polish.default_budget`, 0 = off).
     ``targets_only``: selective disassembly, an order ends as soon as every
     target is out. ``stability``: judge X^S (PLANNING: strict; False = feasibility
     only, for cells that can turn the product over or hold loose parts).

@@ -26,7 +26,7 @@ from planning_core.sequence.operators import (
     swap_mutation,
 )
 from planning_core.sequence.options import AllocationEvaluator, Cancel, Progress, SequenceOptions
-from planning_core.sequence.polish import polish_extremes
+from planning_core.sequence.polish import default_budget, polish_extremes
 from planning_core.sequence.repair import PriorityRepair
 from planning_core.sequence.result import LeftInPlace, Objectives, SequenceCandidate, SequenceResult
 from planning_core.sequence.state import SequenceModel, iter_bits
@@ -201,7 +201,11 @@ def plan_sequence(
         evaluator,
         ops.repair,
         rng,
-        max_evaluations=opts.polish_evaluations if opts.polish_evaluations is not None else opts.population,
+        max_evaluations=(
+            opts.polish_evaluations
+            if opts.polish_evaluations is not None
+            else default_budget(opts.population, opts.generations, model.n_movers)
+        ),
         cancel=cancel,
     )
     if polished:

@@ -47,6 +47,8 @@ from planning_core.task.objectives import (
     allocation_from_arms,
     evaluate,
     greedy_allocation,
+    greedy_scored,
+    objectives_of_counts,
     tool_change_count,
     unreachable_steps,
 )
@@ -457,7 +459,8 @@ def make_allocation_evaluator(
         if ctx.n == 0:
             return TaskObjectives(0.0, 0.0, 0.0), 0
         if method == "greedy":
-            arms = greedy_allocation(ctx)
+            _, counts, unreachable = greedy_scored(ctx)
+            return objectives_of_counts(ctx, counts), unreachable
         else:
             run = _run(ctx, ga_options, None, None)
             pairs = [(s.arms, s.objectives) for s in run.front]

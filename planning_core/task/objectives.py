@@ -108,13 +108,7 @@ def raw_counts(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> tuple[int, int,
 
 def evaluate(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> TaskObjectives:
     """Normalised objectives of an arm assignment (reachability is *not* checked here)."""
-    n = max(ctx.n, 1)
-    c_parallel, c_change, s_distance = raw_counts(ctx, arms)
-    return TaskObjectives(
-        parallel=c_parallel / n,
-        change=c_change / max(n - 1, 1),
-        distance=s_distance / (n * ctx.f_max),
-    )
+    return objectives_of_counts(ctx, raw_counts(ctx, arms))
 
 
 def unreachable_steps(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
@@ -130,10 +124,18 @@ def greedy_allocation(ctx: TaskContext) -> npt.NDArray[np.int64]:
     marginal cost (same-arm repeat, tool change, travel), ties to the arm used least.
     O(n * m); no search. Steps no arm can reach go to arm 0 (and count as violations
     in :func:`unreachable_steps`).
+    """
+    return greedy_scored(ctx)[0]
+
+
+def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, int, float], int]:
+    """:func:`greedy_allocation` with its ``raw_counts`` and ``unreachable_steps``.
 
     It runs once per fitness evaluation of the sequence GA (thousands of times per
     run), and each step depends on the previous ones, so it is a scalar loop over plain
-    Python lists: numpy per-step calls cost ~10x more at these sizes (measured).
+    Python lists that also accumulates the counts: numpy per-step calls cost ~10x more
+    at these sizes (measured), and a second numpy pass for the counts cost as much as
+    the loop itself.
     """
     n, m = ctx.n, ctx.n_arms
     tools = ctx.tools.tolist()
@@ -145,8 +147,10 @@ def greedy_allocation(ctx: TaskContext) -> npt.NDArray[np.int64]:
     arms = [0] * n
     w_par, w_chg, w_dst = 1.0 / max(n, 1), 1.0 / max(n - 1, 1), 1.0 / (max(n, 1) * ctx.f_max)
     prev_arm = -1
+    c_parallel = c_change = unreachable = 0
+    s_distance = 0.0
     for k in range(n):
-        best, best_cost = 0, math.inf
+        best, best_cost, best_d = 0, math.inf, 0.0
         tk, rk = tools[k], reach[k]
         for a in range(m):
             if not rk[a]:
@@ -155,17 +159,38 @@ def greedy_allocation(ctx: TaskContext) -> npt.NDArray[np.int64]:
             if last_tool[a] >= 0 and last_tool[a] != tk:
                 cost += w_chg
             j = last_step[a]
+            d = 0.0
             if j >= 0:
-                cost += w_dst * math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
+                d = math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
+                cost += w_dst * d
             cost += 1e-9 * used[a]
             if cost < best_cost:
-                best, best_cost = a, cost
+                best, best_cost, best_d = a, cost, d
+        if best_cost == math.inf:  # no arm reaches step k: arm 0, counted as a violation
+            unreachable += 1
+            j = last_step[0]
+            if j >= 0:
+                best_d = math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
+        c_parallel += best == prev_arm
+        c_change += last_tool[best] >= 0 and last_tool[best] != tk
+        s_distance += best_d
         arms[k] = best
         last_tool[best] = tk
         last_step[best] = k
         used[best] += 1
         prev_arm = best
-    return np.asarray(arms, dtype=np.int64)
+    return np.asarray(arms, dtype=np.int64), (c_parallel, int(c_change), s_distance), unreachable
+
+
+def objectives_of_counts(ctx: TaskContext, counts: tuple[int, int, float]) -> TaskObjectives:
+    """Normalised objectives from ``(C_parallel, C_change, S_distance)`` (see the module doc)."""
+    n = max(ctx.n, 1)
+    c_parallel, c_change, s_distance = counts
+    return TaskObjectives(
+        parallel=c_parallel / n,
+        change=c_change / max(n - 1, 1),
+        distance=s_distance / (n * ctx.f_max),
+    )
 
 
 def tool_change_count(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:

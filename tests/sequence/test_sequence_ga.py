@@ -22,7 +22,6 @@ from planning_core.sequence.exact import OBJECTIVES
 from planning_core.sequence.objectives import OrderEvaluator, default_allocation
 from planning_core.structure.model import StructureAnalysis
 
-SMALL = SequenceOptions(population=50, generations=50, seed=0)
 
 
 def assert_valid_result(s: StructureAnalysis, r: SequenceResult) -> None:
@@ -97,7 +96,7 @@ def test_ga_on_hand_made_fig3_is_valid_and_optimal() -> None:
     assert len(r.history) == 16 and r.evaluations > 0
 
 
-def test_ga_on_real_fig3_and_shared_assemblies(real_structure: Callable[[str], StructureAnalysis]) -> None:
+def test_ga_on_real_fig3_is_valid_and_optimal() -> None:
     from planning_core.samples import fig3_example
     from planning_core.structure import analyze
 
@@ -105,20 +104,18 @@ def test_ga_on_real_fig3_and_shared_assemblies(real_structure: Callable[[str], S
     r = plan_sequence(s, SequenceOptions(population=20, generations=15, seed=0))
     assert_valid_result(s, r)
     assert_near_exact(s, r)
-    for name in ("sprinkler", "step_as1"):
-        s = real_structure(name)
-        r = plan_sequence(s, SMALL)
-        assert_valid_result(s, r)
-        assert_near_exact(s, r, ("difficulty", "priority"))
-        # efficiency counts changes (k / (2 (L - 1))): with this budget the GA's best is
-        # the optimum or one change above it, depending on the seed -- known gap, reported
-        opt, _ = exact_optimum(s, "efficiency")
-        L = len(r.chosen.steps)
-        assert best_per_objective(r)[1] <= opt + 1.0 / (2 * (L - 1)) + 1e-9
-        if name == "sprinkler":
-            # allocation: 1-8 % above the optimum depending on the seed (known gap,
-            # reported); the exact search takes ~4 min on step_as1, beyond the budget
-            assert_near_exact(s, r, ("allocation",), tolerance={"allocation": 0.10})
+
+
+@pytest.mark.parametrize("name", ["sprinkler", "step_as1"])
+def test_ga_on_shared_assemblies_is_within_5_percent_of_exact(
+    name: str, real_structure: Callable[[str], StructureAnalysis]
+) -> None:
+    # the paper's settings (population 100, 100 generations); every objective, the
+    # allocation oracle included (about a minute of exact search on step_as1)
+    s = real_structure(name)
+    r = plan_sequence(s, SequenceOptions(seed=0))
+    assert_valid_result(s, r)
+    assert_near_exact(s, r)
 
 
 def test_same_seed_same_result_different_seed_may_differ() -> None:

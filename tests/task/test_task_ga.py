@@ -20,7 +20,7 @@ from planning_core.task import (
     optimise_allocation,
     unreachable_steps,
 )
-from planning_core.task.objectives import tool_change_count
+from planning_core.task.objectives import greedy_scored, raw_counts, tool_change_count
 
 TOOLS = list(Tool)
 
@@ -160,11 +160,30 @@ def test_allocation_evaluator_shares_the_objective_definition() -> None:
         ctx = TaskContext.build(order, part_tools, cents, reach, 2, init)
         expect = evaluate(ctx, greedy_allocation(ctx))
         got, violations = greedy_eval(order)
-        assert got == expect and violations == 0
+        assert violations == 0
+        assert (got.parallel, got.change) == (expect.parallel, expect.change)
+        assert got.distance == pytest.approx(expect.distance, rel=1e-12)
         ga_obj, ga_viol = ga_eval(order)
         assert ga_viol == 0 and ga_obj.total <= expect.total + 1e-12
     with pytest.raises(InputError):
         greedy_eval([0, 99])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_greedy_counts_in_loop_equal_the_separate_count(seed: int) -> None:
+    n = 9 + 7 * seed
+    rng = np.random.default_rng(seed)
+    part_tools = [TOOLS[i] for i in rng.integers(0, 3, n)]
+    cents = rng.uniform(-0.3, 0.3, (n, 3))
+    reach = rng.random((n, 2)) > 0.35  # some steps reachable by no arm
+    init = [[Tool.GRIPPER, None], None, [Tool.DRIVER, Tool.SUCTION]][seed % 3]
+    ctx = TaskContext.build([int(x) for x in rng.permutation(n)], part_tools, cents, reach, 2, init)
+    arms, counts, unreachable = greedy_scored(ctx)
+    assert arms.tolist() == greedy_allocation(ctx).tolist()
+    expect = raw_counts(ctx, arms)
+    assert counts[:2] == expect[:2] and counts[2] == pytest.approx(expect[2], rel=1e-12)
+    assert unreachable == unreachable_steps(ctx, arms)
+    assert unreachable == int((~ctx.reachable.any(axis=1)).sum())
 
 
 def test_choice_rules() -> None:
