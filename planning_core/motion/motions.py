@@ -23,9 +23,12 @@ grasp (dwell ``operation_s``) -> lifted -> drop-off; it ends at the drop-off, wh
 stays until its next task. Tool changes are a documented estimate: a straight joint-space
 round trip current configuration -> tool-station docking configuration -> back, time-
 parameterised, plus the station's ``change_time_s``; they are recorded where the allocation
-implies them (also before a step that then fails). A step that cannot be planned keeps
-its part counted as removed for the following steps (the sequence level decided the
-order), gets ``reason`` and no trajectory.
+implies them (also before a step that then fails). A step that cannot be planned gets
+``reason`` and no trajectory, and its part **stays in place** for the following steps:
+they are planned against it (collisions, free directions), and a later step whose part
+it still fastens, or blocks in every direction, is not planned either (``reason`` names
+the unplanned step it depends on; no tool change is recorded for it). So every planned
+task is physically possible given what the plan really removed.
 
 ``MotionPlan.stats`` holds counts (``ik``, ``grasps``, ``paths``: attempts / successes),
 ``offsets_used``, planning time per task and, per task, ``phases``: the waypoint index
@@ -339,7 +342,9 @@ class MotionPlanner:
         s = ctx.structure
         part = step.part
         free = s.free_directions(part, present)
-        dirs = [step.direction] + [d for d in free if d != step.direction]
+        # the sequence's direction first, unless a part left in place now blocks it
+        dirs = [step.direction] if step.direction in free or not free else []
+        dirs += [d for d in free if d != step.direction]
         head = ctx.heads.get(part) if ctx.needs_camera(part) else None
         point = s.centroids[part] if head is None else head.point
         choices, stage_reasons = rank_stage_choices(
@@ -445,6 +450,7 @@ def plan_motions(
     changes: list[ToolChange] = []
     adjustments: list[PoseAdjustment] = []
     phases: list[dict[str, tuple[int, int]] | None] = []
+    unplanned: dict[int, int] = {}  # part left in place -> its step
     for k, step in enumerate(steps):
         planner.check_cancel()
         t0 = time.perf_counter()
@@ -465,7 +471,10 @@ def plan_motions(
             operation_s=cfg_tool.operation_time_s if cfg_tool else 0.0,
         )
         phase: dict[str, tuple[int, int]] | None = None
-        if not names:
+        held = held_by_unplanned(assembly, structure, part, present, unplanned)
+        if held is not None:
+            task.reason = held
+        elif not names:
             task.reason = f"tool: arm {cell.arms[arm].name!r} has no {kind.value} tool"
         else:
             current = arm_tool[arm]
@@ -507,7 +516,10 @@ def plan_motions(
                 task.stage_angle_rad = cand.angle
                 arm_q[arm] = qs[-1]
                 phase = _waypoint_phases(cand)
-        present[part] = False
+        if task.planned:
+            present[part] = False
+        else:
+            unplanned[part] = k
         task.planning_time_s = time.perf_counter() - t0
         tasks.append(task)
         phases.append(phase)
@@ -542,6 +554,36 @@ def plan_motions(
         }
     )
     return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
+
+
+def held_by_unplanned(
+    assembly: Assembly,
+    structure: StructureAnalysis,
+    part: int,
+    present: npt.NDArray[np.bool_],
+    unplanned: dict[int, int],
+) -> str | None:
+    """Why ``part`` cannot come out while the parts of unplanned steps stay, or None.
+
+    Judged like the sequence level's feasibility: a fastener still in place holds it, or
+    every direction is blocked by parts still in place. Only parts of unplanned steps
+    are named: the sequence was feasible when every step was assumed done."""
+
+    def label(parts: list[int]) -> str:
+        return ", ".join(f"{assembly.parts[j].name} (step {unplanned[j] + 1}, not planned)" for j in parts)
+
+    fasteners = [f for f in structure.fastened_by(part, present) if f in unplanned]
+    if fasteners:
+        return "depends on an unplanned step: still fastened by " + label(fasteners)
+    if not structure.free_directions(part, present):
+        others = present.copy()
+        others[part] = False
+        near = np.flatnonzero(structure.blocking[:, part, :].any(axis=0) & others)
+        blockers = sorted({int(j) for j in near} & set(unplanned))
+        if blockers:
+            why = "depends on an unplanned step: blocked in every direction while "
+            return why + label(blockers) + " stay"
+    return None
 
 
 def _waypoint_phases(cand: Candidate) -> dict[str, tuple[int, int]]:

@@ -52,6 +52,13 @@ def recheck_plan(
     out: list[str] = []
     for k, (step, task) in enumerate(zip(steps, plan.tasks, strict=True)):
         part = step.part
+        if task.planned:
+            fast = structure.fastened_by(part, present)
+            if fast:
+                out.append(
+                    f"step {k} ({task.name}): still fastened by "
+                    + ", ".join(assembly.parts[f].name for f in fast)
+                )
         names = cell.tools_for(task.arm, task.tool)
         if names:
             arm_tool[task.arm] = arm_tool[task.arm] if arm_tool[task.arm] in names else names[0]
@@ -62,7 +69,7 @@ def recheck_plan(
             viol = _check_task(ctx, task, part, present, arm_q, tool, phases)
             out += [f"step {k} ({task.name}): {v}" for v in viol]
             arm_q[task.arm] = np.asarray(task.trajectory[-1].q)
-        present[part] = False
+            present[part] = False  # an unplanned step's part stays in place
     return out
 
 

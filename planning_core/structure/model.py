@@ -76,6 +76,17 @@ class StructureAnalysis:
         blocked = (self.blocking[:, part, :] & others[None, :]).any(axis=1)
         return [int(d) for d in np.flatnonzero(~blocked)]
 
+    def fastened_by(self, part: int, present: npt.NDArray[np.bool_] | None = None) -> list[int]:
+        """Fasteners among ``present`` that still fix ``part`` (the sequence level's rule:
+        only regular parts are held by fasteners; a fastener is never held by another)."""
+        if self.kinds[part] is PartKind.FASTENER:
+            return []
+        col = np.asarray(self.connection[:, part], dtype=bool).copy()
+        col[part] = False
+        if present is not None:
+            col &= present
+        return [int(f) for f in np.flatnonzero(col) if self.kinds[int(f)] is PartKind.FASTENER]
+
     def to_json(self) -> dict[str, Any]:
         """JSON-ready export: parts, labels, sparse matrices and edges."""
 

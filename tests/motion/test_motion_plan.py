@@ -255,3 +255,34 @@ def test_a_product_off_the_stage_is_noted(stage_cell: Cell) -> None:
         p.mesh.apply_translation([1.0, 0.0, 0.2])
     note = MotionContext.build(asm, s, stage_cell, OPTIONS).placement_note()
     assert note is not None and "stage axis" in note and "lowest point" in note
+
+
+def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None:  # type: ignore[no-untyped-def]
+    import copy
+
+    asm, s0 = product
+    s = copy.deepcopy(s0)
+    cover, screw_a = asm.index_of("cover"), asm.index_of("screw_a")
+    s.connection[screw_a, cover] = True  # as if screw_a also fixed the cover
+    cfg = default_cell(True)
+    # arm 0 loses its drivers: screw_a (assigned to it) cannot be planned
+    cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
+    if cfg.arms[0].initial_tool not in cfg.arms[0].tools:
+        cfg.arms[0].initial_tool = None
+    cell = Cell.build(cfg)
+    steps = _steps(asm)
+    plan = plan_motions(asm, s, steps, _allocation([0, 1, 0, 1, 1], s, steps), cell, OPTIONS)
+    by_name = {t.name: t for t in plan.tasks}
+    assert not by_name["screw_a"].planned and "no driver tool" in (by_name["screw_a"].reason or "")
+    cover_task = by_name["cover"]
+    assert not cover_task.planned
+    assert cover_task.reason == "depends on an unplanned step: still fastened by screw_a (step 1, not planned)"
+    assert not any(c.step == 2 for c in plan.tool_changes)  # nothing is mounted for a skipped step
+    assert by_name["screw_b"].planned and by_name["knob"].planned and by_name["slider"].planned
+    # the unplanned screw stays in the scene of the later steps, and the re-check agrees
+    assert recheck_plan(asm, s, steps, plan, cell) == []
+    # a plan that removes the cover anyway is flagged by the independent re-check
+    forged = copy.deepcopy(plan)
+    forged.tasks[2] = copy.deepcopy(by_name["knob"])
+    forged.tasks[2].part = cover
+    assert any("still fastened by screw_a" in v for v in recheck_plan(asm, s, steps, forged, cell))
