@@ -30,6 +30,7 @@ from planning_core.motion.scene import (
     set_pose,
 )
 from planning_core.motion.stage import CAMERA_FASTENERS, FastenerHead, fastener_head
+from planning_core.structure.access import BIT_MIN_RADIUS_M, SOCKET_WALL_M, socket_radius
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
@@ -37,29 +38,7 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-
-SOCKET_WALL_M = 0.002
-"""Wall thickness of a driver socket around a hex head, at the corners (thin-wall sockets:
-~2 mm)."""
-
-BIT_MIN_RADIUS_M = 0.0035
-"""Smallest bit holder radius (a 1/4-inch hex bit in a slim holder, ~7 mm across)."""
-
-
-def socket_radius(head_radius_m: float, external_hex: bool, largest_m: float) -> float:
-    """Outer radius (m) of the driver tip the set uses on a head of ``head_radius_m``
-    (across corners / 2), at most the set's largest tip ``largest_m``.
-
-    Bolts and nuts (``external_hex``) take a socket that closes around the head: head +
-    wall, rounded up to half millimetres (a set has discrete sizes). Screws are driven by a
-    bit in their recess (cross, hex socket, Torx): the bit holder is no wider than the head,
-    and never thinner than :data:`BIT_MIN_RADIUS_M`.
-    """
-    if external_hex:
-        r = float(np.ceil((head_radius_m + SOCKET_WALL_M) * 2000.0 - 1e-6) / 2000.0)
-    else:
-        r = max(float(head_radius_m), BIT_MIN_RADIUS_M)
-    return min(r, largest_m)
+__all__ = ["BIT_MIN_RADIUS_M", "SOCKET_WALL_M", "MotionContext", "socket_radius"]
 
 
 @dataclass

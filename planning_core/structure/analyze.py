@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from planning_core.assembly.model import Assembly
 from planning_core.errors import InputError, PlanningCancelled
+from planning_core.structure.access import driver_access_blocking
 from planning_core.structure.blocking import ray_blocking
 from planning_core.structure.connection import apply_axis_model, compute_connections
 from planning_core.structure.constraints import constraint_edges, stuck_parts
@@ -232,6 +233,24 @@ def analyze(
             f"fastener {parts[f].name!r} in {parts[host].name!r}: its axis is not in the direction set; "
             "blocking left to geometry (enable add_fastener_axes)"
         )
+    if opts.driver_corridor is not None and conn.geometry:
+        access = driver_access_blocking(
+            conn.geometry,
+            [p.label.fastener_type for p in parts],
+            conn.connection,
+            scenes,
+            directions,
+            opts.driver_corridor,
+            opts.fastener_axis_tol_deg,
+            opts.graze_cos,
+        )
+        for d, f, j in access:
+            full[d, f, j] = True
+        if access:
+            notes.append(
+                f"driver access: {len({(f, j) for _, f, j in access})} (fastener, part) pairs where the part "
+                "stands in the nut-runner's way until it is removed"
+            )
     blocking = full[: len(directions)].copy()
     gravity = full[gravity_index].copy()
     timings["blocking"] = time.perf_counter() - t0

@@ -26,6 +26,29 @@ _TOL_CONTACT_CLAMP_M = (0.05e-3, 2.0e-3)
 
 
 @dataclass(frozen=True)
+class DriverCorridor:
+    """The driver's envelope in front of a fastener head (metres): a tip (socket / bit,
+    sized per head up to ``max_tip_radius_m``) then the motor body, coaxial with the
+    fastener; see :mod:`planning_core.structure.access`."""
+
+    tip_length_m: float = 0.08
+    max_tip_radius_m: float = 0.0175
+    body_radius_m: float = 0.025
+    body_length_m: float = 0.14
+    samples: int = 12
+
+    @staticmethod
+    def of_tool(
+        radius_m: float, length_m: float, tip_radius_m: float | None, tip_length_m: float
+    ) -> DriverCorridor:
+        """The corridor of a cell's driver (``ToolGeometry`` fields)."""
+        if tip_radius_m is None or tip_length_m <= 0:
+            return DriverCorridor(tip_length_m=0.0, max_tip_radius_m=radius_m, body_radius_m=radius_m,
+                                  body_length_m=length_m)  # fmt: skip
+        return DriverCorridor(tip_length_m, tip_radius_m, radius_m, length_m)
+
+
+@dataclass(frozen=True)
 class StructureOptions:
     """Tunable parameters of :func:`planning_core.structure.analyze`.
 
@@ -65,6 +88,14 @@ class StructureOptions:
     the part). A screw under a cover nearer than that waits for the cover; an internal
     screw of a closed box whose axis points at a far wall (more than the approach away)
     does not. None: fasteners too must travel straight out of the bounding box.
+    ``driver_corridor``: the nut-runner's envelope in front of each fastener head
+    (:mod:`planning_core.structure.access`, **ours**, opt-in): parts in it block the
+    fastener along its axis, so the sequence waits for them (or reports the fastener
+    stuck). None (default): no driver-access check; the motion level then finds such
+    fasteners and reports them and what they hold. Off by default while its effect is
+    measured: on Controller_Box it leaves 34 of 48 parts removable without stability
+    (48 without it), on the generated condenser 5 parts stuck (the motor's bolts: the
+    driver body meets a chassis pillar 0.2 m away in a 0.26 m product).
     ``seed``: seed of the generator that places surface samples (deterministic).
     """
 
@@ -82,6 +113,7 @@ class StructureOptions:
     max_ray_hits: int = 200
     escape_factor: float | None = None
     fastener_approach_m: float | None = 0.15
+    driver_corridor: DriverCorridor | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -276,7 +276,8 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
     assert not by_name["screw_a"].planned and "no driver tool" in (by_name["screw_a"].reason or "")
     cover_task = by_name["cover"]
     assert not cover_task.planned
-    assert cover_task.reason == "depends on an unplanned step: still fastened by screw_a (step 1, not planned)"
+    expected = "depends on an unplanned step: still fastened by screw_a (step 1, not planned)"
+    assert cover_task.reason == expected
     assert not any(c.step == 2 for c in plan.tool_changes)  # nothing is mounted for a skipped step
     assert by_name["screw_b"].planned and by_name["knob"].planned and by_name["slider"].planned
     # the unplanned screw stays in the scene of the later steps, and the re-check agrees

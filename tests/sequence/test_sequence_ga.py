@@ -23,7 +23,6 @@ from planning_core.sequence.objectives import OrderEvaluator, default_allocation
 from planning_core.structure.model import StructureAnalysis
 
 
-
 def assert_valid_result(s: StructureAnalysis, r: SequenceResult) -> None:
     model = SequenceModel.build(s)
     ev = OrderEvaluator(model, default_allocation(model, None, 2))

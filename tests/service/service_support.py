@@ -45,6 +45,9 @@ YLIMIT_OPTIONS: dict[str, Any] = {
     **FAST_OPTIONS,
     "motion": {"rrt_time_s": 0.5, "offset_attempts": 2, "grasp_candidates": 4},
 }
+# step_as1: its only removals a top-side cell can plan are the rod's end nuts and the rod
+# (the bracket bolts' nuts sit under the plate, facing no camera): they need that budget too.
+AS1_OPTIONS: dict[str, Any] = YLIMIT_OPTIONS
 # ... and stays a few seconds in the sequence level (fault and cancellation tests).
 SLOW_OPTIONS: dict[str, Any] = {
     **YLIMIT_OPTIONS,

@@ -22,6 +22,7 @@ import pytest
 import redis
 from service_support import (
     API_KEY_A,
+    AS1_OPTIONS,
     CR10_MANIFEST,
     FAST_OPTIONS,
     SLOW_OPTIONS,
@@ -145,7 +146,7 @@ def test_e2e_two_real_assemblies(
             "targets": ["Power_Supply"],
             "sequence": {**FAST_OPTIONS["sequence"], "targets_only": True},
         }
-        jobs = [submit(client, as1["id"], FAST_OPTIONS), submit(client, controller_box["id"], selective)]
+        jobs = [submit(client, as1["id"], AS1_OPTIONS), submit(client, controller_box["id"], selective)]
         seen_running = False
         done = []
         for jid in jobs:
