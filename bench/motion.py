@@ -6,8 +6,8 @@ rotary stage, and without it) it runs structure -> sequence (small NSGA-III) -> 
 reachability -> motion and prints one row: parts, steps, reachability time, motion time,
 planning time per task (median, p95, wall), planned share, success rates of IK / grasp sampling /
 paths, stage offsets used, tool changes and pose adjustments; then the most frequent failure
-reasons. The shared CAD keeps its own coordinates, so each product is first placed on the
-stage (footprint centred on the stage axis, lowest point on the stage top). Wall times on a
+reasons. The shared CAD keeps its own coordinates: each product is placed as ``plan()``
+does (footprint centred on the stage axis, standing on the fixture). Wall times on a
 shared machine are inflated: the CPU-second columns (process time) are the better figure.
 """
 
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from planning_core.assembly import Assembly, load_assembly
-from planning_core.cell import Cell, default_cell
+from planning_core.cell import Cell, default_cell, product_on_stage
 from planning_core.motion import MotionOptions, plan_motions, reachability
 from planning_core.samples import generate_product
 from planning_core.sequence import SequenceOptions, plan_sequence
@@ -46,18 +46,9 @@ def _cases() -> dict[str, Callable[[], Assembly]]:
     return cases
 
 
-def on_stage(asm: Assembly) -> Assembly:
-    """Translate every part so the product's footprint is centred at the origin, bottom at z=0."""
-    b = asm.bounds
-    shift = -np.array([(b[0, 0] + b[1, 0]) / 2, (b[0, 1] + b[1, 1]) / 2, b[0, 2]])
-    for p in asm.parts:
-        p.mesh = p.mesh.copy()
-        p.mesh.apply_translation(shift)
-    return asm
-
-
 def run(label: str, asm: Assembly, stage: bool, seed: int) -> tuple[str, list[str]]:
-    cfg = default_cell(stage)
+    # centred on the stage axis, standing on the fixture, as plan() does
+    cfg = product_on_stage(default_cell(stage), asm.bounds)
     cell = Cell.build(cfg)
     s = analyze(asm)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -136,7 +127,7 @@ def main() -> None:
     print("-" * len(header))
     for name in names:
         for stage in (True, False):
-            asm = on_stage(cases[name]())
+            asm = cases[name]()
             row, reasons = run(name, asm, stage, args.seed)
             print(row, flush=True)
             for r in reasons:

@@ -192,7 +192,7 @@ def plan(
     if options.rotary_stage is False and cell.stage.enabled:
         cell = cell.model_copy(deep=True)
         cell.stage.enabled = False
-    if "product_pose" not in cell.model_fields_set:
+    if cell.product_pose is None:
         # CAD coordinates are kept on import: centre the product on the stage axis with its
         # lowest point on the stage top, unless the cell says where the product sits.
         from planning_core.cell import product_on_stage

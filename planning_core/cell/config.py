@@ -123,6 +123,18 @@ class RotaryStageConfig(BaseModel):
     max_offset_m: float = Field(0.03, ge=0, description="largest translational offset sampled")
     radius_m: float = Field(0.3, gt=0)
     height_m: float = Field(0.1, gt=0, description="stage body below z=0")
+    fixture_height_m: float = Field(
+        0.08,
+        ge=0,
+        description="height of the fixture (a pedestal on the stage axis) the product stands on: "
+        "room for tools under the product's edges; 0: the product stands on the stage top",
+    )
+    fixture_radius_m: float | None = Field(
+        None,
+        gt=0,
+        description="pedestal radius; null: sized per product when it is placed (a third of its "
+        "smaller footprint side, 5-80 mm)",
+    )
 
 
 class CameraConfig(BaseModel):
@@ -147,7 +159,11 @@ class CellConfig(BaseModel):
     tools: list[ToolConfig] = Field(min_length=1)
     stage: RotaryStageConfig = Field(default_factory=lambda: RotaryStageConfig())
     cameras: list[CameraConfig] = Field(default_factory=list)
-    product_pose: Pose = Field(default_factory=Pose, description="assembly frame -> stage top")
+    product_pose: Pose | None = Field(
+        None,
+        description="assembly frame -> stage top; null (default): each product is centred on the "
+        "stage axis with its lowest point on the stage top",
+    )
 
     @model_validator(mode="after")
     def _references(self) -> CellConfig:

@@ -140,5 +140,6 @@ def default_cell(rotary_stage: bool = True) -> CellConfig:
                 fov_rad=float(np.deg2rad(60)),
             ),
         ],
-        product_pose=Pose(),
+        # product_pose stays None: the pipeline centres each product on the stage
+        # (planning_core.cell.product_on_stage); a cell that sets it keeps it
     )

@@ -44,6 +44,10 @@ RACK_CLEARANCE_M = 0.03
 CAMERA_BODY_M = 0.08
 
 
+FIXTURE_DEFAULT_RADIUS_M = 0.05
+"""Pedestal radius when neither the config nor the placement sized it."""
+
+
 def _fcl_transform(T: np.ndarray) -> fcl.Transform:
     return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
 
@@ -307,7 +311,8 @@ class Cell:
         """4x4 assembly frame -> cell frame.
 
         ``T = Trans(offset) @ Rot(stage axis, angle) @ product_pose``: the product sits on the
-        stage at ``config.product_pose``, the stage turns by ``angle_rad`` about its axis
+        stage at ``config.product_pose`` (None: the assembly frame as is; ``plan()`` first
+        replaces None by the centred pose of each product), the stage turns by ``angle_rad`` about its axis
         through the cell origin, then the stage is shifted by the small translational
         ``offset_m`` (cell frame, norm <= ``stage.max_offset_m``). ``angle_rad`` must be one of
         ``stage.allowed_angles_rad`` (mod 2 pi). With the stage disabled only angle 0 and a
@@ -336,7 +341,8 @@ class Cell:
                     code="stage-offset",
                     field="stage.max_offset_m",
                 )
-        T = _rotation_about(np.asarray(st.axis), angle_rad) @ self.config.product_pose.matrix()
+        pose = self.config.product_pose
+        T = _rotation_about(np.asarray(st.axis), angle_rad) @ (np.eye(4) if pose is None else pose.matrix())
         T[:3, 3] += off
         return T
 
@@ -516,6 +522,18 @@ def _static_objects(
             ),
         )
     )
+    if st.fixture_height_m > 0:
+        # The fixture: a pedestal on the stage axis from the stage top up to the product.
+        r_fix = st.fixture_radius_m if st.fixture_radius_m is not None else FIXTURE_DEFAULT_RADIUS_M
+        objs.append(
+            (
+                "fixture",
+                fcl.CollisionObject(
+                    fcl.Cylinder(r_fix, st.fixture_height_m),
+                    _fcl_transform(_translation(np.array([0, 0, st.fixture_height_m / 2]))),
+                ),
+            )
+        )
     col_h = -st.height_m - floor_top
     if col_h > 1e-3:
         objs.append(

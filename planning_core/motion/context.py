@@ -30,7 +30,7 @@ from planning_core.motion.scene import (
     set_pose,
 )
 from planning_core.motion.stage import CAMERA_FASTENERS, FastenerHead, fastener_head
-from planning_core.structure.access import BIT_MIN_RADIUS_M, SOCKET_WALL_M, socket_radius
+from planning_core.structure.access import BIT_MIN_RADIUS_M, CLOSED_SOCKET, SOCKET_WALL_M, socket_radius
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["BIT_MIN_RADIUS_M", "SOCKET_WALL_M", "MotionContext", "socket_radius"]
+__all__ = ["BIT_MIN_RADIUS_M", "CLOSED_SOCKET", "SOCKET_WALL_M", "MotionContext", "socket_radius"]
 
 
 @dataclass
@@ -116,8 +116,11 @@ class MotionContext:
             problems.append(
                 f"its footprint centre is {np.hypot(centre[0], centre[1]):.3f} m from the stage axis"
             )
-        if abs(float(c[:, 2].min())) > 0.01:
-            problems.append(f"its lowest point is at z = {c[:, 2].min():.3f} m instead of the stage top (0)")
+        z0 = self.cell.config.stage.fixture_height_m
+        if abs(float(c[:, 2].min()) - z0) > 0.01:
+            problems.append(
+                f"its lowest point is at z = {c[:, 2].min():.3f} m instead of the fixture top ({z0:.3f})"
+            )
         if not problems:
             return None
         return (
@@ -132,11 +135,12 @@ class MotionContext:
         cfg = self.cell.config.tool(name).geometry
         if part is not None and part in self.heads and cfg.tip_radius_m is not None:
             ftype = self.assembly.parts[part].label.fastener_type
-            hex_head = ftype in (FastenerType.BOLT, FastenerType.NUT)
+            hex_head = ftype in CLOSED_SOCKET
             tip = socket_radius(self.heads[part].radius, hex_head, cfg.tip_radius_m)
-            if ftype is FastenerType.NUT:
+            if ftype in (FastenerType.NUT, FastenerType.WASHER):
                 # a deep socket: its hex bore (across flats / 2 = cos 30 deg x across corners
-                # / 2) takes the bolt end / threaded rod that protrudes from the nut
+                # / 2) takes the bolt end / threaded rod that protrudes from the nut; a
+                # washer is slid off the same bolt end in a (magnetic) tube of that bore
                 bore = float(np.cos(np.pi / 6)) * self.heads[part].radius
         key = name if tip is None else f"{name}@{tip:.4f}/{bore or 0.0:.4f}"
         if key not in self.tools:

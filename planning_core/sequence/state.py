@@ -54,7 +54,8 @@ class SequenceModel:
     """Everything the sequence level needs from the structural analysis, precomputed.
 
     Matrices are indexed by part index. ``block[d, i, j]``: moving i along direction d is
-    hindered by j (diagonal cleared). ``attach[p, f]``: fastener f fixes non-fastener p
+    hindered by j (diagonal cleared). ``attach[p, f]``: fastener f fixes p (a regular part, or a
+    fastener that does not fix f back: the bolt under its nut)
     (rule 1 of feasibility). ``tie[i, j]``: i and j are linked by contact or connection
     (undirected; the stability "tied to the base" graph). ``holders[q, j]``: j holds q
     against gravity (j supports q along -z, or q and j are fastened together).
@@ -135,6 +136,9 @@ class SequenceModel:
         conn = np.asarray(structure.connection, dtype=bool) & ~eye
         conn = conn & is_f[:, None]  # only fastener rows carry connections
         attach = conn.T & ~is_f[:, None]  # attach[p, f]: fastener f fixes regular p
+        # ... and a fastener held by another one that it does not hold back (a nut threaded
+        # on a bolt: the bolt cannot be driven out while the nut spins with it)
+        attach |= conn.T & ~conn & is_f[:, None]
         tie = (np.asarray(structure.contact, dtype=bool) | conn | conn.T) & ~eye
         holders = (np.asarray(structure.gravity_blocking, dtype=bool) | conn | conn.T) & ~eye
         if structure.grounded is not None:

@@ -39,6 +39,10 @@ BIT_MIN_RADIUS_M = 0.0035
 """Smallest bit holder radius (a 1/4-inch hex bit in a slim holder, ~7 mm across)."""
 
 
+CLOSED_SOCKET = frozenset({FastenerType.BOLT, FastenerType.NUT, FastenerType.WASHER})
+"""Fastener types the driver takes in a socket closing around them (the rest: a bit)."""
+
+
 def socket_radius(head_radius_m: float, external_hex: bool, largest_m: float) -> float:
     """Outer radius (m) of the driver tip the set uses on a head of ``head_radius_m``
     (across corners / 2), at most the set's largest tip ``largest_m``.
@@ -86,7 +90,7 @@ def driver_access_blocking(
         ring = np.cos(angles)[:, None] * a + np.sin(angles)[:, None] * b
         head_top = np.asarray(g.center, dtype=float) + g.t_top * np.asarray(g.axis, dtype=float)
         start = head_top + 1e-4 * u  # just off the head's face
-        hex_head = fastener_types[f] in (FastenerType.BOLT, FastenerType.NUT)
+        hex_head = fastener_types[f] in CLOSED_SOCKET
         r_tip = socket_radius(g.r_head, hex_head, corridor.max_tip_radius_m)
         pieces = []
         if corridor.tip_length_m > 0:

@@ -78,10 +78,12 @@ class StructureAnalysis:
 
     def fastened_by(self, part: int, present: npt.NDArray[np.bool_] | None = None) -> list[int]:
         """Fasteners among ``present`` that still fix ``part`` (the sequence level's rule:
-        only regular parts are held by fasteners; a fastener is never held by another)."""
+        a regular part is held by every fastener connected to it; a fastener only by a
+        fastener it does not hold back, such as the nut on a bolt)."""
+        conn = np.asarray(self.connection, dtype=bool)
+        col = conn[:, part].copy()
         if self.kinds[part] is PartKind.FASTENER:
-            return []
-        col = np.asarray(self.connection[:, part], dtype=bool).copy()
+            col &= ~conn[part, :]
         col[part] = False
         if present is not None:
             col &= present

@@ -178,6 +178,7 @@ def test_without_stage_single_arm_parts_and_tool_changes(product, fixed_cell: Ce
 def test_arms_too_far_away_report_reasons_and_plan_nothing(product) -> None:  # type: ignore[no-untyped-def]
     asm, s = product
     cfg = default_cell(True)
+    cfg.stage.fixture_height_m = 0.0  # the demo product stands on the stage top
     for arm in cfg.arms:  # move each arm, its tool station and its drop-off 2 m outward
         shift = 2.0 * np.sign(arm.base_pose.xyz[0])
         for pose in (arm.base_pose, arm.tool_station.pose, arm.dropoff):
@@ -265,6 +266,7 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
     cover, screw_a = asm.index_of("cover"), asm.index_of("screw_a")
     s.connection[screw_a, cover] = True  # as if screw_a also fixed the cover
     cfg = default_cell(True)
+    cfg.stage.fixture_height_m = 0.0  # the demo product stands on the stage top
     # arm 0 loses its drivers: screw_a (assigned to it) cannot be planned
     cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
     if cfg.arms[0].initial_tool not in cfg.arms[0].tools:

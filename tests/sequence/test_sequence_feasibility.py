@@ -123,3 +123,25 @@ def test_direction_choice_minimises_changes() -> None:
     assert changes == 2
     assert dirs[0] == dirs[1] == 1 and dirs[4] == 0
     assert all((m >> d) & 1 for d, m in zip(dirs, [0b011, 0b010, 0b110, 0b100, 0b001], strict=True))
+
+
+def test_a_bolt_waits_for_its_nut() -> None:
+    # base 0, plate 1 clamped by bolt 2 (head on top, +z out) and nut 3 under the base
+    F, R, B = PartKind.FASTENER, PartKind.REGULAR, PartKind.BASE
+    s = from_relations(
+        ["base", "plate", "bolt", "nut"],
+        [B, R, F, F],
+        0,
+        blocks=[
+            (1, 0, ["-z"]),  # the plate rests on the base
+            (2, 1, ["-z", "+x", "-x", "+y", "-y"]),
+            (3, 0, ["+z", "+x", "-x", "+y", "-y"]),
+        ],
+        connections=[(2, 1), (2, 0), (3, 2), (3, 0)],  # the nut fixes the bolt, not vice versa
+        contacts=[(1, 0)],
+    )
+    c = check_order(s, [2, 3, 1])
+    assert (0, 2, "fastener-attached") in rules(c)
+    assert "nut" in next(f.reason for f in c.failures if f.part == 2)
+    assert check_order(s, [3, 2, 1]).ok
+    assert s.fastened_by(2) == [3] and s.fastened_by(3) == [] and s.fastened_by(1) == [2]

@@ -118,6 +118,10 @@ stage:
   max_offset_m: 0.0
   radius_m: 0.3
   height_m: 0.1
+  # the product stands on a pedestal on the stage axis (room for tools under its edges);
+  # null radius: a third of the product's smaller footprint side, 5-80 mm
+  fixture_height_m: 0.08
+  fixture_radius_m: null
 cameras:
 - name: top
   pose:
@@ -137,6 +141,6 @@ cameras:
     rpy: [1.5707963267948966, 0.0, 0.0]
   fov_rad: 1.0471975511965976
   facing_tolerance_rad: 0.5235987755982988
-product_pose:
-  xyz: [0.0, 0.0, 0.0]
-  rpy: [0.0, 0.0, 0.0]
+# null: the planner centres each product on the stage axis, lowest point on the stage top;
+# give a pose (assembly frame -> stage top) to place it yourself
+product_pose: null
