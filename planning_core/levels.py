@@ -32,9 +32,24 @@ def _cell_runtime(plan: Plan) -> Any:
 
 
 def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
-    from planning_core.structure import analyze
+    from planning_core.structure import StructureOptions, analyze
 
-    plan.structure = analyze(plan.assembly, progress=progress, cancel=cancel)
+    opts = StructureOptions()
+    if plan.options.structure.driver_access:
+        opts = StructureOptions(driver_corridor=driver_corridor_of(plan.cell))
+    plan.structure = analyze(plan.assembly, opts, progress=progress, cancel=cancel)
+
+
+def driver_corridor_of(cell: Any) -> Any:
+    """The corridor of the cell's largest driver (longest, then widest), or the default."""
+    from planning_core.assembly.model import Tool
+    from planning_core.structure.options import DriverCorridor
+
+    drivers = [t.geometry for t in cell.tools if t.kind is Tool.DRIVER]
+    if not drivers:
+        return DriverCorridor()
+    g = max(drivers, key=lambda g: (g.length_m + g.tip_length_m, g.radius_m))
+    return DriverCorridor.of_tool(g.radius_m, g.length_m, g.tip_radius_m, g.tip_length_m)
 
 
 def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:

@@ -16,6 +16,14 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+class StructureSection(_Section):
+    driver_access: bool = Field(
+        False,
+        description="parts in the cell's nut-runner corridor in front of a fastener head block it "
+        "until they are removed (opt-in: see planning_core.structure.access)",
+    )
+
+
 class SequenceSection(_Section):
     init: Literal["ccc", "cc", "random"] = "ccc"
     population: int = Field(100, ge=4, le=2000)
@@ -73,6 +81,7 @@ class PlanOptions(_Section):
         None, description="None: as the cell says; false: plan as if the cell had no rotary stage"
     )
     targets: list[str] | None = Field(None, description="part names to recover; None: the assembly's")
+    structure: StructureSection = Field(default_factory=lambda: StructureSection())
     sequence: SequenceSection = Field(default_factory=lambda: SequenceSection())
     task: TaskSection = Field(default_factory=lambda: TaskSection())
     motion: MotionSection = Field(default_factory=lambda: MotionSection())

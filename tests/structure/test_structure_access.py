@@ -6,13 +6,18 @@ import numpy as np
 import pytest
 from structure_builders import box, cylinder, drilled, make_assembly, screw
 
+from planning_core.assembly.model import Assembly
+from planning_core.cell import default_cell
+from planning_core.levels import driver_corridor_of
+from planning_core.options import PlanOptions
+from planning_core.pipeline import plan
 from planning_core.structure import StructureOptions, analyze
 from planning_core.structure.access import BIT_MIN_RADIUS_M, socket_radius
 from planning_core.structure.model import StructureAnalysis
 from planning_core.structure.options import DriverCorridor
 
 
-def _product(wall_gap_m: float, wall_height_m: float) -> StructureAnalysis:
+def _assembly(wall_gap_m: float, wall_height_m: float) -> Assembly:
     """Screw through a plate into the base, and a post standing ``wall_gap_m`` beside the
     screw's axis, ``wall_height_m`` tall above the plate."""
     r, rh = 0.0015, 0.00275
@@ -26,7 +31,11 @@ def _product(wall_gap_m: float, wall_height_m: float) -> StructureAnalysis:
         ("screw", sc, "screw"),
         ("post", post, "regular"),
     ]
-    return analyze(make_assembly(items, "base"), StructureOptions(driver_corridor=DriverCorridor()))
+    return make_assembly(items, "base")
+
+
+def _product(wall_gap_m: float, wall_height_m: float) -> StructureAnalysis:
+    return analyze(_assembly(wall_gap_m, wall_height_m), StructureOptions(driver_corridor=DriverCorridor()))
 
 
 def _blocked_up_by(s: StructureAnalysis, name: str) -> bool:
@@ -60,3 +69,13 @@ def test_corridor_is_off_by_default_and_sized_per_head() -> None:
     assert socket_radius(0.05, True, 0.0175) == 0.0175  # never above the set's largest socket
     c = DriverCorridor.of_tool(0.03, 0.2, None, 0.0)
     assert (c.tip_length_m, c.body_radius_m, c.body_length_m) == (0.0, 0.03, 0.2)
+
+
+def test_plan_options_switch_it_on_with_the_cells_driver() -> None:
+    assert driver_corridor_of(default_cell()) == DriverCorridor()  # the default nut-runner
+    asm = _assembly(0.010, 0.15)
+    off = plan(asm, default_cell(), stop_after="structure").structure
+    opts = PlanOptions.model_validate({"structure": {"driver_access": True}})
+    on = plan(_assembly(0.010, 0.15), default_cell(), opts, stop_after="structure").structure
+    assert off is not None and on is not None
+    assert not _blocked_up_by(off, "post") and _blocked_up_by(on, "post")
