@@ -18,9 +18,10 @@ class _Section(BaseModel):
 
 class StructureSection(_Section):
     driver_access: bool = Field(
-        False,
+        True,
         description="parts in the cell's nut-runner corridor in front of a fastener head block it "
-        "until they are removed (opt-in: see planning_core.structure.access)",
+        "until they are removed (planning_core.structure.access); false: only the fastener's own "
+        "path out counts, and the motion level reports what the driver cannot reach",
     )
 
 

@@ -194,24 +194,34 @@ class MotorModule(Module):
         self.washers = washers
         self.sign = 1.0 if rng.random() < 0.5 else -1.0
         self.Rb = _round(rng.uniform(24.0, 32.0) if large else rng.uniform(18.0, 28.0))
-        self.Lb = _round(rng.uniform(50.0, 90.0))
+        # body short enough that a nut-runner's motor body (from 80 mm in front of the
+        # head, the default driver) passes behind the motor's end
+        self.Lb = _round(rng.uniform(50.0, 72.0))
         self.size = "M5" if self.Rb >= 26.0 else "M4"
         s = METRIC[self.size]
-        self.Rf = self.Rb + 12.0  # flange radius
+        head_r = s.hex_af / 2 / np.cos(np.pi / 6)  # hex head circumradius (mm)
+        # bolt circle: a socket (head + 2 mm wall) fits between the heads and the motor body
+        self.rc = _round(self.Rb + head_r + 2.0 + 2.5)
+        self.Rf = self.rc + head_r + 3.0  # flange radius
         self.tfl = 5.0  # flange thickness
         self.tb, self.tfo = 4.0, 4.0  # bracket upright / foot thickness
-        self.rc = self.Rb + (7.0 if self.size == "M5" else 6.0)  # bolt circle radius
-        self.zc = self.tfo + self.Rf + 3.0  # motor axis above the floor
+        # motor axis above the floor: the lowest bolt >= 32 mm up, so the nut-runner's
+        # body (25 mm radius) clears the floor when the bolt is driven out sideways
+        self.zc = max(self.tfo + self.Rf + 3.0, self.rc + 32.0)
         self.hu = self.zc + self.rc + 9.0  # upright height
         self.wu = 2.0 * (self.rc + 9.0)  # bracket width (y)
-        self.lf = self.tfl + 0.6 * self.Lb  # foot length under the motor
+        # foot length under the motor; its screws (at the far end) stay >= 41 mm from the
+        # upright so a nut-runner's 25 mm body passes the upright's top
+        self.lf = max(self.tfl + 0.6 * self.Lb, 48.0)
         self.ls = 15.0  # rear shaft length
         stack = self.tfl + self.tb + (s.washer_h if washers else 0.0) + s.nut_h
         self.L = standard_length(stack + 1.5)  # at least 1.5 mm of thread beyond the nut
         self.nut_side = self.L - self.tfl - self.tb + 1.0  # footprint behind the upright
         self.front = self.tb + max(self.lf, self.tfl + self.Lb + self.ls)
         self.w = self.nut_side + self.front
-        self.d = self.wu
+        # 16 mm of free floor on each side: the nut-runner's body around the outer bolts
+        # must clear whatever stands beside the module
+        self.d = self.wu + 32.0
         self.h = max(self.hu, self.zc + self.Rf)
 
     @property
@@ -223,7 +233,11 @@ class MotorModule(Module):
         return 2 + 4 * (3 if self.washers else 2)
 
     def build(self, b: ProductBuilder, x0: float, y0: float, floor: Floor, tag: str) -> None:
-        sg = self.sign
+        # The bolts are driven out on the motor's side: point the motor at the product's
+        # middle (x = 0), away from the chassis wall behind it. The footprint does not
+        # depend on the sign; the random draw in __init__ stays for the seed stream.
+        sg = 1.0 if x0 + self.w / 2 < 0 else -1.0
+        self.sign = sg
         z = floor.z_top
         yc = y0 + self.d / 2
         # Local coordinate u runs along the motor axis from the upright's back face.

@@ -10,11 +10,12 @@ direction (head side): the tip, of the radius the driver set uses on that head
 (:func:`socket_radius`) and ``tip_length_m`` long, then the body, ``body_radius_m`` and
 ``body_length_m``. Rays are cast along the axis from rings (``samples`` points each) at
 1 and 0.6 of the tip's radius and 1, 0.7 and 0.4 of the body's: a part narrower than
-the gap between rings can slip through (a 3 x 7.5 mm gap on the default body). A part
-a ray hits within the cylinder's length (entering it, or leaving it when the ring
-starts inside it) blocks the fastener along that direction, except the parts the
-fastener itself fixes (a counterbore in the clamped part is where the head sits) and
-the fastener itself.
+the gap between rings can slip through (about 3 x 7.5 mm on the default body with 48
+points per ring). A part a ray hits within the cylinder's length (entering it, or
+leaving it when the ring starts inside it) blocks the fastener along that direction,
+except the fastener itself and, for the tip's rays only, the parts the fastener fixes (a
+counterbore in the clamped part is where the head sits; a wall of that part further up
+still stops the driver's body).
 
 Enabled by ``StructureOptions.driver_corridor``; the defaults of
 :class:`~planning_core.structure.options.DriverCorridor` are the default cell's
@@ -77,6 +78,7 @@ def driver_access_blocking(
     owner: list[int] = []
     limit: list[float] = []
     where: list[int] = []  # direction index per ray
+    head_ray: list[bool] = []  # ray of the tip (near the head): the fastener's hosts are exempt
     angles = np.linspace(0.0, 2.0 * np.pi, corridor.samples, endpoint=False)
     for f, g in sorted(geometry.items()):
         u = -np.asarray(g.axis, dtype=float)
@@ -92,18 +94,20 @@ def driver_access_blocking(
         start = head_top + 1e-4 * u  # just off the head's face
         hex_head = fastener_types[f] in CLOSED_SOCKET
         r_tip = socket_radius(g.r_head, hex_head, corridor.max_tip_radius_m)
-        pieces = []
+        pieces = []  # (start, radius, length, near the head)
         if corridor.tip_length_m > 0:
-            pieces += [(start, r, corridor.tip_length_m) for r in (r_tip, 0.6 * r_tip)]
+            pieces += [(start, r, corridor.tip_length_m, True) for r in (r_tip, 0.6 * r_tip)]
         body_start = start + corridor.tip_length_m * u
         rb = corridor.body_radius_m
-        pieces += [(body_start, f * rb, corridor.body_length_m) for f in (1.0, 0.7, 0.4)]
-        for p0, r, length in pieces:
+        near = corridor.tip_length_m <= 0
+        pieces += [(body_start, f * rb, corridor.body_length_m, near) for f in (1.0, 0.7, 0.4)]
+        for p0, r, length, at_head in pieces:
             origins.append(p0 + r * ring)
             dirs.append(np.broadcast_to(u, ring.shape))
             owner += [f] * len(ring)
             limit += [length] * len(ring)
             where += [d] * len(ring)
+            head_ray += [at_head] * len(ring)
     if not origins:
         return []
     hits = scenes.cast(
@@ -115,6 +119,7 @@ def driver_access_blocking(
     )
     own = np.asarray(owner, dtype=np.int64)[hits.ray]
     d_of = np.asarray(where, dtype=np.int64)[hits.ray]
-    keep = ~connection[own, hits.part] & (own != hits.part) & (hits.sense != 0)
+    at_head = np.asarray(head_ray, dtype=bool)[hits.ray]
+    keep = ~(connection[own, hits.part] & at_head) & (own != hits.part) & (hits.sense != 0)
     out = {(int(d), int(f), int(j)) for d, f, j in zip(d_of[keep], own[keep], hits.part[keep], strict=True)}
     return sorted(out)

@@ -35,7 +35,7 @@ class DriverCorridor:
     max_tip_radius_m: float = 0.0175
     body_radius_m: float = 0.025
     body_length_m: float = 0.14
-    samples: int = 12
+    samples: int = 48
 
     @staticmethod
     def of_tool(
@@ -89,13 +89,13 @@ class StructureOptions:
     screw of a closed box whose axis points at a far wall (more than the approach away)
     does not. None: fasteners too must travel straight out of the bounding box.
     ``driver_corridor``: the nut-runner's envelope in front of each fastener head
-    (:mod:`planning_core.structure.access`, **ours**, opt-in): parts in it block the
-    fastener along its axis, so the sequence waits for them (or reports the fastener
-    stuck). None (default): no driver-access check; the motion level then finds such
-    fasteners and reports them and what they hold. Off by default while its effect is
-    measured: on Controller_Box it leaves 34 of 48 parts removable without stability
-    (48 without it), on the generated condenser 5 parts stuck (the motor's bolts: the
-    driver body meets a chassis pillar 0.2 m away in a 0.26 m product).
+    (:mod:`planning_core.structure.access`, **ours**): parts in it block the fastener
+    along its axis, so the sequence waits for them (or reports the fastener stuck).
+    None (the default of a bare ``analyze()``): geometry only. ``plan()`` switches it on
+    with the cell's own driver (``PlanOptions.structure.driver_access``, default true):
+    measured 2026-12-16 on the generated condenser 61 -> 70 of 73 removals planned (its
+    motor target recovered), unchanged on step_as1, Y_limit, Sprinkler and Controller_Box
+    (3, 1, 6, 9); Controller_Box's stable sequence then removes 18 parts instead of 24.
     ``seed``: seed of the generator that places surface samples (deterministic).
     """
 

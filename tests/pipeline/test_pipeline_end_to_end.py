@@ -95,14 +95,19 @@ def test_controller_box_end_to_end(shared_assemblies: Path) -> None:
     # Standing on its bottom cover, the box cannot drop that cover (the power supply resting
     # on it would fall), and the screws inside the casing have no room for a driver until
     # it is open: the stable plan stops there and says so for each part left.
+    # With driver access (the default) the screws whose nut-runner would hit the casing or
+    # a fan wait for them, so fewer parts come out than on the structure alone.
     removed = len(result.sequence.chosen.steps)
-    assert removed >= 20
+    assert removed >= 16
     left = {result.structure.part_names[p.part]: p.reason for p in result.sequence.left_in_place}
     assert "unsupported" in left["Bottom_cover"]
-    # Without the stability rule (a cell that holds loose parts) every part comes out: the
-    # structural analysis lets the planner beat the independent peeling's 43 of 49.
+    assert any(n.startswith("driver access") for n in result.structure.notes)
+    # Without the stability rule (a cell that holds loose parts) and without the driver's
+    # room, every part comes out: the structural analysis lets the planner beat the
+    # independent peeling's 43 of 49.
     loose = small_options()
     loose.sequence.stability = False
+    loose.structure.driver_access = False
     relaxed = plan(assembly, default_cell(), loose, stop_after="sequence")
     assert len(relaxed.sequence.chosen.steps) + 1 >= 43
 

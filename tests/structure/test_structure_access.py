@@ -62,8 +62,8 @@ def test_parts_in_the_driver_corridor_block_the_fastener(gap: float, height: flo
     assert bool(notes) is blocked
 
 
-def test_corridor_is_off_by_default_and_sized_per_head() -> None:
-    assert StructureOptions().driver_corridor is None
+def test_corridor_is_off_for_the_bare_analysis_and_sized_per_head() -> None:
+    assert StructureOptions().driver_corridor is None  # analyze() alone: the geometry only
     assert socket_radius(0.00275, False, 0.0175) == BIT_MIN_RADIUS_M  # small screw: the bit holder
     assert socket_radius(0.0046, True, 0.0175) == pytest.approx(0.0070)  # M5 hex: head + wall, 0.5 mm steps
     assert socket_radius(0.05, True, 0.0175) == 0.0175  # never above the set's largest socket
@@ -71,11 +71,10 @@ def test_corridor_is_off_by_default_and_sized_per_head() -> None:
     assert (c.tip_length_m, c.body_radius_m, c.body_length_m) == (0.0, 0.03, 0.2)
 
 
-def test_plan_options_switch_it_on_with_the_cells_driver() -> None:
+def test_plans_use_it_by_default_with_the_cells_driver() -> None:
     assert driver_corridor_of(default_cell()) == DriverCorridor()  # the default nut-runner
-    asm = _assembly(0.010, 0.15)
-    off = plan(asm, default_cell(), stop_after="structure").structure
-    opts = PlanOptions.model_validate({"structure": {"driver_access": True}})
-    on = plan(_assembly(0.010, 0.15), default_cell(), opts, stop_after="structure").structure
+    on = plan(_assembly(0.010, 0.15), default_cell(), stop_after="structure").structure  # default: on
+    opts = PlanOptions.model_validate({"structure": {"driver_access": False}})
+    off = plan(_assembly(0.010, 0.15), default_cell(), opts, stop_after="structure").structure
     assert off is not None and on is not None
     assert not _blocked_up_by(off, "post") and _blocked_up_by(on, "post")
