@@ -135,10 +135,13 @@ def main() -> None:
     for i in range(0, len(rows) - 1, 2):
         a, b = rows[i], rows[i + 1]
         if a["makespan_s"] == a["makespan_s"] and b["makespan_s"] == b["makespan_s"] and a["makespan_s"] > 0:
-            red = 100 * (1 - b["makespan_s"] / a["makespan_s"])
+            change = 100 * (b["makespan_s"] / a["makespan_s"] - 1)
+            per_a = a["makespan_s"] / max(a["planned"], 1)
+            per_b = b["makespan_s"] / max(b["planned"], 1)
             print(
                 f"{a['case']}: makespan {a['makespan_s']:.1f} -> {b['makespan_s']:.1f} s "
-                f"({red:.0f}% shorter), "
+                f"({change:+.0f} %; {per_a:.1f} -> {per_b:.1f} s per planned removal, "
+                f"{a['planned']} -> {b['planned']} planned), "
                 f"tool changes {a['tool_changes']} -> {b['tool_changes']}"
             )
 
