@@ -119,7 +119,7 @@ def driver_access_blocking(
     )
     own = np.asarray(owner, dtype=np.int64)[hits.ray]
     d_of = np.asarray(where, dtype=np.int64)[hits.ray]
-    at_head = np.asarray(head_ray, dtype=bool)[hits.ray]
-    keep = ~(connection[own, hits.part] & at_head) & (own != hits.part) & (hits.sense != 0)
+    near_head = np.asarray(head_ray, dtype=bool)[hits.ray]
+    keep = ~(connection[own, hits.part] & near_head) & (own != hits.part) & (hits.sense != 0)
     out = {(int(d), int(f), int(j)) for d, f, j in zip(d_of[keep], own[keep], hits.part[keep], strict=True)}
     return sorted(out)
