@@ -46,11 +46,12 @@ def default_budget(population: int, generations: int, n_movers: int) -> int:
 
     ``8 L^2`` (about four cycles of both neighbourhoods: enough to converge on small
     products, measured on step_as1 and Sprinkler), bounded by a quarter of the GA's own
-    evaluations (``P G / 4``) and by ``2e5 / L`` (an evaluation costs roughly in
-    proportion to L: a 133-part product then spends ~1500 per objective, measured
-    +13 s on a 43 s GA run); never fewer than one generation's worth (``P``)."""
+    evaluations (``P G / 4``) and by ``1.2e5 / L`` (an evaluation costs roughly in
+    proportion to L: a 133-part product then spends ~900 per objective, about 8 s next
+    to a 43 s GA run, keeping 100 x 100 under a minute); never fewer than one
+    generation's worth (``P``)."""
     L = max(n_movers, 1)
-    return max(population, min(population * generations // 4, 8 * L * L, 200_000 // L))
+    return max(population, min(population * generations // 4, 8 * L * L, 120_000 // L))
 
 
 def _key(dec: Decoded, k: int) -> tuple[float, float]:

@@ -28,8 +28,8 @@ def test_budget_grows_with_size_and_stays_bounded() -> None:
     assert default_budget(100, 100, 3) == 100  # never below one generation's worth
     assert default_budget(100, 100, 17) == 8 * 17 * 17
     assert default_budget(50, 50, 17) == 625  # a quarter of the GA's evaluations
-    assert default_budget(100, 100, 133) == 200_000 // 133  # cost grows with the prefix
-    assert default_budget(100, 100, 1200) == 166 < default_budget(200, 100, 1200) == 200
+    assert default_budget(100, 100, 133) == 120_000 // 133  # cost grows with the prefix
+    assert default_budget(100, 100, 1200) == 100 < default_budget(200, 100, 1200) == 200
 
 
 def _pool(seed: int) -> tuple[SequenceModel, OrderEvaluator, list[Member]]:
