@@ -14,8 +14,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planning_core.errors import LevelFailure
+from planning_core.structure.options import DriverCorridor
 
 if TYPE_CHECKING:
+    from planning_core.cell.config import CellConfig
     from planning_core.pipeline import Plan
 
 Progress = Callable[..., None]
@@ -40,10 +42,9 @@ def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     plan.structure = analyze(plan.assembly, opts, progress=progress, cancel=cancel)
 
 
-def driver_corridor_of(cell: Any) -> Any:
+def driver_corridor_of(cell: CellConfig) -> DriverCorridor:
     """The corridor of the cell's largest driver (longest, then widest), or the default."""
     from planning_core.assembly.model import Tool
-    from planning_core.structure.options import DriverCorridor
 
     drivers = [t.geometry for t in cell.tools if t.kind is Tool.DRIVER]
     if not drivers:

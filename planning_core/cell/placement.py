@@ -32,6 +32,14 @@ def fixture_radius_for(bounds: np.ndarray) -> float:
     return float(min(max(side / 3.0, lo), hi))
 
 
+def rotated_bounds(bounds: np.ndarray, rpy: tuple[float, float, float]) -> np.ndarray:
+    """(2, 3) min / max corner of the box ``bounds`` turned by ``rpy`` (its axis-aligned hull)."""
+    b = np.asarray(bounds, dtype=float)
+    R = Pose(rpy=list(rpy)).matrix()[:3, :3]
+    corners = np.array(list(itertools.product(*zip(b[0], b[1], strict=True)))) @ R.T
+    return np.array([corners.min(axis=0), corners.max(axis=0)])
+
+
 def centred_product_pose(
     bounds: np.ndarray, rpy: tuple[float, float, float] = (0.0, 0.0, 0.0), lift_m: float = 0.0
 ) -> Pose:
@@ -44,9 +52,7 @@ def centred_product_pose(
     b = np.asarray(bounds, dtype=float)
     if b.shape != (2, 3) or not np.all(np.isfinite(b)) or np.any(b[1] < b[0]):
         raise InputError("product bounds must be finite (2, 3) min/max corners", code="bad-bounds")
-    R = Pose(rpy=list(rpy)).matrix()[:3, :3]
-    corners = np.array(list(itertools.product(*zip(b[0], b[1], strict=True)))) @ R.T
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    lo, hi = rotated_bounds(b, rpy)
     xyz = [-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2] + lift_m]
     return Pose(xyz=[float(v) for v in xyz], rpy=[float(v) for v in rpy])
 
@@ -61,10 +67,7 @@ def product_on_stage(config: CellConfig, bounds: np.ndarray) -> CellConfig:
     out = config.model_copy(deep=True)
     out.product_pose = pose
     if out.stage.fixture_radius_m is None and out.stage.fixture_height_m > 0:
-        R = pose.matrix()[:3, :3]
-        b0 = np.asarray(bounds, dtype=float)
-        corners = np.array(list(itertools.product(*zip(b0[0], b0[1], strict=True)))) @ R.T
-        out.stage.fixture_radius_m = fixture_radius_for(np.array([corners.min(axis=0), corners.max(axis=0)]))
+        out.stage.fixture_radius_m = fixture_radius_for(rotated_bounds(bounds, (r, p, y)))
     b = np.asarray(bounds, dtype=float)
     half_diag = float(np.linalg.norm(b[1, :2] - b[0, :2])) / 2
     if half_diag > config.stage.radius_m:

@@ -135,10 +135,7 @@ class SequenceModel:
         is_f = np.array([k is PartKind.FASTENER for k in structure.kinds], dtype=bool)
         conn = np.asarray(structure.connection, dtype=bool) & ~eye
         conn = conn & is_f[:, None]  # only fastener rows carry connections
-        attach = conn.T & ~is_f[:, None]  # attach[p, f]: fastener f fixes regular p
-        # ... and a fastener held by another one that it does not hold back (a nut threaded
-        # on a bolt: the bolt cannot be driven out while the nut spins with it)
-        attach |= conn.T & ~conn & is_f[:, None]
+        attach = structure.attachment()  # attach[p, f]: fastener f fixes p
         tie = (np.asarray(structure.contact, dtype=bool) | conn | conn.T) & ~eye
         holders = (np.asarray(structure.gravity_blocking, dtype=bool) | conn | conn.T) & ~eye
         if structure.grounded is not None:

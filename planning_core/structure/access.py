@@ -100,7 +100,7 @@ def driver_access_blocking(
         body_start = start + corridor.tip_length_m * u
         rb = corridor.body_radius_m
         near = corridor.tip_length_m <= 0
-        pieces += [(body_start, f * rb, corridor.body_length_m, near) for f in (1.0, 0.7, 0.4)]
+        pieces += [(body_start, k * rb, corridor.body_length_m, near) for k in (1.0, 0.7, 0.4)]
         for p0, r, length, at_head in pieces:
             origins.append(p0 + r * ring)
             dirs.append(np.broadcast_to(u, ring.shape))

@@ -76,18 +76,22 @@ class StructureAnalysis:
         blocked = (self.blocking[:, part, :] & others[None, :]).any(axis=1)
         return [int(d) for d in np.flatnonzero(~blocked)]
 
+    def attachment(self) -> npt.NDArray[np.bool_]:
+        """``(n, n)`` bool, ``[p, f]``: fastener ``f`` fixes part ``p`` (rule 1 of the
+        sequence level's feasibility): a regular part is held by every fastener connected
+        to it; a fastener only by a fastener it does not hold back (the nut on a bolt: the
+        bolt cannot be driven out while the nut spins with it). Diagonal cleared."""
+        is_f = self.is_fastener
+        conn = np.asarray(self.connection, dtype=bool) & ~np.eye(self.n, dtype=bool)
+        conn &= is_f[:, None]  # only fastener rows carry connections
+        return np.asarray(conn.T & (~is_f[:, None] | ~conn), dtype=bool)
+
     def fastened_by(self, part: int, present: npt.NDArray[np.bool_] | None = None) -> list[int]:
-        """Fasteners among ``present`` that still fix ``part`` (the sequence level's rule:
-        a regular part is held by every fastener connected to it; a fastener only by a
-        fastener it does not hold back, such as the nut on a bolt)."""
-        conn = np.asarray(self.connection, dtype=bool)
-        col = conn[:, part].copy()
-        if self.kinds[part] is PartKind.FASTENER:
-            col &= ~conn[part, :]
-        col[part] = False
+        """Fasteners among ``present`` that still fix ``part`` (see :meth:`attachment`)."""
+        row = self.attachment()[part]
         if present is not None:
-            col &= present
-        return [int(f) for f in np.flatnonzero(col) if self.kinds[int(f)] is PartKind.FASTENER]
+            row &= present
+        return [int(f) for f in np.flatnonzero(row)]
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready export: parts, labels, sparse matrices and edges."""

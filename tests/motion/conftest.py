@@ -3,16 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from motion_fixtures import on_stage_top
 
-from planning_core.cell import Cell, CellConfig, default_cell
-
-
-def on_stage_top(stage: bool) -> CellConfig:
-    """The default cell with the product standing on the stage top (no fixture): the test
-    products are built around the stage axis with their bottom at z = 0."""
-    cfg = default_cell(stage)
-    cfg.stage.fixture_height_m = 0.0
-    return cfg
+from planning_core.cell import Cell
 
 
 @pytest.fixture(scope="session")

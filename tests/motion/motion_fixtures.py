@@ -14,6 +14,7 @@ import numpy as np
 import trimesh
 
 from planning_core.assembly.model import Assembly, FastenerType, Label, Part, PartKind, Tool
+from planning_core.cell import CellConfig, default_cell
 from planning_core.structure.model import StructureAnalysis
 
 DIRS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
@@ -171,3 +172,11 @@ def demo_product() -> tuple[Assembly, StructureAnalysis]:
         Spec("slider", [((0.07, -0.125, t), (0.21, -0.095, 0.045))], PartKind.REGULAR, Tool.GRIPPER),
     ]
     return build(specs, "demo")
+
+
+def on_stage_top(stage: bool = True) -> CellConfig:
+    """The default cell with the product standing on the stage top (no fixture): the test
+    products are built around the stage axis with their bottom at z = 0."""
+    cfg = default_cell(stage)
+    cfg.stage.fixture_height_m = 0.0
+    return cfg

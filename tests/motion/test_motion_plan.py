@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from motion_fixtures import PX, PZ, demo_product
+from motion_fixtures import PX, PZ, demo_product, on_stage_top
 
 from planning_core.assembly.model import Tool
-from planning_core.cell import Cell, default_cell
+from planning_core.cell import Cell
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.motion import MotionOptions, plan_motions, reachability, recheck_plan
 from planning_core.motion.context import MotionContext
@@ -177,8 +177,7 @@ def test_without_stage_single_arm_parts_and_tool_changes(product, fixed_cell: Ce
 
 def test_arms_too_far_away_report_reasons_and_plan_nothing(product) -> None:  # type: ignore[no-untyped-def]
     asm, s = product
-    cfg = default_cell(True)
-    cfg.stage.fixture_height_m = 0.0  # the demo product stands on the stage top
+    cfg = on_stage_top(True)
     for arm in cfg.arms:  # move each arm, its tool station and its drop-off 2 m outward
         shift = 2.0 * np.sign(arm.base_pose.xyz[0])
         for pose in (arm.base_pose, arm.tool_station.pose, arm.dropoff):
@@ -265,8 +264,7 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
     s = copy.deepcopy(s0)
     cover, screw_a = asm.index_of("cover"), asm.index_of("screw_a")
     s.connection[screw_a, cover] = True  # as if screw_a also fixed the cover
-    cfg = default_cell(True)
-    cfg.stage.fixture_height_m = 0.0  # the demo product stands on the stage top
+    cfg = on_stage_top(True)
     # arm 0 loses its drivers: screw_a (assigned to it) cannot be planned
     cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
     if cfg.arms[0].initial_tool not in cfg.arms[0].tools:
