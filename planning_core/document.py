@@ -80,11 +80,14 @@ class ScheduleTaskDoc(_Doc):
     job: int = Field(description="removal step of the job")
     part: int
     name: str
-    stage: Literal[1, 2, 3] = Field(description="1 tool change, 2 pose adjustment, 3 disassembly")
-    kind: Literal["tool_change", "pose_adjustment", "disassembly"]
-    resource: str = Field(description="Arm{k}_S1 | ExternalAxis_S2 | Arm{k}_S3")
+    stage: Literal[0, 1, 2, 3] = Field(
+        description="0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly"
+    )
+    kind: Literal["tool_change", "pose_adjustment", "disassembly", "refixture"]
+    resource: str = Field(description="Arm{k}_S1 | ExternalAxis_S2 | Arm{k}_S3 | Operator")
     start_s: float
     end_s: float
+    manual: bool = Field(False, description="done by the operator (a re-fixture), not by a robot")
 
 
 class ScheduleDoc(_Doc):
@@ -106,6 +109,50 @@ class FrontMemberDoc(_Doc):
 class FailureDoc(_Doc):
     level: str
     reason: str
+
+
+class LearnedPrecedenceDoc(_Doc):
+    first: int = Field(description="part id (imported product) to remove first")
+    first_name: str
+    then: int = Field(description="part id whose tool needed it gone")
+    then_name: str
+    reason: str
+
+
+class FeedbackRoundDoc(_Doc):
+    round: int = Field(description="0: no feedback yet")
+    constraints: list[LearnedPrecedenceDoc] = Field(description="precedences in force in this round")
+    planned: int = Field(description="removals with a collision-checked trajectory")
+    steps: int = Field(description="removal steps of the round's sequence")
+    task_time_s: float
+    kept: bool = Field(description="the round the plan uses (most planned, then least task time)")
+
+
+class FixturePhaseDoc(_Doc):
+    index: int = Field(description="1 = after the first re-fixture")
+    orientation: str = Field(description="face of the imported product down on the fixture")
+    rotation: list[list[float]] = Field(description="3x3, imported assembly frame -> this pose's frame")
+    refixture_s: float = Field(description="duration of the manual re-fixture before this pose")
+    reason: str = Field(description="why this orientation (removable parts per candidate)")
+    parts: list[int] = Field(description="part ids (imported product) present when the pose starts")
+    sequence: list[SequenceStepDoc] = Field(description="removal order; steps continue the plan's numbering")
+    motions: list[MotionDoc]
+    left_in_place: list[LeftInPlaceDoc]
+    feedback: list[FeedbackRoundDoc]
+
+
+class NotPlannedDoc(_Doc):
+    part: int
+    name: str
+    reason: str = Field(description="why, in the last pose the part was in (blockers, tool hits, camera)")
+
+
+class CoverageDoc(_Doc):
+    parts: int = Field(description="non-base parts of the product")
+    planned: int = Field(description="non-base parts removed with a collision-checked trajectory")
+    fraction: float
+    refixtures: int
+    not_planned: list[NotPlannedDoc]
 
 
 class PlanDocument(_Doc):
@@ -133,6 +180,15 @@ class PlanDocument(_Doc):
     schedule: ScheduleDoc | None
     timings: dict[str, float]
     versions: dict[str, str]
+    orientation: str = Field("upright", description="fixture pose of the top-level levels' results")
+    feedback: list[FeedbackRoundDoc] = Field(
+        default_factory=list, description="motion -> sequence feedback rounds of the first pose"
+    )
+    fixture_phases: list[FixturePhaseDoc] = Field(
+        default_factory=list, description="planning continued after each manual re-fixture"
+    )
+    fixture_notes: list[str] = Field(default_factory=list)
+    coverage: CoverageDoc | None = None
 
 
 def plan_document(plan: Plan) -> dict[str, Any]:
@@ -218,7 +274,116 @@ def plan_document(plan: Plan) -> dict[str, Any]:
         doc["motion_stats"] = mj["stats"]
     if plan.schedule is not None:
         doc["schedule"] = plan.schedule.to_json()
+    doc["orientation"] = plan.orientation
+    doc["feedback"] = _feedback_docs(plan, list(range(len(a.parts))))
+    doc["fixture_phases"] = _phase_docs(plan)
+    doc["fixture_notes"] = list(plan.fixture_notes)
+    doc["coverage"] = _coverage(plan) if plan.motion is not None else None
     return doc
+
+
+def _feedback_docs(p: Plan, part_map: list[int]) -> list[dict[str, Any]]:
+    """Feedback rounds of one pose, part ids mapped to the imported product's."""
+    s = p.structure
+    names = s.part_names if s is not None else []
+    return [
+        {
+            "round": r.index,
+            "constraints": [
+                {
+                    "first": part_map[c.first],
+                    "first_name": names[c.first],
+                    "then": part_map[c.then],
+                    "then_name": names[c.then],
+                    "reason": c.reason,
+                }
+                for c in r.constraints
+            ],
+            "planned": r.planned,
+            "steps": r.steps,
+            "task_time_s": r.task_time_s,
+            "kept": r.kept,
+        }
+        for r in p.feedback
+    ]
+
+
+def _phase_docs(plan: Plan) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
+    for ph in plan.phases:
+        sub, m = ph.plan, ph.part_map
+        s, seq = sub.structure, sub.sequence
+        assert s is not None and seq is not None
+        sj = seq.to_json(s.part_names, s.directions)
+        motions = []
+        if sub.motion is not None:
+            for md in sub.motion.to_json()["motions"]:
+                motions.append({**md, "step": md["step"] + offset, "part": m[md["part"]]})
+        out.append(
+            {
+                "index": ph.index,
+                "orientation": ph.orientation,
+                "rotation": ph.rotation,
+                "refixture_s": ph.refixture_s,
+                "reason": ph.reason,
+                "parts": list(m),
+                "sequence": [
+                    {
+                        "step": st["step"] + offset,
+                        "part": m[st["part"]],
+                        "name": st["name"],
+                        "kind": s.kinds[st["part"]].value,
+                        "tool": s.tools[st["part"]].value,
+                        "direction": st["direction"],
+                    }
+                    for st in sj["sequence"]
+                ],
+                "motions": motions,
+                "left_in_place": [{**x, "part": m[x["part"]]} for x in sj["left_in_place"]],
+                "feedback": _feedback_docs(sub, m),
+            }
+        )
+        offset += len(seq.chosen.steps)
+    return out
+
+
+def not_planned_reasons(plan: Plan) -> dict[int, str]:
+    """Why each non-base part the plan does not remove stays, in the last pose it was in."""
+    last = plan.phases[-1].plan if plan.phases else plan
+    part_map = plan.phases[-1].part_map if plan.phases else list(range(len(plan.assembly.parts)))
+    done = set(plan.planned_parts())
+    out: dict[int, str] = {}
+    pose = f" (pose {last.orientation})" if plan.phases else ""
+    if last.motion is not None:
+        for t in last.motion.tasks:
+            if not t.planned and part_map[t.part] not in done:
+                out[part_map[t.part]] = f"motion{pose}: {t.reason}"
+    if last.sequence is not None:
+        for lp in last.sequence.left_in_place:
+            orig = part_map[lp.part]
+            if orig not in done and orig != plan.assembly.base:
+                out.setdefault(orig, f"sequence{pose}: {lp.reason}")
+    for i in range(len(plan.assembly.parts)):
+        if i != plan.assembly.base and i not in done:
+            out.setdefault(i, "not reached by the plan" + pose)
+    return dict(sorted(out.items()))
+
+
+def _coverage(plan: Plan) -> dict[str, Any]:
+    a = plan.assembly
+    movers = len(a.parts) - 1
+    planned = len(set(plan.planned_parts()))
+    return {
+        "parts": movers,
+        "planned": planned,
+        "fraction": planned / movers if movers else 1.0,
+        "refixtures": len(plan.phases),
+        "not_planned": [
+            {"part": i, "name": a.parts[i].name, "reason": why}
+            for i, why in not_planned_reasons(plan).items()
+        ],
+    }
 
 
 def write_outputs(plan: Plan, out: Path) -> list[Path]:
@@ -301,8 +466,64 @@ def motion_text(plan: Plan) -> str:
     return "\n".join(lines)
 
 
+def _round_text(p: Plan, indent: str) -> list[str]:
+    if len(p.feedback) <= 1:
+        return []
+    return [
+        indent
+        + "feedback: "
+        + "; ".join(
+            f"round {r.index}: {len(r.constraints)} precedences, {r.planned}/{r.steps} planned"
+            + (" (kept)" if r.kept else "")
+            for r in p.feedback
+        )
+    ]
+
+
+def phases_text(plan: Plan) -> str:
+    """Feedback rounds, the poses after each re-fixture and the coverage, as text."""
+    lines = _round_text(plan, "")
+    offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
+    for ph in plan.phases:
+        sub = ph.plan
+        m = sub.motion
+        assert m is not None
+        planned = [t for t in m.tasks if t.planned]
+        lines.append(
+            f"re-fixture {ph.index} (manual, {ph.refixture_s:.0f} s): product turned {ph.orientation}; "
+            f"{len(planned)}/{len(m.tasks)} removals planned"
+        )
+        lines += _round_text(sub, "  ")
+        for t in m.tasks:
+            arm = sub.cell.arms[t.arm].name
+            k = t.step + offset + 1
+            if t.planned:
+                lines.append(
+                    f"  {k:4d}. {t.name:<36} {arm:<10} {t.tool.value:<8} "
+                    f"stage {t.stage_angle_rad * 57.29578:5.0f} deg  {t.duration_s:6.2f} s"
+                )
+            else:
+                lines.append(f"  {k:4d}. {t.name:<36} {arm:<10} NOT PLANNED: {t.reason}")
+        assert sub.sequence is not None
+        offset += len(sub.sequence.chosen.steps)
+    for note in plan.fixture_notes:
+        lines.append(f"fixture: {note}")
+    if plan.motion is not None:
+        cov = _coverage(plan)
+        lines.append(
+            f"coverage: {cov['planned']}/{cov['parts']} non-base parts removed with a collision-checked "
+            f"trajectory ({100 * cov['fraction']:.0f} %), {cov['refixtures']} re-fixtures"
+        )
+        for x in cov["not_planned"]:
+            lines.append(f"  not planned: {x['name']}: {x['reason']}")
+    return "\n".join(lines)
+
+
 def plan_text(plan: Plan) -> str:
     lines = [motion_text(plan)]
+    extra = phases_text(plan)
+    if extra:
+        lines.append(extra)
     if plan.schedule is not None:
         sc = plan.schedule
         lines.append(

@@ -83,7 +83,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
             generations=o.generations,
             seed=plan.options.seed,
             time_budget_s=o.time_budget_s,
-            stagnation_generations=o.stagnation_generations,
+            stagnation_generations=_stagnation(plan),
             targets_only=o.targets_only,
             stability=o.stability,
         ),
@@ -95,6 +95,15 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     )
     if not plan.sequence.chosen.steps:
         raise LevelFailure("sequence", "no part can be removed: " + _left_reasons(plan))
+
+
+def _stagnation(plan: Plan) -> int | None:
+    """The GA's stagnation stop: a re-plan (feedback round, later pose) may stop sooner."""
+    own = plan.options.sequence.stagnation_generations
+    replan = plan.options.feedback.replan_stagnation_generations
+    if not plan.replanning or replan is None:
+        return own
+    return replan if own is None else min(own, replan)
 
 
 def _initial_tools(plan: Plan) -> list[Any]:
@@ -167,7 +176,40 @@ def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
 
 
 def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
-    from planning_core.schedule import problem_from_motion, solve
+    """CP-SAT over every planned removal: those of the first fixture pose and, after each manual
+    re-fixture, those of the later poses (global step numbers continue across poses; part
+    indices are the imported product's)."""
+    from dataclasses import replace
+
+    from planning_core.schedule.phased import solve_phased
+
+    o = plan.options.schedule
+    problem = _pose_problem(plan)
+    offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
+    for phase in plan.phases:
+        sub = _pose_problem(phase.plan)
+        jobs = [replace(j, step=j.step + offset, part=phase.part_map[j.part]) for j in sub.jobs]
+        if jobs:
+            jobs[0] = replace(jobs[0], refixture_s=phase.refixture_s)
+        problem.jobs += jobs
+        problem.independent |= {(a + offset, b + offset) for a, b in sub.independent}
+        problem.excluded += [(k + offset, why) for k, why in sub.excluded]
+        problem.notes += sub.notes
+        problem.n_arms = max(problem.n_arms, sub.n_arms)
+        assert phase.plan.sequence is not None
+        offset += len(phase.plan.sequence.chosen.steps)
+    problem.second_pass_time_limit_s = o.second_pass_time_limit_s
+    plan.schedule_problem = problem
+    progress(0.1, {"jobs": len(problem.jobs)})
+    schedule = solve_phased(problem)
+    plan.schedule = schedule
+    if schedule.solver_status not in ("OPTIMAL", "FEASIBLE"):
+        raise LevelFailure("schedule", f"CP-SAT found no schedule (status {schedule.solver_status})")
+
+
+def _pose_problem(plan: Plan) -> Any:
+    """Scheduling problem of one fixture pose's motion plan (its own step and part indices)."""
+    from planning_core.schedule import problem_from_motion
 
     assert plan.sequence is not None and plan.allocation is not None and plan.motion is not None
     assert plan.structure is not None
@@ -183,12 +225,7 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         ordered_setups=o.ordered_setups,
     )
     problem.second_pass_time_limit_s = o.second_pass_time_limit_s
-    plan.schedule_problem = problem
-    progress(0.1, {"jobs": len(problem.jobs)})
-    schedule = solve(problem)
-    plan.schedule = schedule
-    if schedule.solver_status not in ("OPTIMAL", "FEASIBLE"):
-        raise LevelFailure("schedule", f"CP-SAT found no schedule (status {schedule.solver_status})")
+    return problem
 
 
 def _independent_steps(plan: Plan) -> set[tuple[int, int]]:

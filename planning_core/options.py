@@ -25,6 +25,40 @@ class StructureSection(_Section):
     )
 
 
+class FixtureSection(_Section):
+    fixture_below: bool = Field(
+        True,
+        description="(ours) nothing leaves downwards into the fixture: directions more than 45 deg below "
+        "the horizontal count as blocked by the base; false: the structure level's directions as they are",
+    )
+    refixture: bool | None = Field(
+        None,
+        description="turn what is left of the product onto another face when the current pose can go "
+        "no further (heads facing down, parts reachable only from below); None: when the cell offers "
+        "it (cell.refixture); true on a cell without re-fixturing is an error",
+    )
+    max_refixtures: int = Field(4, ge=0, le=10, description="re-fixtures per plan at most")
+
+
+class FeedbackSection(_Section):
+    rounds: int = Field(
+        3,
+        ge=0,
+        le=10,
+        description="motion -> sequence feedback rounds per fixture pose: a step whose tool hits parts "
+        "still present teaches 'those parts first' and sequence, task and motion are planned again; the "
+        "best round by planned removals, then total task time, is kept; 0: no feedback",
+    )
+    replan_stagnation_generations: int | None = Field(
+        20,
+        ge=1,
+        le=10000,
+        description="the sequence GA of a feedback round or of a pose after a re-fixture stops after this "
+        "many generations without hypervolume gain (re-plans start from a known product); null: the "
+        "sequence section's own rule",
+    )
+
+
 class SequenceSection(_Section):
     init: Literal["ccc", "cc", "random"] = "ccc"
     population: int = Field(100, ge=4, le=2000)
@@ -83,6 +117,8 @@ class PlanOptions(_Section):
     )
     targets: list[str] | None = Field(None, description="part names to recover; None: the assembly's")
     structure: StructureSection = Field(default_factory=lambda: StructureSection())
+    fixture: FixtureSection = Field(default_factory=lambda: FixtureSection())
+    feedback: FeedbackSection = Field(default_factory=lambda: FeedbackSection())
     sequence: SequenceSection = Field(default_factory=lambda: SequenceSection())
     task: TaskSection = Field(default_factory=lambda: TaskSection())
     motion: MotionSection = Field(default_factory=lambda: MotionSection())

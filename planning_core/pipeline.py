@@ -20,7 +20,7 @@ import logging
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from typing import Any
 
@@ -28,6 +28,7 @@ from planning_core import __version__
 from planning_core.assembly.model import Assembly
 from planning_core.cell.config import CellConfig
 from planning_core.errors import InputError, LevelFailure, PlanningCancelled
+from planning_core.feedback import LearnedPrecedence
 from planning_core.motion.model import MotionPlan
 from planning_core.options import PlanOptions
 from planning_core.schedule.model import Schedule, ScheduleProblem
@@ -76,8 +77,53 @@ CancelCheck = Callable[[], bool]
 
 
 @dataclass
+class FeedbackRound:
+    """One round of sequence -> task -> motion in one fixture pose (motion feedback, issue 10).
+
+    ``constraints`` are the precedences in force in this round (learned in earlier rounds,
+    part indices of the pose's sub-assembly); ``planned`` / ``steps`` count its removals with
+    a collision-checked trajectory / in its sequence; ``task_time_s`` sums their durations.
+    """
+
+    index: int
+    constraints: list[LearnedPrecedence]
+    planned: int
+    steps: int
+    task_time_s: float
+    kept: bool = False
+
+
+@dataclass
+class FixturePhase:
+    """Planning after a manual re-fixture: what was left, turned onto another face.
+
+    ``plan`` holds the levels structure .. motion of that pose; its part indices are those of
+    ``plan.assembly`` (the posed sub-assembly): ``part_map[i]`` is part i's index in the
+    imported product. ``rotation`` maps the imported assembly frame to the pose's frame.
+    """
+
+    index: int  # 1 = after the first re-fixture
+    orientation: str
+    rotation: list[list[float]]
+    part_map: list[int]
+    plan: Plan
+    refixture_s: float
+    reason: str
+
+    def planned_parts(self) -> list[int]:
+        """Imported-product indices of the parts this phase removes with a trajectory."""
+        m = self.plan.motion
+        return [] if m is None else [self.part_map[t.part] for t in m.tasks if t.planned]
+
+
+@dataclass
 class Plan:
-    """Everything one planning run produced. ``to_json`` gives the documented plan document."""
+    """Everything one planning run produced. ``to_json`` gives the documented plan document.
+
+    The levels' results (``structure`` .. ``motion``) are those of the first fixture pose (the
+    product as imported); ``phases`` continue after each manual re-fixture and ``schedule``
+    covers all of them.
+    """
 
     assembly: Assembly
     cell: CellConfig
@@ -86,6 +132,8 @@ class Plan:
     failed_level: str | None = None
     failure_reason: str | None = None
     structure: StructureAnalysis | None = None
+    # the structure level's own result, before the fixture rule and learned precedences
+    raw_structure: StructureAnalysis | None = None
     sequence: SequenceResult | None = None
     cell_runtime: Any = None  # planning_core.cell.Cell built from ``cell`` (kinematics, collision)
     reachable: Any = None  # (n_parts, n_arms) bool array from the motion level
@@ -97,6 +145,11 @@ class Plan:
     timings: dict[str, float] = field(default_factory=dict)
     levels_run: list[str] = field(default_factory=list)
     versions: dict[str, str] = field(default_factory=dict)
+    orientation: str = "upright"
+    replanning: bool = False  # a feedback round or a later pose (levels may stop their search sooner)
+    feedback: list[FeedbackRound] = field(default_factory=list)
+    phases: list[FixturePhase] = field(default_factory=list)
+    fixture_notes: list[str] = field(default_factory=list)
 
     # -- documents -------------------------------------------------------------------
     def schedule_json(self) -> dict[str, Any] | None:
@@ -106,6 +159,13 @@ class Plan:
         from planning_core.document import plan_document
 
         return plan_document(self)
+
+    def planned_parts(self) -> list[int]:
+        """Part indices (imported product) removed with a collision-checked trajectory, in order."""
+        out = [] if self.motion is None else [t.part for t in self.motion.tasks if t.planned]
+        for ph in self.phases:
+            out += ph.planned_parts()
+        return out
 
 
 def library_versions() -> dict[str, str]:
@@ -165,9 +225,173 @@ class _Reporter:
             )
 
 
-def _apply_targets(assembly: Assembly, targets: list[str] | None) -> None:
-    if targets is not None:
-        assembly.targets = assembly.indices_of(targets, field="options.targets")
+def _with_targets(assembly: Assembly, targets: list[str] | None) -> Assembly:
+    """The assembly with the options' targets (a shallow copy: the caller's stays as it is)."""
+    if targets is None:
+        return assembly
+    return replace(assembly, targets=assembly.indices_of(targets, field="options.targets"))
+
+
+def _refixture_enabled(cell: CellConfig, options: PlanOptions) -> bool:
+    asked = options.fixture.refixture
+    if asked and not cell.refixture.offered:
+        raise InputError(
+            "options.fixture.refixture is true but the cell offers no re-fixturing "
+            "(cell.refixture.operator is false or it lists fewer than two orientations)",
+            code="invalid-options",
+            field="options.fixture.refixture",
+        )
+    if asked is None:
+        return cell.refixture.offered and options.fixture.max_refixtures > 0
+    return bool(asked) and options.fixture.max_refixtures > 0
+
+
+_RunLevel = Callable[["Plan", Callable[..., None], Callable[[], bool]], None]
+
+
+def _muted(cancel: CancelCheck | None) -> _Reporter:
+    """A reporter that only polls ``cancel`` (re-runs: the progress bar does not go back)."""
+    return _Reporter(None, cancel)
+
+
+def _run_levels(result: Plan, names: list[str], rep: _Reporter, report: bool) -> bool:
+    """Run ``names`` in order on ``result``; False (and the failure recorded) when one fails."""
+    from planning_core import levels
+
+    runs: dict[str, _RunLevel] = {
+        "structure": levels.run_structure,
+        "sequence": levels.run_sequence,
+        "task": levels.run_task,
+        "motion": levels.run_motion,
+        "schedule": levels.run_schedule,
+    }
+    for name in names:
+        lp, lc = rep.level(name)
+        t0 = time.perf_counter()
+        try:
+            runs[name](result, lp, lc)
+        except LevelFailure as failure:
+            result.timings[name] = result.timings.get(name, 0.0) + time.perf_counter() - t0
+            result.status = "failed"
+            result.failed_level = failure.level
+            result.failure_reason = failure.reason
+            log.warning("plan failed at %s: %s", failure.level, failure.reason)
+            return False
+        result.timings[name] = result.timings.get(name, 0.0) + time.perf_counter() - t0
+        if name not in result.levels_run:
+            result.levels_run.append(name)
+        if report:
+            rep.finish(name)
+        rep.check()
+    return True
+
+
+@dataclass
+class _Snapshot:
+    structure: StructureAnalysis | None
+    sequence: SequenceResult | None
+    reachable: Any
+    reasons: dict[str, str]
+    allocation: Allocation | None
+    motion: MotionPlan | None
+
+    @staticmethod
+    def of(p: Plan) -> _Snapshot:
+        return _Snapshot(
+            p.structure, p.sequence, p.reachable, dict(p.reachability_reasons), p.allocation, p.motion
+        )
+
+    def restore(self, p: Plan) -> None:
+        p.structure, p.sequence, p.reachable = self.structure, self.sequence, self.reachable
+        p.reachability_reasons, p.allocation, p.motion = self.reasons, self.allocation, self.motion
+
+
+def _run_pose(
+    result: Plan,
+    rep: _Reporter,
+    stop_after: str,
+    *,
+    derived: StructureAnalysis | None = None,
+    report: bool = True,
+) -> bool:
+    """Levels structure .. motion in one fixture pose, with the motion feedback rounds.
+
+    ``derived``: the pose's structural analysis, already known (a later pose); otherwise the
+    structure level runs. Each round re-plans sequence, task and motion with the precedences
+    learned so far; the round with the most planned removals (then the least total task
+    time) is kept.
+    """
+    from planning_core.feedback import learn_precedences
+    from planning_core.fixture import with_fixture_below, with_precedences
+
+    replanning = result.replanning
+    if derived is None:
+        if not _run_levels(result, ["structure"], rep, report):
+            return False
+    else:
+        result.structure = derived
+        result.levels_run.append("structure")
+        if report:
+            rep.finish("structure")
+    result.raw_structure = result.structure
+    if result.options.fixture.fixture_below:
+        assert result.structure is not None
+        result.structure = with_fixture_below(result.structure)
+    if stop_after == "structure":
+        return True
+    upto = LEVELS.index(stop_after)
+    names = [n for n in ("sequence", "task", "motion") if LEVELS.index(n) <= upto]
+    base = result.structure
+    assert base is not None
+    learned: list[LearnedPrecedence] = []
+    best: tuple[tuple[int, float], _Snapshot, int] | None = None
+    rounds = result.options.feedback.rounds if "motion" in names else 0
+    failure: tuple[str | None, str | None] | None = None
+    for r in range(rounds + 1):
+        result.structure = with_precedences(base, [(c.first, c.then) for c in learned])
+        result.replanning = replanning or r > 0
+        ok = _run_levels(result, names, rep if r == 0 else _muted(rep._cancel), report and r == 0)
+        # a motion level that planned nothing still teaches which parts are in the tool's way
+        nothing_planned = not ok and result.failed_level == "motion" and result.motion is not None
+        if not ok:
+            failure = (result.failed_level, result.failure_reason)
+            result.status, result.failed_level, result.failure_reason = "running", None, None
+            if not nothing_planned:
+                result.feedback.append(FeedbackRound(r, list(learned), 0, 0, 0.0))
+                break
+        if result.motion is None:
+            return True
+        planned = [t for t in result.motion.tasks if t.planned]
+        task_time = float(sum(t.duration_s for t in planned))
+        result.feedback.append(
+            FeedbackRound(r, list(learned), len(planned), len(result.motion.tasks), task_time)
+        )
+        key = (len(planned), -task_time)
+        if ok and (best is None or key > best[0]):
+            best = (key, _Snapshot.of(result), r)
+        assert result.sequence is not None and result.structure is not None
+        known = {(c.first, c.then) for c in learned}
+        new = [
+            c
+            for c in learn_precedences(
+                result.sequence.chosen.steps,
+                result.motion,
+                result.structure.part_names,
+                result.structure.base,
+            )
+            if (c.first, c.then) not in known
+        ]
+        if not new or r == rounds:
+            break
+        log.info("feedback round %d: %d precedences learned from motion failures", r + 1, len(new))
+        learned += new
+    if best is None:
+        assert failure is not None
+        result.status, (result.failed_level, result.failure_reason) = "failed", failure
+        return False
+    best[1].restore(result)
+    result.feedback[best[2]].kept = True
+    return True
 
 
 def plan(
@@ -181,17 +405,18 @@ def plan(
     """Run the whole hierarchy; see the module docstring for the contract.
 
     ``stop_after`` names the last level to run (the CLI's ``sequence`` and ``motion``
-    commands stop early); the plan's ``levels_run`` lists what ran.
+    commands stop early); the plan's ``levels_run`` lists what ran. Re-fixturing (later
+    fixture poses) runs only in a whole plan (``stop_after="schedule"``).
     """
     if stop_after not in LEVELS:
         raise InputError(f"unknown level {stop_after!r}", code="invalid-options", field="stop_after")
-    from planning_core import levels
-
     options = options or PlanOptions()
-    _apply_targets(assembly, options.targets)
+    assembly = _with_targets(assembly, options.targets)
     if options.rotary_stage is False and cell.stage.enabled:
         cell = cell.model_copy(deep=True)
         cell.stage.enabled = False
+    refixture = _refixture_enabled(cell, options) and stop_after == "schedule"
+    unplaced = cell
     if cell.product_pose is None:
         # CAD coordinates are kept on import: centre the product on the stage axis with its
         # lowest point on the stage top, unless the cell says where the product sits.
@@ -201,32 +426,158 @@ def plan(
     result = Plan(assembly=assembly, cell=cell, options=options, versions=library_versions())
     rep = _Reporter(progress, cancel)
     rep.check()
-
-    steps: list[tuple[str, Callable[[Plan, Callable[..., None], Callable[[], bool]], None]]] = [
-        ("structure", levels.run_structure),
-        ("sequence", levels.run_sequence),
-        ("task", levels.run_task),
-        ("motion", levels.run_motion),
-        ("schedule", levels.run_schedule),
-    ]
-    for name, run in steps:
-        lp, lc = rep.level(name)
+    upto = "motion" if stop_after == "schedule" else stop_after
+    if not _run_pose(result, rep, upto):
+        return result
+    if stop_after != "schedule":
+        result.timings["total"] = sum(result.timings[n] for n in LEVELS if n in result.timings)
+        result.status = "succeeded"
+        return result
+    if refixture:
         t0 = time.perf_counter()
-        try:
-            run(result, lp, lc)
-        except LevelFailure as failure:
-            result.timings[name] = time.perf_counter() - t0
-            result.status = "failed"
-            result.failed_level = failure.level
-            result.failure_reason = failure.reason
-            log.warning("plan failed at %s: %s", failure.level, failure.reason)
-            return result
-        result.timings[name] = time.perf_counter() - t0
-        result.levels_run.append(name)
-        rep.finish(name)
-        if name == stop_after:
-            break
-        rep.check()
-    result.timings["total"] = sum(result.timings[n] for n in LEVELS if n in result.timings)
+        if unplaced.product_pose is not None:
+            result.fixture_notes.append(
+                "the cell fixes the product's pose (product_pose): re-fixturing is not planned"
+            )
+        else:
+            _refixture_phases(result, unplaced, _muted(cancel))
+        result.timings["refixture"] = time.perf_counter() - t0
+    elif result.motion is not None and len(result.planned_parts()) < len(assembly.parts) - 1:
+        result.fixture_notes.append("re-fixturing off (options.fixture / cell.refixture): one pose only")
+    if not _run_levels(result, ["schedule"], rep, True):
+        return result
+    result.timings["total"] = sum(v for k, v in result.timings.items() if k != "total")
     result.status = "succeeded"
     return result
+
+
+_POSE_TRIES = 3
+"""Poses planned per re-fixture at most (best ranked first) before giving up."""
+
+
+def _last_tools(p: Plan) -> dict[int, str]:
+    """Tool name each arm holds at the end of ``p``'s motion (its last planned task)."""
+    out: dict[int, str] = {}
+    if p.motion is None or p.cell_runtime is None:
+        return out
+    for t in p.motion.tasks:
+        if t.planned:
+            names = p.cell_runtime.tools_for(t.arm, t.tool)
+            if names:
+                out[t.arm] = names[0]
+    return out
+
+
+def _refixture_phases(result: Plan, unplaced: CellConfig, rep: _Reporter) -> None:
+    """Later fixture poses: while parts are left, turn them onto the face where the most can be
+    removed (a greedy peel of the sequence model in that pose) and plan that pose."""
+    from planning_core.cell import product_on_stage
+    from planning_core.fixture import (
+        ORIENTATIONS,
+        flip_drops,
+        posed_structure,
+        posed_subassembly,
+        unheld_parts,
+        with_fixture_below,
+    )
+    from planning_core.sequence.state import SequenceModel
+
+    product = result.assembly
+    full = result.structure
+    assert full is not None
+    # the analysis of the imported product before this plan's own additions (fixture, feedback)
+    raw = result.raw_structure or full
+    exempt = {raw.part_names[i] for i in unheld_parts(raw)}
+    planned = set(result.planned_parts())
+    current: str = "upright"
+    previous = result
+    opts = result.options
+    for k in range(1, opts.fixture.max_refixtures + 1):
+        rep.check()
+        remaining = [i for i in range(len(product.parts)) if i not in planned]
+        if len(remaining) <= 1:
+            break
+        ranked: list[tuple[int, int, str, Any, StructureAnalysis]] = []
+        why: list[str] = []
+        for order, name in enumerate(unplaced.refixture.orientations):
+            if name == current:
+                continue
+            posed = posed_subassembly(product, remaining, name)
+            derived = posed_structure(raw, posed)
+            if derived is None:
+                why.append(f"{name}: the direction set has no axis along the new vertical")
+                continue
+            drops = flip_drops(derived, exempt)
+            if drops:
+                why.append(f"{name}: turning the product would drop " + ", ".join(drops[:4]))
+                continue
+            model = SequenceModel.build(with_fixture_below(derived), stability=opts.sequence.stability)
+            count = _greedy_removable(model)
+            why.append(f"{name}: {count} parts removable")
+            if count > 0:
+                ranked.append((-count, order, name, posed, derived))
+        if not ranked:
+            result.fixture_notes.append(
+                f"after {k - 1} re-fixture(s), no orientation lets a part out: " + "; ".join(why)
+            )
+            break
+        # the most removable parts first; the motion level has the last word, so the next
+        # candidates are tried when a pose plans nothing
+        ranked.sort(key=lambda c: (c[0], c[1]))
+        phase = None
+        for neg, _, chosen, posed, derived in ranked[:_POSE_TRIES]:
+            cell = unplaced.model_copy(deep=True)
+            for arm, tool in _last_tools(previous).items():
+                cell.arms[arm].initial_tool = tool
+            cell = product_on_stage(cell, posed.assembly.bounds)
+            sub = Plan(
+                assembly=posed.assembly,
+                cell=cell,
+                options=opts,
+                versions=result.versions,
+                orientation=chosen,
+                replanning=True,
+            )
+            ok = _run_pose(sub, rep, "motion", derived=derived, report=False)
+            for level, secs in sub.timings.items():
+                result.timings[level] = result.timings.get(level, 0.0) + secs
+            candidate = FixturePhase(
+                index=k,
+                orientation=chosen,
+                rotation=[[float(x) for x in row] for row in ORIENTATIONS[chosen]],
+                part_map=list(posed.part_map),
+                plan=sub,
+                refixture_s=unplaced.refixture.operator_time_s,
+                reason=f"{-neg} parts removable in this pose ({'; '.join(why)})",
+            )
+            if ok and candidate.planned_parts():
+                phase = candidate
+                break
+            result.fixture_notes.append(
+                f"re-fixture {k}: {chosen} planned nothing"
+                + (f" ({sub.failed_level}: {sub.failure_reason})" if not ok else "")
+            )
+        if phase is None:
+            result.fixture_notes.append(f"re-fixture {k}: no pose tried planned a removal; stopped")
+            break
+        got = phase.planned_parts()
+        result.phases.append(phase)
+        planned |= set(got)
+        current = phase.orientation
+        previous = phase.plan
+
+
+def _greedy_removable(model: Any) -> int:
+    """Parts a greedy peel removes (feasible and stable steps in index order, repeated)."""
+    present = model.all_bits
+    count = 0
+    changed = True
+    while changed:
+        changed = False
+        for p in model.movers:
+            p = int(p)
+            if (present >> p) & 1 and model.removable(p, present)[0]:
+                present &= ~(1 << p)
+                count += 1
+                changed = True
+    return count

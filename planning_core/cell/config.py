@@ -137,6 +137,37 @@ class RotaryStageConfig(BaseModel):
     )
 
 
+FixtureOrientation = Literal["upright", "flipped", "on_+x", "on_-x", "on_+y", "on_-y"]
+"""Which face of the imported product is down on the fixture (planning_core.fixture.ORIENTATIONS)."""
+_ALL_ORIENTATIONS: tuple[FixtureOrientation, ...] = ("upright", "flipped", "on_+x", "on_-x", "on_+y", "on_-y")
+
+
+class RefixtureConfig(BaseModel):
+    """How the cell can turn the product onto another face (re-fixturing, ours: issue 10).
+
+    ``operator``: an operator turns what is left of the product over and clamps it again
+    (a manual task of ``operator_time_s`` in the schedule; both arms wait at home). The
+    orientations are the faces the fixture can hold the product on; turning about the
+    vertical axis is the rotary stage's job. A cell without re-fixturing sets
+    ``operator: false``.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    operator: bool = Field(True, description="an operator may turn the product over (manual re-fixture)")
+    operator_time_s: float = Field(
+        45.0, ge=0, le=3600, description="seconds per manual re-fixture: unclamp, turn, clamp, confirm"
+    )
+    orientations: list[FixtureOrientation] = Field(
+        default_factory=lambda: list(_ALL_ORIENTATIONS),
+        description="faces the fixture can hold the product on (the imported orientation is 'upright')",
+    )
+
+    @property
+    def offered(self) -> bool:
+        return self.operator and len(set(self.orientations)) > 1
+
+
 class CameraConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -159,6 +190,7 @@ class CellConfig(BaseModel):
     tools: list[ToolConfig] = Field(min_length=1)
     stage: RotaryStageConfig = Field(default_factory=lambda: RotaryStageConfig())
     cameras: list[CameraConfig] = Field(default_factory=list)
+    refixture: RefixtureConfig = Field(default_factory=lambda: RefixtureConfig())
     product_pose: Pose | None = Field(
         None,
         description="assembly frame -> stage top; null (default): each product is centred on the "

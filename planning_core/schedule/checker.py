@@ -14,7 +14,10 @@ Rules (paper §IV-E, PLANNING.md §Scheduling), times in seconds:
    ``allow_parallel_s3`` only pairs on the same arm, or not listed in ``independent``;
 8. with ``ordered_setups``: S1 after the previous S3 of its arm, S2 after every earlier S3;
 9. the reported makespan is the largest end; the tool-change / pose-adjustment counts
-   match the S1 / S2 tasks.
+   match the S1 / S2 tasks;
+10. a manual re-fixture (stage 0, ``Operator``) is a barrier: every task of an earlier job
+    ends before it starts, every other task of its job and of later jobs starts after it
+    ends (so it overlaps nothing).
 
 Plain loops over pairs of intervals: slow (quadratic) but obviously right.
 """
@@ -29,7 +32,7 @@ from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleP
 # so a valid schedule never needs more than float noise here.
 EPS = 1e-6
 
-_KIND = {1: "tool_change", 2: "pose_adjustment", 3: "disassembly"}
+_KIND = {0: "refixture", 1: "tool_change", 2: "pose_adjustment", 3: "disassembly"}
 
 
 def _overlap(a: ScheduledTask, b: ScheduledTask) -> bool:
@@ -42,6 +45,8 @@ def _label(t: ScheduledTask) -> str:
 
 def _expected(job: Job) -> dict[int, float]:
     out: dict[int, float] = {}
+    if job.refixture_s is not None:
+        out[0] = job.refixture_s
     if job.tool_change_s is not None:
         out[1] = job.tool_change_s
     if job.pose_adjust_s is not None:
@@ -75,7 +80,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
     # Rule 1: presence, resources, durations.
     for job in problem.jobs:
         want = _expected(job)
-        for stage in (1, 2, 3):
+        for stage in (0, 1, 2, 3):
             found = tasks.get((job.step, stage))
             if stage not in want:
                 if found is not None:
@@ -87,7 +92,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
                 errors.append(f"job {job.step} ({job.name}): stage-{stage} task missing")
                 continue
             t = found
-            arm = None if stage == 2 else job.arm
+            arm = None if stage in (0, 2) else job.arm
             if t.resource != resource_name(stage, arm):
                 errors.append(f"{_label(t)}: resource should be {resource_name(stage, arm)}")
             if t.kind != _KIND[stage]:
@@ -103,7 +108,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
 
     # Rule 2: intra-job precedence.
     for job in problem.jobs:
-        present = [tasks[(job.step, p)] for p in (1, 2, 3) if (job.step, p) in tasks]
+        present = [tasks[(job.step, p)] for p in (0, 1, 2, 3) if (job.step, p) in tasks]
         for a, b in itertools.pairwise(present):
             if a.end_s > b.start_s + EPS:
                 errors.append(f"job {job.step}: {_label(a)} must end before {_label(b)} starts")
@@ -159,6 +164,18 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
                 t2 = tasks.get((jb.step, 2))
                 if t2 is not None and ta.end_s > t2.start_s + EPS:
                     errors.append(f"pose adjustment {_label(t2)} before {_label(ta)} ended")
+
+    # Rule 10: re-fixtures are barriers.
+    for r in all_tasks:
+        if r.stage != 0:
+            continue
+        for t in all_tasks:
+            if t is r:
+                continue
+            if t.job < r.job and t.end_s > r.start_s + EPS:
+                errors.append(f"{_label(t)} of an earlier job runs into the re-fixture {_label(r)}")
+            if t.job >= r.job and t.start_s < r.end_s - EPS:
+                errors.append(f"{_label(t)} starts before the re-fixture {_label(r)} ended")
 
     # Rule 9: reported figures.
     if all_tasks:

@@ -17,7 +17,12 @@ from matplotlib.patches import Patch, Rectangle
 
 from planning_core.schedule.model import Schedule
 
-COLOURS = {"tool_change": "#e6a23c", "pose_adjustment": "#67c23a", "disassembly": "#409eff"}
+COLOURS = {
+    "tool_change": "#e6a23c",
+    "pose_adjustment": "#67c23a",
+    "disassembly": "#409eff",
+    "refixture": "#b37feb",  # manual: the operator turns the product over (hatched)
+}
 LABEL_CHARS = 14
 
 
@@ -29,8 +34,10 @@ def resource_rows(schedule: Schedule, n_arms: int | None = None) -> list[str]:
         if m:
             arms.add(int(m.group(1)))
     count = max([n_arms or 2, *arms])
+    operator = ["Operator"] if any(t.resource == "Operator" for t in schedule.tasks) else []
     return (
-        [f"Arm{k}_S1" for k in range(1, count + 1)]
+        operator
+        + [f"Arm{k}_S1" for k in range(1, count + 1)]
         + ["ExternalAxis_S2"]
         + [f"Arm{k}_S3" for k in range(1, count + 1)]
     )
@@ -70,10 +77,14 @@ def render_gantt(
             facecolor=COLOURS.get(t.kind, "#909399"),
             edgecolor="black",
             linewidth=0.4,
+            hatch="//" if t.kind == "refixture" else None,
         )
         bar.set_gid(f"task-{t.id}")
         ax.add_patch(bar)
-        label = _truncate(t.name)
+        if t.kind == "refixture":
+            # nobody else works meanwhile: shade the whole chart over the manual step
+            ax.axvspan(t.start_s, t.end_s, color=COLOURS["refixture"], alpha=0.15, linewidth=0)
+        label = "re-fixture (manual)" if t.kind == "refixture" else _truncate(t.name)
         wide = (t.end_s - t.start_s) * px_per_s > 5.5 * len(label)
         ax.text(
             (t.start_s + t.end_s) / 2,
@@ -101,7 +112,13 @@ def render_gantt(
     ax.grid(axis="x", linewidth=0.3)
     ax.legend(
         handles=[
-            Patch(facecolor=c, edgecolor="black", label=k.replace("_", " ")) for k, c in COLOURS.items()
+            Patch(
+                facecolor=c,
+                edgecolor="black",
+                label=k.replace("_", " ") + (" (manual)" if k == "refixture" else ""),
+            )
+            for k, c in COLOURS.items()
+            if k != "refixture" or any(t.kind == "refixture" for t in schedule.tasks)
         ],
         loc="upper left",
         fontsize=7,

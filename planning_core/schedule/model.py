@@ -4,6 +4,11 @@ A *job* is one removal step. It has up to three stages: S1 tool change on its ar
 (optional), S2 pose adjustment of the rotary stage (optional), S3 disassembly on its
 arm. Resources are named ``Arm{k}_S1``, ``ExternalAxis_S2``, ``Arm{k}_S3`` with
 ``k`` 1-based. Times are seconds in the API and integer milliseconds in the CP model.
+
+A job may also start with a manual **re-fixture** (stage 0, resource ``Operator``, ours): the
+product is turned onto another face; nothing else runs meanwhile. A plan with re-fixtures is
+solved per fixture pose and the parts are concatenated (:mod:`planning_core.schedule.phased`):
+with such barriers that is exactly the minimum makespan.
 """
 
 from __future__ import annotations
@@ -11,11 +16,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-TaskKind = Literal["tool_change", "pose_adjustment", "disassembly"]
+TaskKind = Literal["tool_change", "pose_adjustment", "disassembly", "refixture"]
+
+OPERATOR = "Operator"
+"""Resource of the manual re-fixture (stage 0) tasks: the operator turning the product over."""
 
 
 def resource_name(stage: int, arm: int | None) -> str:
-    """Resource of a stage: arm is 0-based; stage 2 has no arm."""
+    """Resource of a stage: arm is 0-based; stages 0 (manual re-fixture) and 2 have no arm."""
+    if stage == 0:
+        return OPERATOR
     if stage == 2:
         return "ExternalAxis_S2"
     assert arm is not None
@@ -31,6 +41,10 @@ class Job:
     disassembly_s: float
     tool_change_s: float | None = None  # None: no tool change before this job
     pose_adjust_s: float | None = None  # None: stage angle unchanged
+    # (ours, issue 10) a manual re-fixture before this job: the operator turns what is left of
+    # the product onto another face. A barrier: every task of an earlier job ends before it
+    # starts, every task of this and later jobs starts after it ends. None: no re-fixture.
+    refixture_s: float | None = None
 
 
 @dataclass
@@ -62,7 +76,7 @@ class ScheduledTask:
     job: int  # step index
     part: int
     name: str
-    stage: Literal[1, 2, 3]
+    stage: Literal[0, 1, 2, 3]  # 0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly
     kind: TaskKind
     resource: str
     start_s: float
@@ -102,6 +116,7 @@ class Schedule:
                     "resource": t.resource,
                     "start_s": t.start_s,
                     "end_s": t.end_s,
+                    "manual": t.kind == "refixture",
                 }
                 for t in self.tasks
             ],
