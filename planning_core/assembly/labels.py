@@ -703,7 +703,7 @@ def relabel(assembly: Assembly, overrides: dict[str, LabelOverride]) -> Assembly
         inferred, names, manifest, meshes=[p.mesh for p in assembly.parts], source="override"
     )
     parts = [
-        Part(index=p.index, name=p.name, mesh=p.mesh, label=lab, transform=p.transform)
+        Part(index=p.index, name=p.name, mesh=p.mesh, label=lab, transform=p.transform, group=p.group)
         for p, lab in zip(assembly.parts, new_labels, strict=True)
     ]
     return Assembly(

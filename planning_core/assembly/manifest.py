@@ -12,9 +12,13 @@ Example::
       "placements": {"0": [0, 0, 0.1, 0, 0, 1.57]}   # part -> [x,y,z,rx,ry,rz] (file units, xyz Euler rad)
     }
 
-Part names are matched exactly against the names the importer gives the parts (file
-stem for per-part files, node/object name for scenes). A name that matches no part is
-an :class:`~planning_core.errors.InputError` naming it.
+Part names are matched exactly against the names the importer gives the parts (path
+below the folder without suffix for per-part files, e.g. ``Fans/Left/Fan`` or the plain
+stem at the top level; node/object name for scenes). A name that matches no part is
+an :class:`~planning_core.errors.InputError` naming it. A ``manifest.json`` in a
+sub-folder of a per-part folder / ZIP names parts relative to that sub-folder and is
+merged into the root manifest (outer entries win; ``units`` / ``up_axis`` must agree),
+see :func:`planning_core.assembly.io.manifest_file.merge_sub_manifests`.
 """
 
 from __future__ import annotations

@@ -71,7 +71,11 @@ class Part:
 
     ``mesh`` is already placed in the assembly frame (metres, +z up); ``transform`` is
     the placement the CAD file gave the part's own geometry (after unit/up-axis
-    normalisation), kept for round-tripping and display.
+    normalisation), kept for round-tripping and display. ``group`` is the path of
+    sub-assemblies the part sits in, outermost first: the sub-folder names of a
+    per-part folder / ZIP, or the product (assembly) node names of a STEP/glTF scene;
+    ``()`` for a part at the top level of the product. It is bookkeeping only: the
+    geometry is already placed, no level plans by sub-assembly.
     """
 
     index: int
@@ -79,6 +83,12 @@ class Part:
     mesh: trimesh.Trimesh
     label: Label
     transform: Transform = field(default_factory=lambda: np.eye(4))
+    group: tuple[str, ...] = ()
+
+    @property
+    def subassembly(self) -> str:
+        """``group`` as a ``/``-separated path; ``""`` for a top-level part."""
+        return "/".join(self.group)
 
     @property
     def is_fastener(self) -> bool:
@@ -111,6 +121,44 @@ class Part:
 
 
 @dataclass
+class SubAssembly:
+    """One node of an assembly's sub-assembly tree.
+
+    ``name`` is the node's own name (``""`` for the root, the product itself), ``path``
+    its ``/``-separated path from the root (``""`` for the root, e.g. ``"Fans/Left"``);
+    ``parts`` are the indices of the parts directly in this sub-assembly (part order)
+    and ``children`` its sub-assemblies, in order of their first part.
+    """
+
+    name: str
+    path: str
+    parts: list[int] = field(default_factory=list)
+    children: list[SubAssembly] = field(default_factory=list)
+
+    def all_parts(self) -> list[int]:
+        """Indices of every part in this sub-tree, sorted."""
+        out = list(self.parts)
+        for child in self.children:
+            out.extend(child.all_parts())
+        return sorted(out)
+
+    def walk(self) -> list[SubAssembly]:
+        """This node and every node below it, depth first (parents before children)."""
+        out = [self]
+        for child in self.children:
+            out.extend(child.walk())
+        return out
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "name": self.name,
+            "path": self.path,
+            "parts": list(self.parts),
+            "children": [c.to_dict() for c in self.children],
+        }
+
+
+@dataclass
 class Assembly:
     """A product to disassemble.
 
@@ -130,6 +178,35 @@ class Assembly:
 
     def __len__(self) -> int:
         return len(self.parts)
+
+    def subassembly_tree(self) -> SubAssembly:
+        """The sub-assembly tree built from every part's ``group``.
+
+        The root (name and path ``""``) holds the top-level parts; every level that a
+        part's group passes through is a node, even one with no parts of its own.
+        """
+        root = SubAssembly(name="", path="")
+        nodes: dict[tuple[str, ...], SubAssembly] = {(): root}
+        for p in self.parts:
+            node = root
+            for depth in range(1, len(p.group) + 1):
+                key = p.group[:depth]
+                child = nodes.get(key)
+                if child is None:
+                    child = SubAssembly(name=key[-1], path="/".join(key))
+                    nodes[key] = child
+                    node.children.append(child)
+                node = child
+            node.parts.append(p.index)
+        return root
+
+    def subassemblies(self) -> dict[str, list[int]]:
+        """Sub-assembly path (``""``: top level) -> indices of the parts directly in it.
+
+        Every node of :meth:`subassembly_tree`, depth first; a level with only
+        sub-assemblies below it maps to ``[]``.
+        """
+        return {node.path: list(node.parts) for node in self.subassembly_tree().walk()}
 
     @property
     def names(self) -> list[str]:

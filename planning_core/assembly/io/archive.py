@@ -114,21 +114,54 @@ def check_zip_directory(
     return members
 
 
-def _find_root(root: Path) -> Path:
-    """Descend through wrapper folders (a ZIP of one folder) to the folder with the parts."""
+def _find_root(root: Path, notes: list[str] | None = None) -> Path:
+    """Descend through wrapper folders (a ZIP of one folder) to the folder with the parts.
+
+    A folder is a wrapper when it holds no part file and exactly one (non-hidden)
+    sub-folder; the files beside that sub-folder are not read and are noted.
+    """
     current = root
+    outside: list[str] = []
     while True:
         entries = [p for p in current.iterdir() if not p.name.startswith(".")]
         has_parts = any(p.is_file() and p.suffix.lower() in PART_MESH_SUFFIXES for p in entries)
         dirs = [p for p in entries if p.is_dir()]
         if has_parts or len(dirs) != 1:
-            return current
+            break
+        outside.extend(p.relative_to(root).as_posix() for p in sorted(current.iterdir()) if p != dirs[0])
         current = dirs[0]
+    if notes is not None and outside:
+        where = current.relative_to(root).as_posix()
+        notes.extend(
+            f"skipped {rel!r}: outside the folder the parts are read from ({where!r})" for rel in outside
+        )
+    return current
+
+
+def _skipped_members(zf: zipfile.ZipFile, members: list[tuple[zipfile.ZipInfo, PurePosixPath]]) -> list[str]:
+    """Notes for the file members :func:`check_zip_directory` left out (directories are not files)."""
+    kept = {id(info) for info, _ in members}
+    out: list[str] = []
+    mac = 0
+    for info in zf.infolist():
+        if info.is_dir() or id(info) in kept:
+            continue
+        if info.filename.replace("\\", "/").split("/")[0] == "__MACOSX":
+            mac += 1
+        else:
+            out.append(f"skipped hidden file {info.filename!r}")
+    if mac:
+        out.append(f"skipped {mac} macOS metadata members (__MACOSX/)")
+    return out
 
 
 @contextmanager
-def extracted_zip(path: Path, limits: ImportLimits) -> Iterator[Path]:
-    """Extract ``path`` into a temporary folder (removed on exit) and yield the part folder."""
+def extracted_zip(path: Path, limits: ImportLimits, notes: list[str] | None = None) -> Iterator[Path]:
+    """Extract ``path`` into a temporary folder (removed on exit) and yield the part folder.
+
+    Members that are not extracted (hidden files, ``__MACOSX`` resource forks) and the
+    files beside a wrapper folder are reported in ``notes`` when it is given.
+    """
     limits.check_file_size(path)
     try:
         zf = zipfile.ZipFile(path)
@@ -138,6 +171,8 @@ def extracted_zip(path: Path, limits: ImportLimits) -> Iterator[Path]:
     try:
         with zf:
             members = check_zip_directory(zf, path.name, limits)
+            if notes is not None:
+                notes.extend(_skipped_members(zf, members))
             written = 0
             for info, rel in members:
                 target = tmp.joinpath(*rel.parts)
@@ -166,6 +201,6 @@ def extracted_zip(path: Path, limits: ImportLimits) -> Iterator[Path]:
                         file=path.name,
                     ) from exc
             log.info("extracted %d members (%d bytes) of %s", len(members), written, path.name)
-            yield _find_root(tmp)
+            yield _find_root(tmp, notes)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -10,8 +10,8 @@ import numpy as np
 import numpy.typing as npt
 
 from planning_core.assembly.io.dispatch import read_raw
-from planning_core.assembly.io.manifest_file import load_manifest
-from planning_core.assembly.io.raw import RawAssembly
+from planning_core.assembly.io.manifest_file import MANIFEST_FILENAME, load_manifest, merge_sub_manifests
+from planning_core.assembly.io.raw import RawAssembly, RawPart
 from planning_core.assembly.labels import apply_labels, check_names, fully_given, infer_labels
 from planning_core.assembly.limits import ImportLimits
 from planning_core.assembly.manifest import Manifest
@@ -33,14 +33,23 @@ def load_assembly(
     path: str | Path,
     manifest: str | Path | Manifest | dict[str, Any] | None = None,
     limits: ImportLimits | None = None,
+    recursive: bool = True,
 ) -> Assembly:
     """Load a CAD assembly into the assembly frame (metres, +z up) with labelled parts.
 
     ``path``: a STEP/STP, GLB/glTF or OBJ scene (one part per geometry node / object /
-    group), a folder or ZIP of per-part STL/OBJ/PLY files (part name = file stem, parts
-    sorted by name), or a single STL/PLY (rejected: an assembly needs >= 2 parts).
+    group; ``Part.group`` = the assembly nodes above it), a folder or ZIP of per-part
+    STL/OBJ/PLY files read with its sub-folders (part name = path below the folder
+    without suffix, e.g. ``Fans/Left/Fan``, a top-level part keeps its file stem;
+    ``Part.group`` = the sub-folders; parts sorted by that path), or a single STL/PLY
+    (rejected: an assembly needs >= 2 parts). ``recursive=False`` reads only the top
+    level of a folder / ZIP (sub-folders are skipped and noted). Every file that is not
+    read is noted in ``Assembly.notes``.
     ``manifest``: see :mod:`planning_core.assembly.manifest`; when None, a
-    ``manifest.json`` inside the folder / ZIP is used. Units: the manifest's, else
+    ``manifest.json`` inside the folder / ZIP is used. A ``manifest.json`` in a
+    sub-folder applies to its sub-tree and is merged into the root one (or into
+    ``manifest``), see :func:`~planning_core.assembly.io.manifest_file.merge_sub_manifests`.
+    Units: the manifest's, else
     metres for STEP (cascadio converts) and glTF (spec), else guessed from size and
     recorded in ``Assembly.notes`` (a STEP file's own unit declaration always wins:
     the manifest's ``units`` is ignored for STEP, with a note). Up axis: the
@@ -52,10 +61,16 @@ def load_assembly(
     """
     lim = limits or ImportLimits()
     p = Path(path)
-    raw = read_raw(p, lim)
+    raw = read_raw(p, lim, recursive=recursive)
     man = load_manifest(manifest) if manifest is not None else (raw.folder_manifest or Manifest())
     names = [rp.name for rp in raw.parts]
     notes = list(raw.notes)
+    if raw.sub_manifests:
+        root_file: str | None = _manifest_label(manifest) if manifest is not None else MANIFEST_FILENAME
+        if manifest is None and raw.folder_manifest is None:
+            root_file = None
+        man, merge_notes = merge_sub_manifests(man, root_file, raw.sub_manifests, names=names)
+        notes.extend(merge_notes)
     if len(names) < 2:
         raise InputError(
             f"{p.name} holds {len(names)} part; an assembly needs at least 2.",
@@ -107,7 +122,9 @@ def load_assembly(
     skip, named_base = fully_given(names, man)
     index = {n: i for i, n in enumerate(names)}
     not_base = {index[n] for n, ov in man.labels.items() if ov.kind not in (None, PartKind.BASE)}
-    inferred = infer_labels(names, meshes, base_exclude=not_base, skip=skip, base=named_base)
+    # Names are inferred from the part's own name: the sub-assembly path says nothing about it.
+    leaves = [_leaf(rp) for rp in raw.parts]
+    inferred = infer_labels(leaves, meshes, base_exclude=not_base, skip=skip, base=named_base)
     labels, base = apply_labels(inferred, names, man, meshes=meshes)
     n_name = sum(1 for lab in labels if lab.source == "inferred" and lab.reason.startswith("name "))
     n_geo = sum(1 for lab in labels if lab.source == "inferred" and lab.reason.startswith("geometry"))
@@ -116,8 +133,8 @@ def load_assembly(
         f"{sum(1 for lab in labels if lab.source == 'manifest')} set by the manifest"
     )
     parts = [
-        Part(index=i, name=n, mesh=m, label=lab, transform=t)
-        for i, (n, m, lab, t) in enumerate(zip(names, meshes, labels, transforms, strict=True))
+        Part(index=i, name=n, mesh=m, label=lab, transform=t, group=rp.group)
+        for i, (n, m, lab, t, rp) in enumerate(zip(names, meshes, labels, transforms, raw.parts, strict=True))
     ]
     targets = list(dict.fromkeys(index[n] for n in man.targets))
     n_fast = sum(1 for lab in labels if lab.kind is PartKind.FASTENER)
@@ -132,6 +149,19 @@ def load_assembly(
         up_axis=up,
         notes=notes,
     )
+
+
+def _leaf(rp: RawPart) -> str:
+    """The part's own name: a per-part file's name without its sub-folder prefix."""
+    prefix = "/".join(rp.group) + "/"
+    return rp.name[len(prefix) :] if rp.group and rp.name.startswith(prefix) else rp.name
+
+
+def _manifest_label(manifest: str | Path | Manifest | dict[str, Any]) -> str:
+    """How messages name a manifest the caller passed."""
+    if isinstance(manifest, Path) or (isinstance(manifest, str) and not manifest.lstrip().startswith("{")):
+        return Path(manifest).name
+    return "the given manifest"
 
 
 def _unit_scale(

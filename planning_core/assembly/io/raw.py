@@ -23,13 +23,29 @@ class RawPart:
     """One part as read: geometry in its own file coordinates plus the file's placement.
 
     ``mesh`` is owned by this part (never shared between parts); ``transform`` (4x4,
-    file units) places it in the file's assembly frame.
+    file units) places it in the file's assembly frame. ``group`` is the sub-assembly
+    path above the part, outermost first (sub-folder names of a per-part folder,
+    product node names of a STEP scene); ``()`` for a top-level part.
     """
 
     name: str
     mesh: trimesh.Trimesh
     transform: npt.NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
     file: str | None = None
+    group: tuple[str, ...] = ()
+
+
+@dataclass
+class SubManifest:
+    """A ``manifest.json`` found in a sub-folder: it applies to that folder's sub-tree.
+
+    ``group`` is the sub-folder's path below the import root (its part names are
+    relative to it); ``file`` is the manifest's relative path, for messages.
+    """
+
+    group: tuple[str, ...]
+    manifest: Manifest
+    file: str
 
 
 @dataclass
@@ -43,6 +59,7 @@ class RawAssembly:
     default_up_axis: UpAxis = "+z"
     folder_manifest: Manifest | None = None
     notes: list[str] = field(default_factory=list)
+    sub_manifests: list[SubManifest] = field(default_factory=list)
 
 
 def unique_names(names: list[str]) -> list[str]:

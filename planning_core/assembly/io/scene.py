@@ -1,7 +1,11 @@
 """Read scene formats (STEP/STP, GLB/glTF, OBJ with objects/groups) into leaf parts.
 
 Nested sub-assemblies are flattened: every scene-graph node that carries geometry is
-one part, named after the node, placed by its world transform (file units).
+one part, named after the node, placed by its world transform (file units). The
+product tree is kept as each part's ``group``: the names of the scene-graph nodes
+between the root and the part (STEP: the assembly products above it), without the
+nodes every part shares (the base frame and the product's own root node, e.g.
+``as1``), so a part directly in the product has ``()``.
 """
 
 from __future__ import annotations
@@ -75,10 +79,11 @@ def read_scene(path: Path, limits: ImportLimits) -> RawAssembly:
     if not entries:
         raise InputError(f"{path.name} holds no triangle geometry.", code="empty-geometry", file=path.name)
     names = unique_names([e[0] for e in entries])
+    groups = _groups(scene, [e[0] for e in entries])
     # Copy: instanced geometry is shared between nodes, parts must own their meshes.
     parts = [
-        RawPart(name=n, mesh=g.copy(), transform=t, file=path.name)
-        for n, (_, g, t) in zip(names, entries, strict=True)
+        RawPart(name=n, mesh=g.copy(), transform=t, file=path.name, group=grp)
+        for n, (_, g, t), grp in zip(names, entries, groups, strict=True)
     ]
     suffix = path.suffix.lower()
     log.info("read %d parts (%d faces) from %s", len(parts), faces, path)
@@ -91,3 +96,25 @@ def read_scene(path: Path, limits: ImportLimits) -> RawAssembly:
         default_up_axis="+y" if suffix in GLTF_SUFFIXES else "+z",
         notes=notes,
     )
+
+
+def _groups(scene: trimesh.Scene, nodes: list[str]) -> list[tuple[str, ...]]:
+    """Ancestor node names of every node (outermost first), minus the prefix all share."""
+    parents: dict[str, str] = dict(scene.graph.transforms.parents)
+    chains: list[tuple[str, ...]] = []
+    for node in nodes:
+        chain: list[str] = []
+        current = parents.get(node)
+        seen = {node}
+        while current is not None and current not in seen:
+            seen.add(current)
+            chain.append(str(current))
+            current = parents.get(current)
+        chains.append(tuple(reversed(chain)))
+    if not chains:
+        return []
+    common = 0
+    shortest = min(len(c) for c in chains)
+    while common < shortest and len({c[common] for c in chains}) == 1:
+        common += 1
+    return [c[common:] for c in chains]
