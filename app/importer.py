@@ -34,12 +34,14 @@ def load_for_planning(
     """Load the stored file with its manifest, then apply the user's overrides.
 
     ``overrides``: ``{"labels": {part: {kind, tool, fastener_type}}, "base": part,
-    "targets": [part, ...]}`` (each optional). Raises :class:`InputError`.
+    "targets": [part, ...], "flat": bool}`` (each optional; ``flat``: read only the
+    top level of a ZIP of per-part files, set at upload). Raises :class:`InputError`.
     """
     from planning_core.assembly.io.load import load_assembly
     from planning_core.assembly.labels import relabel
 
-    assembly = load_assembly(file_path, manifest=manifest, limits=limits)
+    flat = bool(overrides.get("flat", False))
+    assembly = load_assembly(file_path, manifest=manifest, limits=limits, recursive=not flat)
     label_ov: dict[str, LabelOverride] = {
         name: LabelOverride.model_validate(v) for name, v in (overrides.get("labels") or {}).items()
     }
@@ -55,7 +57,7 @@ def load_for_planning(
 
 
 def summarise(assembly: Assembly) -> dict[str, Any]:
-    """The part list the API shows: names, labels, face counts and bounds (metres, +z up)."""
+    """The part list the API shows: names, sub-assemblies, labels, face counts and bounds (metres, +z up)."""
     parts = []
     for p in assembly.parts:
         b = p.bounds
@@ -63,6 +65,7 @@ def summarise(assembly: Assembly) -> dict[str, Any]:
             {
                 "index": p.index,
                 "name": p.name,
+                "subassembly": p.subassembly,
                 "label": p.label.to_dict(),
                 "faces": len(p.mesh.faces),
                 "bounds_m": [[float(x) for x in b[0]], [float(x) for x in b[1]]],
@@ -76,6 +79,7 @@ def summarise(assembly: Assembly) -> dict[str, Any]:
         "unit_scale": float(assembly.unit_scale),
         "up_axis": assembly.up_axis,
         "notes": list(assembly.notes),
+        "subassemblies": assembly.subassembly_tree().to_dict(),
     }
 
 

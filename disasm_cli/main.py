@@ -2,8 +2,9 @@
 
 Subcommands: ``analyze``, ``sequence``, ``motion``, ``plan``, ``compare``, ``generate``,
 ``samples``, ``serve``, ``worker``, ``openapi``. ``PATH`` is a CAD file (STEP, GLB/glTF,
-OBJ), a ZIP or a folder of per-part meshes, or ``sample:NAME`` for a bundled generated
-product (``disasm samples`` lists them). Options that are not flags can be given as a
+OBJ), a ZIP or a folder of per-part meshes (sub-folders included; ``--flat`` reads only
+the top level), or ``sample:NAME`` for a bundled generated product (``disasm samples``
+lists them). Options that are not flags can be given as a
 JSON file (``--options FILE``, the same document as the REST API's job options).
 Exit codes: 0 success, 1 planning failed at some level, 2 bad input.
 """
@@ -24,7 +25,7 @@ log = logging.getLogger("disasm")
 
 
 # --------------------------------------------------------------------------- inputs
-def _load_assembly(path: str, manifest: str | None) -> Any:
+def _load_assembly(path: str, manifest: str | None, flat: bool = False) -> Any:
     if path.startswith("sample:"):
         from planning_core.samples import SAMPLES
 
@@ -38,7 +39,7 @@ def _load_assembly(path: str, manifest: str | None) -> Any:
         return SAMPLES[name]()
     from planning_core.assembly import load_assembly
 
-    return load_assembly(Path(path), manifest=Path(manifest) if manifest else None)
+    return load_assembly(Path(path), manifest=Path(manifest) if manifest else None, recursive=not flat)
 
 
 def _load_cell(cell: str | None, no_stage: bool) -> Any:
@@ -121,7 +122,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from planning_core.structure import analyze
     from planning_core.structure.summary import summary_text
 
-    assembly = _load_assembly(args.path, args.manifest)
+    assembly = _load_assembly(args.path, args.manifest, args.flat)
     analysis = analyze(assembly)
     _emit(analysis.to_json(), args.json, summary_text(analysis))
     return 0
@@ -131,7 +132,7 @@ def _run_levels(args: argparse.Namespace, upto: str) -> Any:
     """Run the pipeline up to (and including) level ``upto`` and return the Plan."""
     from planning_core.pipeline import plan
 
-    assembly = _load_assembly(args.path, args.manifest)
+    assembly = _load_assembly(args.path, args.manifest, args.flat)
     cell = _load_cell(getattr(args, "cell", None), getattr(args, "no_rotary_stage", False))
     return plan(assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto)
 
@@ -174,7 +175,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from planning_core.document import compare_text
     from planning_core.pipeline import plan
 
-    assembly = _load_assembly(args.path, args.manifest)
+    assembly = _load_assembly(args.path, args.manifest, args.flat)
     with_stage = _load_cell(args.cell, False)
     results = {}
     for label, stage in (("without rotary stage", False), ("with rotary stage", True)):
@@ -232,9 +233,16 @@ def cmd_openapi(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- parser
+def _flat(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--flat", action="store_true", help="folder/ZIP: read only top-level part files (no sub-folders)"
+    )
+
+
 def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
     p.add_argument("path", metavar="PATH", help="CAD file, ZIP, folder of part meshes, or sample:NAME")
     p.add_argument("--manifest", metavar="FILE", help="JSON manifest (units, up axis, base, targets, labels)")
+    _flat(p)
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--options", metavar="FILE", help="JSON planning options (as the REST API's)")
     p.add_argument("--target", action="append", metavar="NAME", help="part to recover (repeatable)")
@@ -251,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("analyze", help="structural analysis: contacts, blocking, fasteners, CCC graph")
     p.add_argument("path", metavar="PATH")
     p.add_argument("--manifest", metavar="FILE")
+    _flat(p)
     p.add_argument("--json", action="store_true", help="full JSON instead of the summary")
     p.set_defaults(func=cmd_analyze)
 

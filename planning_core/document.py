@@ -28,6 +28,10 @@ class SequenceStepDoc(_Doc):
     step: int = Field(description="0 = first part removed")
     part: int = Field(description="part id (index in the assembly)")
     name: str = Field(description="part name as in the CAD file")
+    subassembly: str | None = Field(
+        None,
+        description="'/'-separated sub-assembly path ('' = top level); see assembly.subassemblies",
+    )
     kind: str
     tool: str = Field(description="gripper | suction | driver")
     direction: list[float] = Field(description="unit removal direction, assembly frame (+z up)")
@@ -158,6 +162,7 @@ def plan_document(plan: Plan) -> dict[str, Any]:
             "targets": [{"part": t, "name": names[t]} for t in a.targets],
             "unit_scale": a.unit_scale,
             "notes": list(a.notes),
+            "subassemblies": a.subassembly_tree().to_dict(),
         },
         "cell": {
             "name": plan.cell.name,
@@ -188,6 +193,7 @@ def plan_document(plan: Plan) -> dict[str, Any]:
                 "step": st["step"],
                 "part": st["part"],
                 "name": st["name"],
+                "subassembly": a.parts[st["part"]].subassembly,
                 "kind": s.kinds[st["part"]].value,
                 "tool": s.tools[st["part"]].value,
                 "direction": st["direction"],

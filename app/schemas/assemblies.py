@@ -20,9 +20,20 @@ class LabelOut(BaseModel):
 class PartOut(BaseModel):
     index: int = Field(description="part id used in plans")
     name: str
+    subassembly: str = Field(
+        "",
+        description="'/'-separated sub-assembly path (sub-folders, STEP products); '' = top level",
+    )
     label: LabelOut
     faces: int
     bounds_m: list[list[float]] = Field(description="[[xmin,ymin,zmin],[xmax,ymax,zmax]], metres, +z up")
+
+
+class SubAssemblyOut(BaseModel):
+    name: str = Field(description="the sub-assembly's own name; '' for the product itself")
+    path: str = Field(description="'/'-separated path from the product; '' for the product itself")
+    parts: list[int] = Field(description="indices of the parts directly in this sub-assembly")
+    children: list[SubAssemblyOut] = Field(default_factory=list)
 
 
 class AssemblyOut(BaseModel):
@@ -37,8 +48,14 @@ class AssemblyOut(BaseModel):
     up_axis: str
     notes: list[str]
     parts: list[PartOut]
+    subassemblies: SubAssemblyOut | None = Field(
+        None,
+        description="sub-assembly tree (root = the product; null for assemblies imported before it existed)",
+    )
     manifest: dict[str, object] | None
-    overrides: dict[str, object]
+    overrides: dict[str, object] = Field(
+        description="label/base/target overrides; 'flat': true when the upload was read without sub-folders"
+    )
     created_at: datetime
     updated_at: datetime
 

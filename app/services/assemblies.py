@@ -58,6 +58,7 @@ def to_out(row: AssemblyRow) -> AssemblyOut:
         up_axis=summ["up_axis"],
         notes=summ["notes"],
         parts=summ["parts"],
+        subassemblies=summ.get("subassemblies"),
         manifest=row.manifest,
         overrides=row.overrides or {},
         created_at=row.created_at,

@@ -13,7 +13,7 @@ from planning_core.assembly.labels import (
 )
 from planning_core.assembly.limits import ImportLimits
 from planning_core.assembly.manifest import LabelOverride, Manifest
-from planning_core.assembly.model import Assembly, FastenerType, Label, Part, PartKind, Tool
+from planning_core.assembly.model import Assembly, FastenerType, Label, Part, PartKind, SubAssembly, Tool
 
 __all__ = [
     "Assembly",
@@ -26,6 +26,7 @@ __all__ = [
     "Manifest",
     "Part",
     "PartKind",
+    "SubAssembly",
     "Tool",
     "apply_labels",
     "infer_labels",

@@ -75,6 +75,9 @@ def create_assembly(
         str | None, Form(description="manifest JSON (units, up_axis, base, labels, ...)")
     ] = None,
     name: Annotated[str | None, Form(max_length=300, description="display name; default: file name")] = None,
+    flat: Annotated[
+        bool, Form(description="ZIP of per-part files: read only its top level (sub-folders are skipped)")
+    ] = False,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key")] = None,
 ) -> AssemblyOut:
     key = idempotency.check_key(idempotency_key)
@@ -84,16 +87,18 @@ def create_assembly(
         sha, size = ctx.store.save_fileobj(file.file, ctx.settings.max_upload_bytes)
     except TooLarge:
         raise service.upload_too_large(ctx.settings.max_upload_bytes) from None
-    digest = idempotency.body_hash(
-        {"file": sha, "file_name": file_name, "manifest": manifest_data, "name": name}
-    )
+    body: dict[str, Any] = {"file": sha, "file_name": file_name, "manifest": manifest_data, "name": name}
+    if flat:  # only when set: digests of earlier requests stay valid
+        body["flat"] = True
+    digest = idempotency.body_hash(body)
     if key is not None:
         with ctx.sessions() as s:
             rec = idempotency.lookup(s, tenant, ENDPOINT, key, digest)
             if rec is not None:
                 return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
 
-    summary = service.run_import(ctx, sha, file_name, manifest_data, {})
+    overrides: dict[str, Any] = {"flat": True} if flat else {}
+    summary = service.run_import(ctx, sha, file_name, manifest_data, overrides)
     row = AssemblyRow(
         id=new_id("asm"),
         tenant_id=tenant,
@@ -102,7 +107,7 @@ def create_assembly(
         file_sha256=sha,
         file_bytes=size,
         manifest=manifest_data,
-        overrides={},
+        overrides=overrides,
         summary=summary,
     )
     rec = idempotency.insert_once(ctx.sessions, row, tenant, ENDPOINT, key, digest, 201)
