@@ -123,3 +123,20 @@ def test_compare_prints_both_cells_side_by_side(
     for line in lines.values():
         makespan = float(line.split()[3])
         assert makespan > 0 and "succeeded" in line
+
+
+def test_analyze_reads_sub_folders_unless_flat(
+    shared_assemblies: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "ylimit"
+    (folder / "Switch").mkdir(parents=True)
+    for f in sorted((shared_assemblies / "cr10" / "Y_limit_components").glob("*.stl")):
+        shutil.copyfile(f, folder / ("Switch" if f.name.startswith(("limit", "M3X6")) else "") / f.name)
+    manifest = tmp_path / "m.json"
+    manifest.write_text(json.dumps({"units": "mm", "up_axis": "-y"}))
+    assert main(["analyze", str(folder), "--manifest", str(manifest), "--json"]) == 0
+    names = {p["name"] for p in json.loads(capsys.readouterr().out)["parts"]}
+    assert len(names) == 6 and "Switch/limit_switch" in names
+    assert main(["analyze", str(folder), "--manifest", str(manifest), "--json", "--flat"]) == 0
+    names = {p["name"] for p in json.loads(capsys.readouterr().out)["parts"]}
+    assert names == {"M4X10_Pan_Head_Screw", "M4_T-Slot_Nut", "Y_limit_switch_bracket___Y"}

@@ -283,3 +283,48 @@ def test_readyz_is_503_when_the_broker_is_unreachable(tmp_path: Path) -> None:
         assert r.status_code == 503
         assert [f.split(":")[0] for f in r.json()["failures"]] == ["broker"]
         assert c.get("/healthz").status_code == 200  # the process itself is fine
+
+
+@pytest.fixture(scope="module")
+def nested_ylimit_zip(shared_assemblies: Path) -> bytes:
+    """Y-limit parts with the switch in ``Switch/`` and one screw in ``Switch/Screws/``."""
+    where = {"limit_switch.stl": "Switch/", "M3X6Pan_Head_Screw005.stl": "Switch/Screws/"}
+    files = {
+        where.get(f.name, "") + f.name: f.read_bytes()
+        for f in sorted((shared_assemblies / "cr10" / "Y_limit_components").glob("*.stl"))
+    }
+    return zip_bytes(files)
+
+
+def test_upload_nested_zip_lists_sub_assemblies_and_flat_field(
+    client: TestClient, nested_ylimit_zip: bytes
+) -> None:
+    man = json.dumps({"units": "mm", "up_axis": "-y"})
+    r = client.post("/v1/assemblies", files={"file": ("y.zip", nested_ylimit_zip)}, data={"manifest": man})
+    assert r.status_code == 201, r.text
+    body = r.json()
+    parts = {p["name"]: p for p in body["parts"]}
+    assert len(parts) == 6
+    assert parts["Switch/limit_switch"]["subassembly"] == "Switch"
+    assert parts["Switch/Screws/M3X6Pan_Head_Screw005"]["subassembly"] == "Switch/Screws"
+    assert parts["M4_T-Slot_Nut"]["subassembly"] == ""
+    tree = body["subassemblies"]
+    assert tree["path"] == "" and [c["path"] for c in tree["children"]] == ["Switch"]
+    assert tree["children"][0]["children"][0]["parts"] == [
+        parts["Switch/Screws/M3X6Pan_Head_Screw005"]["index"]
+    ]
+    assert body["overrides"] == {}
+
+    r = client.post(
+        "/v1/assemblies", files={"file": ("y.zip", nested_ylimit_zip)}, data={"manifest": man, "flat": "true"}
+    )
+    assert r.status_code == 201, r.text
+    flat = r.json()
+    assert sorted(p["name"] for p in flat["parts"]) == sorted(n for n in parts if "/" not in n)
+    assert all(p["subassembly"] == "" for p in flat["parts"])
+    assert "skipped sub-folder 'Switch': flat import reads only top-level files" in flat["notes"]
+    assert flat["overrides"] == {"flat": True}
+    # A later patch re-imports flat as well.
+    r = client.patch(f"/v1/assemblies/{flat['id']}", json={"targets": ["M4_T-Slot_Nut"]})
+    assert r.status_code == 200, r.text
+    assert len(r.json()["parts"]) == 4 and r.json()["overrides"]["flat"] is True

@@ -87,7 +87,8 @@ def scan_folder(folder: Path, recursive: bool = True) -> FolderScan:
         for entry in entries:
             rel = "/".join((*group, printable_name(entry.name)))
             if not _is_utf8(entry.name):
-                scan.notes.append(f"skipped {rel!r}: the name is not valid UTF-8")
+                # Not repr(): it would double the backslash of the \xNN escapes.
+                scan.notes.append(f"skipped '{rel}': the name is not valid UTF-8 (bytes shown as \\xNN)")
                 continue
             try:
                 is_dir = entry.is_dir()
