@@ -98,7 +98,7 @@ def posed_subassembly(product: Assembly, keep: list[int], orientation: str) -> P
         src = product.parts[old]
         mesh = src.mesh.copy()
         mesh.apply_transform(T)
-        parts.append(Part(index=i, name=src.name, mesh=mesh, label=src.label, transform=T @ src.transform))
+        parts.append(replace(src, index=i, mesh=mesh, transform=T @ src.transform))
     sub = Assembly(
         name=product.name if orientation == "upright" else f"{product.name} ({orientation})",
         parts=parts,
