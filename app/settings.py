@@ -79,7 +79,9 @@ class Settings(BaseSettings):
         description="A job still queued this long after it was last sent to the broker is sent again "
         "(covers a broker that lost its messages, e.g. a Redis restart).",
     )
-    reconcile_interval_s: float = Field(5.0, gt=0, description="Period of the reconciler in every worker.")
+    reconcile_interval_s: float = Field(
+        5.0, gt=0, description="Period of the reconciler (in every worker and in the `disasm serve` process)."
+    )
     cancel_poll_s: float = Field(0.5, gt=0, description="How often a running job re-reads its cancel flag.")
     progress_write_s: float = Field(
         0.5, gt=0, description="Least interval between two progress writes of one job (level changes always)."
@@ -94,6 +96,37 @@ class Settings(BaseSettings):
         le=19,
         description="Niceness of the planning processes: planning is batch work and must not starve "
         "the API's latency when both share a machine (0 keeps the normal priority).",
+    )
+
+    # worker liveness (/readyz) and supervision (disasm serve)
+    worker_heartbeat_interval_s: float = Field(
+        5.0,
+        gt=0,
+        description="How often every worker records that it is alive (table worker_heartbeats); "
+        "/readyz reads it.",
+    )
+    worker_stale_s: float = Field(
+        30.0,
+        gt=0,
+        description="/readyz answers 503 when no worker has recorded itself alive for this long "
+        "(under `disasm serve`: also at once when its worker process is not running).",
+    )
+    readyz_require_worker: bool = Field(
+        True,
+        description="/readyz fails (503) when no planning worker is alive; false keeps API replicas "
+        "ready while every worker is down (jobs then wait queued).",
+    )
+    worker_restart_initial_s: float = Field(
+        1.0, gt=0, description="`disasm serve`: delay before restarting a dead worker; doubles per death."
+    )
+    worker_restart_max_s: float = Field(
+        30.0, gt=0, description="`disasm serve`: longest delay between two restarts of its worker."
+    )
+    worker_restart_reset_s: float = Field(
+        60.0,
+        gt=0,
+        description="`disasm serve`: a worker that ran this long before dying is restarted after the "
+        "initial delay again.",
     )
 
     # service

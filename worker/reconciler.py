@@ -1,6 +1,7 @@
 """The reconciler: jobs are never lost, whatever happens to the broker or a worker.
 
-Runs in every worker's main process (a daemon thread, every ``reconcile_interval_s``):
+Runs in every worker's main process and in the ``disasm serve`` process (a daemon thread,
+every ``reconcile_interval_s``; first pass at once, so a restarted worker reconciles on start):
 
 * a ``running`` job whose heartbeat is older than ``heartbeat_stale_s`` (its worker died)
   goes back to ``queued`` and is re-sent — or ends ``cancelled`` / ``failed`` when a cancel

@@ -18,6 +18,7 @@ from sqlalchemy.exc import DBAPIError, InterfaceError
 from sqlalchemy.exc import OperationalError as DBOperationalError
 
 from app.context import ServiceContext
+from app.liveness import WorkerBeat
 from app.settings import Settings
 from worker.celery_app import TASK_NAME, make_celery, publish_job
 from worker.reconciler import Reconciler
@@ -36,6 +37,7 @@ TRANSIENT: tuple[type[BaseException], ...] = (
 
 _contexts: dict[int, ServiceContext] = {}
 _reconciler: Reconciler | None = None
+_beat: WorkerBeat | None = None
 
 
 def context() -> ServiceContext:
@@ -56,8 +58,11 @@ def _child_started(**_: Any) -> None:
 
 @worker_ready.connect
 def _start_reconciler(**_: Any) -> None:
-    global _reconciler
+    global _reconciler, _beat
     ctx = context()
+    # liveness first: /readyz reads it (table worker_heartbeats)
+    _beat = WorkerBeat(ctx.sessions, settings.worker_heartbeat_interval_s, [settings.queue])
+    _beat.start()
     _reconciler = Reconciler(ctx, lambda job_id: publish_job(celery, settings, job_id))
     _reconciler.start()
     log.info("reconciler started (every %.1f s)", settings.reconcile_interval_s)
@@ -67,6 +72,8 @@ def _start_reconciler(**_: Any) -> None:
 def _stop_reconciler(**_: Any) -> None:
     if _reconciler is not None:
         _reconciler.stop()
+    if _beat is not None:
+        _beat.stop()
 
 
 def _is_transient(err: BaseException) -> bool:

@@ -1,4 +1,4 @@
-"""SQLAlchemy 2 models: tenants and API keys, assemblies, cells, jobs, job events, results.
+"""SQLAlchemy 2 models: tenants and API keys, assemblies, cells, jobs, job events, results, worker heartbeats.
 
 Timestamps are timezone-aware UTC (:class:`UtcDateTime` normalises SQLite's naive values).
 JSON documents are stored in ``JSON`` columns (JSONB-compatible on PostgreSQL, TEXT on SQLite).
@@ -209,3 +209,18 @@ class IdempotencyRecord(Base):
     status_code: Mapped[int] = mapped_column(Integer)
     resource_id: Mapped[str] = mapped_column(String(40))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class WorkerHeartbeat(Base):
+    """One row per worker main process, beaten every ``worker_heartbeat_interval_s``: how
+    ``/readyz`` knows whether any planning worker is alive (``stopped_at``: shut down cleanly)."""
+
+    __tablename__ = "worker_heartbeats"
+
+    name: Mapped[str] = mapped_column(String(200), primary_key=True, doc="hostname:pid")
+    hostname: Mapped[str] = mapped_column(String(200))
+    pid: Mapped[int] = mapped_column(Integer)
+    queues: Mapped[str] = mapped_column(String(500))
+    started_at: Mapped[datetime] = mapped_column(default=utcnow)
+    beat_at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+    stopped_at: Mapped[datetime | None] = mapped_column(default=None)
