@@ -76,6 +76,8 @@ def service(
         "DISASM_HEARTBEAT_STALE_S": "4",
         "DISASM_REQUEUE_QUEUED_AFTER_S": "3",
         "DISASM_RECONCILE_INTERVAL_S": "1",
+        "DISASM_WORKER_HEARTBEAT_INTERVAL_S": "1",
+        "DISASM_WORKER_STALE_S": "5",  # a killed worker stops counting as alive within seconds
         "DISASM_JOB_SOFT_TIME_LIMIT_S": "300",
         "DISASM_JOB_HARD_TIME_LIMIT_S": "360",
     }

@@ -85,8 +85,10 @@ def test_migrations_up_and_down_on_empty_sqlite(tmp_path: Path) -> None:
 
 def test_health_ready_and_metrics(client: TestClient) -> None:
     assert client.get("/healthz").json() == {"status": "ok"}
-    ready = client.get("/readyz")
-    assert ready.status_code == 200 and ready.json()["status"] == "ready"
+    ready = client.get("/readyz")  # database and broker fine, but no worker runs in this test
+    assert ready.status_code == 503 and ready.json()["failures"] == [
+        "worker: no planning worker seen (none has recorded a heartbeat yet)"
+    ]
     text = client.get("/metrics").text
     assert "disasm_http_requests_total" in text and 'disasm_jobs{status="queued"}' in text
 
@@ -276,7 +278,12 @@ def test_zip_with_path_traversal_is_refused(client: TestClient) -> None:
 
 def test_readyz_is_503_when_the_broker_is_unreachable(tmp_path: Path) -> None:
     port_with_nothing = 1  # privileged port nobody listens on
-    settings = Settings(data_dir=tmp_path, api_key=KEY, broker_url=f"redis://127.0.0.1:{port_with_nothing}/0")
+    settings = Settings(
+        data_dir=tmp_path,
+        api_key=KEY,
+        broker_url=f"redis://127.0.0.1:{port_with_nothing}/0",
+        readyz_require_worker=False,  # the broker alone: no worker runs here
+    )
     upgrade(settings.resolved_database_url)
     with TestClient(create_app(settings)) as c:
         r = c.get("/readyz")

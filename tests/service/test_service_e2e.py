@@ -242,10 +242,14 @@ def test_redis_restart_while_queued_loses_no_job(
     worker = service.start_worker(concurrency=1)
     try:
         body = poll_job(client, jid, {"succeeded", "failed", "cancelled"}, JOB_TIMEOUT, service)
+        ready = httpx.get(service.base_url + "/readyz")  # broker back, a worker alive
+        assert ready.status_code == 200, ready.text
     finally:
         service.stop_worker(worker)
     assert body["status"] == "succeeded", f"{body['status']}: {body['error']}"
-    assert httpx.get(service.base_url + "/readyz").status_code == 200
+    # stopped cleanly: it no longer counts as alive
+    ready = httpx.get(service.base_url + "/readyz")
+    assert ready.status_code == 503 and "no planning worker seen" in ready.json()["detail"], ready.text
 
 
 def test_cancel_running_job_within_seconds(
