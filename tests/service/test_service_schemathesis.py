@@ -22,7 +22,14 @@ KEY = "schemathesis-key"
 @pytest.fixture(scope="module")
 def fuzz_app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     data: Path = tmp_path_factory.mktemp("fuzz")
-    st = Settings(data_dir=data, api_key=KEY, max_upload_bytes=2 * 1024 * 1024, import_timeout_s=60)
+    # no worker runs here: /readyz's documented 503 for that is not a server error
+    st = Settings(
+        data_dir=data,
+        api_key=KEY,
+        max_upload_bytes=2 * 1024 * 1024,
+        import_timeout_s=60,
+        readyz_require_worker=False,
+    )
     upgrade(st.resolved_database_url)
     app = create_app(st)
     with TestClient(app):  # runs the lifespan (first tenant and its key)
