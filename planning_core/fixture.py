@@ -196,16 +196,26 @@ def with_precedences(structure: StructureAnalysis, pairs: list[tuple[int, int]])
 
 
 def unheld_parts(structure: StructureAnalysis) -> list[int]:
-    """Non-base parts held against gravity by nothing (no support below, no fastening, not on
-    the fixture plane) in this pose with every part present."""
+    """Non-base parts with no chain of holds to the fixture in this pose, all parts present.
+
+    A part is held when it rests on the fixture plane (``grounded``), or is supported against
+    gravity by a held part, or is fastened to / by a held part; the base is held by the
+    fixture. Unlike the sequence level's local rule (some holder present), the chain must
+    reach the fixture: a bracket and a rod holding each other under a plate both fall.
+    """
     n = structure.n
     eye = np.eye(n, dtype=bool)
     conn = np.asarray(structure.connection, dtype=bool) & structure.is_fastener[:, None] & ~eye
     holders = (np.asarray(structure.gravity_blocking, dtype=bool) | conn | conn.T) & ~eye
-    held = np.asarray(holders.any(axis=1), dtype=bool)
+    held = np.zeros(n, dtype=bool)
+    held[structure.base] = True
     if structure.grounded is not None:
         held |= np.asarray(structure.grounded, dtype=bool)
-    held[structure.base] = True
+    while True:
+        nxt = held | (holders & held[None, :]).any(axis=1)
+        if (nxt == held).all():
+            break
+        held = nxt
     return [int(i) for i in np.flatnonzero(~held)]
 
 
