@@ -173,6 +173,8 @@ def analyze(
         opts.seed,
         opts.max_ray_hits,
         check_cancel,
+        bounds=bounds,
+        graze_cos=opts.graze_cos,
     )
     notes.extend(conn.notes)
     timings["connection"] = time.perf_counter() - t0
@@ -224,7 +226,7 @@ def analyze(
         cast_dirs,
         opposite,
         conn.connection,
-        contacts.contact,
+        contacts.contact if conn.hole is None else contacts.contact | conn.hole | conn.hole.T,
         conn.geometry,
         opts.fastener_axis_tol_deg,
     )

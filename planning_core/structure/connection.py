@@ -27,6 +27,25 @@ anything never fix each other. Headless fasteners then take their axis from
 the partner (nut: opposite the bolt's axis, i.e. its tip points into the joint; washer:
 the clamping fastener's axis) or point their tip towards the parts they fix.
 
+Clearance holes and near misses (ours): CAD often draws a screw in a clearance hole of a
+host it does not touch (radial gap above the contact tolerance), so the host never
+becomes a contact candidate. :func:`hole_hosts` finds them from the host's surface around
+the axis: rays cast radially from stations on the axis of a threaded fastener's shank
+(``_HOLE_STATIONS`` stations between the head underside and the tip, ``_HOLE_RAYS``
+directions each) must first *enter* ``p`` within ``r_shank + gap`` in at least
+``_HOLE_COVER`` of the directions (the hole wall surrounds the shank), at
+``_HOLE_MIN_STATIONS`` stations or more. ``gap = _HOLE_GAP_R x r_shank + tol``:
+ISO 273 coarse clearance holes leave a radial gap of about 0.1 d = 0.2 r (M3: 3.6 mm,
+M10: 11 mm); 0.3 r plus the contact tolerance admits CAD slop but not a part merely
+standing 1 mm beside the screw. A part lying across the exit path (beyond the head) or
+on one side of the shank is never a hole host: it neither surrounds the shank nor lies
+between head and tip. A head seated with a small gap is found the same way: rays towards
+the tip from two rings inside the head (0.35 and 0.7 of the way from the shank radius to
+the head radius) must enter ``p`` within ``_HEAD_GAP_R x r_shank + tol`` of the
+underside for at least ``_HEAD_COVER`` of them (the host lies under the head all round,
+not off to one side). Hole hosts are connected (``K[f, p]``) and get the axis model
+below although they do not touch the fastener.
+
 Axis blocking model (ours): a fastener and a part it fixes overlap or touch in CAD that
 rarely models the hole faithfully (shanks inside their host, heads a few tenths of a
 millimetre into a counterbore). For every such pair the geometric blocking is replaced
@@ -61,6 +80,13 @@ _MIN_EVIDENCE = 3  # samples needed before a relation is believed
 _SIDE_COS = 0.7  # |n.axis| below this: a radial (side) surface
 _UNDER_COS = 0.3  # n.axis above this: faces the tip (head underside, cone, nut face)
 _MIN_OCTANTS = 3  # a shank passes through p when touching samples span >= 3 octants
+_HOLE_STATIONS = 16  # axial stations along the shank for the clearance-hole test
+_HOLE_RAYS = 16  # radial rays per station
+_HOLE_COVER = 0.75  # share of a station's radial rays that must enter the host first
+_HOLE_MIN_STATIONS = 2  # stations with a surrounding hole wall needed
+_HOLE_GAP_R = 0.3  # admitted radial gap, in shank radii (plus the contact tolerance)
+_HEAD_GAP_R = 0.1  # admitted gap under a head, in shank radii (plus the contact tolerance)
+_HEAD_COVER = 0.5  # share of the head-underside rays that must meet the host
 
 Role = str  # "threaded" | "nut" | "washer"
 
@@ -114,6 +140,9 @@ class ConnectionResult:
     roles: dict[int, Role]
     evidence: dict[tuple[int, int], Evidence]
     notes: list[str]
+    # (n, n) [fastener, part]: connected through a clearance hole without touching (the
+    # axis model applies to these pairs as well as to touching ones).
+    hole: npt.NDArray[np.bool_] | None = None
 
 
 def _first_hits(
@@ -251,6 +280,95 @@ def _gather_evidence(
     return out
 
 
+def hole_hosts(
+    geometry: dict[int, FastenerGeometry],
+    roles: dict[int, Role],
+    bounds: npt.NDArray[np.float64],
+    scenes: SceneSet,
+    tol: float,
+    graze_cos: float,
+    max_hits: int,
+) -> dict[tuple[int, int], int]:
+    """``(fastener, host) -> stations`` where the host's surface surrounds the shank (see
+    the module docstring: clearance holes). Only threaded fasteners (screws, bolts, studs)."""
+    n = scenes.n
+    angles = np.linspace(0.0, 2.0 * np.pi, _HOLE_RAYS, endpoint=False)
+    origins, dirs, owner, limit, station = [], [], [], [], []
+    targets = np.zeros((n, n), dtype=bool)
+    k = 0
+    for f, g in sorted(geometry.items()):
+        if roles[f] != "threaded" or g.r_shank <= 0:
+            continue
+        delta = max(tol, 0.04 * g.length)
+        t0 = (g.t_head if g.has_head else g.t_top) + delta
+        t1 = g.t_tip - delta
+        if t1 <= t0:
+            continue
+        gap = _HOLE_GAP_R * g.r_shank + tol
+        reach = g.r_shank + gap
+        lo = bounds[f, 0] - reach
+        hi = bounds[f, 1] + reach
+        cand = np.all((bounds[:, 0] <= hi) & (bounds[:, 1] >= lo), axis=1)
+        cand[f] = False
+        if not cand.any():
+            continue
+        targets[f] = cand
+        helper = np.array([1.0, 0.0, 0.0]) if abs(g.axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(g.axis, helper)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(g.axis, e1)
+        ring = np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2
+        for t in np.linspace(t0, t1, _HOLE_STATIONS):
+            origins.append(np.repeat((g.center + t * g.axis)[None, :], _HOLE_RAYS, axis=0))
+            dirs.append(ring)
+            owner += [f] * _HOLE_RAYS
+            limit += [reach] * _HOLE_RAYS
+            station += [k] * _HOLE_RAYS
+            k += 1
+        if g.has_head and g.r_head > g.r_shank:
+            # Head underside seated with a small gap: rays towards the tip from two rings
+            # inside the head, just above its underside (one "station" per fastener).
+            back = min(delta, 0.25 * (g.t_head - g.t_top)) if g.t_head > g.t_top else 0.0
+            for frac in (0.35, 0.7):
+                r = g.r_shank + frac * (g.r_head - g.r_shank)
+                origins.append(g.center + (g.t_head - back) * g.axis + r * ring)
+                dirs.append(np.repeat(g.axis[None, :], _HOLE_RAYS, axis=0))
+                owner += [f] * _HOLE_RAYS
+                limit += [back + _HEAD_GAP_R * g.r_shank + tol] * _HOLE_RAYS
+                station += [-1 - f] * _HOLE_RAYS
+    if not origins:
+        return {}
+    own = np.asarray(owner, dtype=np.int64)
+    hits = scenes.cast(
+        np.concatenate(origins),
+        np.concatenate(dirs),
+        own,
+        graze_cos,
+        targets=targets,
+        max_t=np.asarray(limit, dtype=float),
+        max_hits=max_hits,
+    )
+    key, _, sense = _first_hits(hits, n)
+    ray, part = key // n, key % n
+    ok = (sense == 1) & targets[own[ray], part]
+    st = np.asarray(station, dtype=np.int64)[ray[ok]]
+    fp = own[ray[ok]] * n + part[ok]
+    # rays entering each (station, fastener, part) first
+    combo, counts = np.unique(np.stack([st, fp], axis=1), axis=0, return_counts=True)
+    shank = combo[:, 0] >= 0
+    good = combo[shank & (counts >= int(np.ceil(_HOLE_COVER * _HOLE_RAYS)))]
+    out: dict[tuple[int, int], int] = {}
+    if len(good):
+        pairs, n_st = np.unique(good[:, 1], return_counts=True)
+        for key_fp, c in zip(pairs.tolist(), n_st.tolist(), strict=True):
+            if c >= _HOLE_MIN_STATIONS:
+                out[(int(key_fp // n), int(key_fp % n))] = int(c)
+    # Head rings: 2 x _HOLE_RAYS rays; a seat needs _HEAD_COVER of them on p.
+    for key_fp in combo[~shank & (counts >= int(np.ceil(_HEAD_COVER * 2 * _HOLE_RAYS))), 1].tolist():
+        out.setdefault((int(key_fp // n), int(key_fp % n)), 0)
+    return out
+
+
 def compute_connections(
     parts: list[Part],
     meshes: list[trimesh.Trimesh],
@@ -262,6 +380,8 @@ def compute_connections(
     seed: int,
     max_hits: int,
     check_cancel: Callable[[], None],
+    bounds: npt.NDArray[np.float64] | None = None,
+    graze_cos: float = 0.02,
 ) -> ConnectionResult:
     """Connection matrix, fastener axes and roles (see module docstring).
 
@@ -318,6 +438,31 @@ def compute_connections(
             K[p, f] = True
         elif (rf == "nut" and rp == "threaded") or (rf in ("threaded", "nut") and rp == "washer"):
             K[f, p] = True
+
+    # Clearance holes: hosts around the shank that need not touch it (module docstring).
+    hole = np.zeros((n, n), dtype=bool)
+    if bounds is not None and geometry:
+        check_cancel()
+        for (f, p), stations in hole_hosts(geometry, roles, bounds, scenes, tol, graze_cos, max_hits).items():
+            if parts[p].is_fastener:
+                if roles[p] == "nut":
+                    pair = (p, f)
+                elif roles[p] == "washer":
+                    pair = (f, p)
+                else:
+                    continue
+            else:
+                pair = (f, p)
+            if K[pair]:
+                continue
+            K[pair] = True
+            hole[pair] = not contact[f, p]
+            notes.append(
+                f"fastener {parts[f].name!r}: {parts[p].name!r} surrounds "
+                + (f"its shank ({stations} stations" if stations else "under its head (seat")
+                + (", no contact)" if hole[pair] else ")")
+                + ": connected"
+            )
 
     # A washer under a nut is clamped by the nut, not by the bolt through it: it may come
     # off between the nut and the bolt.
@@ -381,7 +526,7 @@ def compute_connections(
             f"fastener {parts[f].name!r}: no shank/head-underside evidence; assumed to fix "
             f"{parts[p].name!r}, the part it touches most"
         )
-    return ConnectionResult(K, geometry, roles, evidence, notes)
+    return ConnectionResult(K, geometry, roles, evidence, notes, hole)
 
 
 def apply_axis_model(
