@@ -8,12 +8,13 @@ Entry point :func:`analyze` (``Assembly -> StructureAnalysis``); :func:`summary`
 from planning_core.structure.analyze import analyze, direction_name
 from planning_core.structure.constraints import greedy_peel
 from planning_core.structure.graph import CCCGraph, ccc_graph
-from planning_core.structure.model import StructureAnalysis, StuckPart
+from planning_core.structure.model import InterlockedUnit, StructureAnalysis, StuckPart
 from planning_core.structure.options import StructureOptions
 from planning_core.structure.summary import removable_now, summary, summary_text
 
 __all__ = [
     "CCCGraph",
+    "InterlockedUnit",
     "StructureAnalysis",
     "StructureOptions",
     "StuckPart",

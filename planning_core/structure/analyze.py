@@ -25,7 +25,7 @@ from planning_core.errors import InputError, PlanningCancelled
 from planning_core.structure.access import driver_access_blocking
 from planning_core.structure.blocking import ray_blocking
 from planning_core.structure.connection import apply_axis_model, compute_connections
-from planning_core.structure.constraints import constraint_edges, stuck_parts
+from planning_core.structure.constraints import constraint_edges, interlocked_units, stuck_parts
 from planning_core.structure.contact import compute_contacts
 from planning_core.structure.model import StructureAnalysis
 from planning_core.structure.options import (
@@ -266,6 +266,9 @@ def analyze(
     stuck = stuck_parts(
         blocking, conn.connection, is_fastener, assembly.base, names, [direction_name(d) for d in directions]
     )
+    units = interlocked_units(
+        blocking, conn.connection, is_fastener, assembly.base, names, [direction_name(d) for d in directions]
+    )
     timings["constraints"] = time.perf_counter() - t0
     report("constraints", 1.0, constraint_edges=len(edges), stuck=len(stuck))
 
@@ -295,6 +298,7 @@ def analyze(
         timings=timings,
         notes=notes,
         grounded=_grounded(bounds, assembly.base, tol.contact),
+        units=units,
     )
 
 

@@ -17,6 +17,12 @@ structure is then interlocked and no order satisfies every edge).
 Stuck parts (ours): parts that the greedy peeling below cannot remove. Blocking only
 shrinks as parts leave, so the set the peeling reaches is the same in any order: what
 is left is stuck for every removal order over the directions ``D``.
+
+Interlocked units (ours): among the stuck parts, ``b`` waits for ``a`` when ``a`` blocks
+``b`` in some direction or fastens it. The strongly connected components (two or more
+parts) of that graph are groups whose members can only leave together; each is reported
+with the directions along which the group, moved as one rigid body, is free of every
+other part still present (see :class:`~planning_core.structure.model.InterlockedUnit`).
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ import networkx as nx
 import numpy as np
 import numpy.typing as npt
 
-from planning_core.structure.model import StuckPart
+from planning_core.structure.model import InterlockedUnit, StuckPart
 
 
 def removable(
@@ -156,3 +162,55 @@ def stuck_parts(
             parts.append(f"{dname}: " + (", ".join(blk) if blk else "free"))
         out.append(StuckPart(b, "cannot leave after every removable part is gone; " + "; ".join(parts)))
     return out
+
+
+def interlocked_units(
+    blocking: npt.NDArray[np.bool_],
+    connection: npt.NDArray[np.bool_],
+    is_fastener: npt.NDArray[np.bool_],
+    base: int,
+    names: list[str],
+    direction_names: list[str],
+) -> list[InterlockedUnit]:
+    """Strongly connected groups of stuck parts (see module docstring), largest first."""
+    n = blocking.shape[1]
+    removed = set(greedy_peel(blocking, connection, is_fastener, base))
+    present = np.array([i not in removed for i in range(n)], dtype=bool)
+    stuck = present.copy()
+    stuck[base] = False
+    others = ~np.eye(n, dtype=bool)
+    waits = (blocking.any(axis=0) | connection.T) & others & stuck[:, None] & stuck[None, :]
+    graph = nx.DiGraph()
+    graph.add_nodes_from(np.flatnonzero(stuck).tolist())
+    ii, jj = np.nonzero(waits)
+    graph.add_edges_from(zip(ii.tolist(), jj.tolist(), strict=True))
+    units: list[InterlockedUnit] = []
+    for comp in nx.strongly_connected_components(graph):
+        if len(comp) < 2:
+            continue
+        members = sorted(int(i) for i in comp)
+        inside = np.zeros(n, dtype=bool)
+        inside[members] = True
+        outside = present & ~inside
+        per_dir = [np.flatnonzero(blocking[d][members].any(axis=0) & outside) for d in range(len(blocking))]
+        free = [d for d, blk in enumerate(per_dir) if len(blk) == 0]
+        holders = np.flatnonzero(connection[:, members].any(axis=1) & outside)
+        who = [names[i] for i in members]
+        text = f"interlocked: {', '.join(who)} each wait for another member (blocking or fastening)"
+        blockers: set[int] = {int(h) for h in holders}
+        if free:
+            text += "; together free along " + ", ".join(direction_names[d] for d in free)
+        else:
+            fewest = min(range(len(per_dir)), key=lambda d: len(per_dir[d]))
+            blockers |= {int(j) for j in per_dir[fewest]}
+            text += (
+                "; blocked as a group too, fewest blockers along "
+                f"{direction_names[fewest]}: " + ", ".join(names[j] for j in per_dir[fewest])
+            )
+            if base in per_dir[fewest]:
+                text += " (the base: the group stays with it)"
+        if len(holders):
+            text += "; fastened by " + ", ".join(names[h] for h in holders)
+        units.append(InterlockedUnit(members, free, sorted(blockers), text))
+    units.sort(key=lambda u: (-len(u.parts), u.parts))
+    return units

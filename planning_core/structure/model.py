@@ -15,6 +15,8 @@ Definitions (``../shared/design/PLANNING.md``):
 * ``connection[f, p]``: fastener f fixes part p (passes through, threads into or
   clamps it). Rows of non-fasteners are all False.
 * ``constraint_edges``: directed ``(a, b)``: a must be removed before b.
+* ``units``: interlocked groups of stuck parts that can only leave together
+  (:class:`InterlockedUnit`, from :func:`~planning_core.structure.constraints.interlocked_units`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,26 @@ class StuckPart:
     reason: str
 
 
+@dataclass(frozen=True)
+class InterlockedUnit:
+    """A strongly connected group of stuck parts that can only leave together **(ours)**.
+
+    ``parts``: the members (part indices, ascending), each stuck in the full assembly and
+    each waiting for another member (blocked by it in some direction, or fastened by it):
+    a strongly connected component of that dependency graph among the stuck parts.
+    ``directions``: direction indices along which the whole group, moved rigidly as one
+    body, collides with no other part that is still present after the greedy peeling
+    (empty: the group is blocked as a whole too). ``blockers``: parts outside the group
+    that block it along every direction (per the direction with the fewest) or fasten a
+    member. ``reason``: the same in words.
+    """
+
+    parts: list[int]
+    directions: list[int]
+    blockers: list[int]
+    reason: str
+
+
 @dataclass
 class StructureAnalysis:
     part_names: list[str]
@@ -60,6 +82,9 @@ class StructureAnalysis:
     # (n,) parts resting on the product's lowest plane (the stage top): held against gravity
     # by the fixture (stability), though not blocked by it. None: unknown (hand-made input).
     grounded: npt.NDArray[np.bool_] | None = None
+    # Interlocked groups among the stuck parts (see InterlockedUnit); the sequence level
+    # does not use them yet. No sub-assembly variant: the assembly model has no part grouping.
+    units: list[InterlockedUnit] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -122,6 +147,16 @@ class StructureAnalysis:
             "grounded": [] if self.grounded is None else [int(i) for i in np.flatnonzero(self.grounded)],
             "stuck": [
                 {"part": s.part, "name": self.part_names[s.part], "reason": s.reason} for s in self.stuck
+            ],
+            "units": [
+                {
+                    "parts": list(u.parts),
+                    "names": [self.part_names[i] for i in u.parts],
+                    "directions": list(u.directions),
+                    "blockers": list(u.blockers),
+                    "reason": u.reason,
+                }
+                for u in self.units
             ],
             "timings_s": dict(self.timings),
             "notes": list(self.notes),

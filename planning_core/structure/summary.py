@@ -41,6 +41,7 @@ def summary(analysis: StructureAnalysis) -> dict[str, Any]:
         "removable_now": [names[i] for i in removable_now(analysis)],
         "greedy_peel_removed": len(peel),
         "stuck": [{"part": names[s.part], "reason": s.reason} for s in analysis.stuck],
+        "units": [{"parts": [names[i] for i in u.parts], "reason": u.reason} for u in analysis.units],
         "timings_s": {k: round(v, 4) for k, v in analysis.timings.items()},
         "notes": list(analysis.notes),
     }
@@ -65,5 +66,7 @@ def summary_text(analysis: StructureAnalysis) -> str:
     lines.append(f"greedy peeling removes {s['greedy_peel_removed']} of {s['parts'] - 1} non-base parts")
     for st in s["stuck"]:
         lines.append(f"  STUCK {st['part']}: {st['reason']}")
+    for u in analysis.units:
+        lines.append(f"  UNIT {u.reason}")
     lines.extend(f"note: {n}" for n in s["notes"])
     return "\n".join(lines)

@@ -156,3 +156,58 @@ def test_controller_box_peeling_out_of_bbox_and_local_escape(
     assert peel(local) >= 43
     assert np.array_equal(local.connection, s.connection)
     assert (local.blocking <= straight.blocking).all()
+
+
+def _axis_direction(s: StructureAnalysis, f: int) -> int:
+    u = -s.fastener_axes[f]
+    d = int(np.argmax(s.directions @ u))
+    assert float(s.directions[d] @ u) > 0.97
+    return d
+
+
+def test_controller_box_fan_screws_fasten_their_fan_and_are_free_along_their_axis(
+    cr10: dict[str, tuple[Assembly, StructureAnalysis]],
+) -> None:
+    _, s = cr10["Controller_Box"]
+    name = s.part_names
+    cases = {"M3X25-P": {"4025Fan", "Casing"}, "M3X18_Combination_Screw": {"5010_Fan", "Fan_holder"}}
+    for prefix, hosts in cases.items():
+        screws = [i for i, x in enumerate(name) if x.startswith(prefix)]
+        assert len(screws) == 4
+        for f in screws:
+            held = {name[p] for p in np.flatnonzero(s.connection[f])}
+            assert held == hosts, name[f]
+            d = _axis_direction(s, f)
+            for p in np.flatnonzero(s.connection[f]):
+                assert not s.blocking[d, f, p], (name[f], name[p])  # its hosts let it out ...
+                assert s.blocking[:, f, p].sum() == len(s.directions) - 1  # ... along its axis only
+
+
+def test_sprinkler_screws_through_the_washer_thread_into_the_radiator_without_contact(
+    cr10: dict[str, tuple[Assembly, StructureAnalysis]],
+) -> None:
+    _, s = cr10["Sprinkler_assembly"]
+    rad = s.part_names.index("Radiator")
+    for screw in ("M3X16_Pan_Head_Screw002", "M3X16_Pan_Head_Screw003"):
+        f = s.part_names.index(screw)
+        assert not s.contact[f, rad]  # ~0.08 mm clearance, above the 0.05 mm tolerance
+        assert s.connection[f, rad]
+        assert not s.blocking[_axis_direction(s, f), f, rad]
+        assert any(screw in n and "'Radiator' surrounds its shank" in n for n in s.notes)
+
+
+def test_sprinkler_hot_end_stack_is_reported_as_one_interlocked_unit(
+    cr10: dict[str, tuple[Assembly, StructureAnalysis]],
+) -> None:
+    _, s = cr10["Sprinkler_assembly"]
+    stuck = sorted(x.part for x in s.stuck)
+    assert len(s.units) == 1
+    unit = s.units[0]
+    assert unit.parts == stuck and len(stuck) == 3
+    # The catheter is threaded into the base as well: the stack cannot leave as one either.
+    assert unit.directions == [] and s.base in unit.blockers
+    exported = s.to_json()["units"]
+    assert exported[0]["parts"] == stuck and "interlocked" in exported[0]["reason"]
+    # Assemblies that peel completely have no units.
+    for name in ("Y_limit_components", "Controller_Box"):
+        assert cr10[name][1].units == []
