@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from planning_core.assembly.model import Tool
 
@@ -69,6 +69,112 @@ class ToolGeometry(BaseModel):
     tip_length_m: float = Field(0.0, ge=0, description="bit / socket length, ending at the TCP")
 
 
+DriveType = Literal["phillips", "pozidriv", "hex", "torx", "slot"]
+"""Recess of a screw head a bit drives: cross (Phillips / Pozidriv), hexagon socket (Allen),
+Torx (hexalobular), slot."""
+
+
+class BitConfig(BaseModel):
+    """A screwdriver bit (in its holder) that drives a screw's recess.
+
+    The bit is a cylinder of ``tip_radius_m`` and ``length_m`` ending at the TCP; it is meant for
+    screw heads whose diameter (across corners for a hex head) lies in
+    [``head_min_m``, ``head_max_m``] (the recess size follows the thread: a PH2 drives M3.5-M5).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(description="label shown in plans, e.g. 'PH2'")
+    drive: DriveType = Field(description="recess type the bit drives")
+    head_min_m: float = Field(ge=0, description="smallest head diameter it is meant for, metres")
+    head_max_m: float = Field(gt=0, description="largest head diameter it is meant for, metres")
+    tip_radius_m: float = Field(gt=0, description="outer radius of the bit / its holder, metres")
+    length_m: float = Field(gt=0, description="length of the bit in front of the chuck, metres")
+
+    @field_validator("head_max_m")
+    @classmethod
+    def _range(cls, v: float, info: ValidationInfo) -> float:
+        lo = info.data.get("head_min_m")
+        if lo is not None and v < lo:
+            raise ValueError(f"head_max_m ({v}) is smaller than head_min_m ({lo})")
+        return v
+
+
+class SocketConfig(BaseModel):
+    """A hex socket that closes around a hex head or nut.
+
+    Fits heads whose across-corners width lies in [``head_min_m``, ``head_max_m``]; its outer
+    radius ``outer_radius_m`` (> ``head_max_m`` / 2: the wall) and its ``length_m`` make the
+    cylinder ending at the TCP. A ``deep`` socket is a tube whose hex bore (across flats of its
+    largest head / 2) takes a bolt end or threaded rod protruding from the nut.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(description="label shown in plans, e.g. '13 mm deep'")
+    head_min_m: float = Field(ge=0, description="smallest head it fits, across corners, metres")
+    head_max_m: float = Field(gt=0, description="largest head it fits, across corners, metres")
+    outer_radius_m: float = Field(gt=0, description="outer radius of the socket, metres")
+    length_m: float = Field(gt=0, description="length of the socket in front of the chuck, metres")
+    deep: bool = Field(True, description="deep socket: its bore takes a protruding bolt end")
+
+    @field_validator("head_max_m")
+    @classmethod
+    def _range(cls, v: float, info: ValidationInfo) -> float:
+        lo = info.data.get("head_min_m")
+        if lo is not None and v < lo:
+            raise ValueError(f"head_max_m ({v}) is smaller than head_min_m ({lo})")
+        return v
+
+    @field_validator("outer_radius_m")
+    @classmethod
+    def _wall(cls, v: float, info: ValidationInfo) -> float:
+        hi = info.data.get("head_max_m")
+        if hi is not None and v <= hi / 2:
+            raise ValueError(
+                f"outer_radius_m ({v}) must exceed half the largest head it fits ({hi / 2}): no wall"
+            )
+        return v
+
+
+class ExtensionConfig(BaseModel):
+    """An extension bar between the driver's body and the bit / socket.
+
+    It moves the bit / socket (and the TCP) ``length_m`` further from the body, as a cylinder of
+    ``radius_m``; a long bar is slower to engage and run down (wobble, torsion): every
+    operation with it takes ``extra_time_s`` longer (added to the tool's ``operation_time_s``).
+    ``length_m`` 0 is the bit / socket straight in the chuck.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(description="label shown in plans, e.g. '75 mm extension'")
+    length_m: float = Field(ge=0, description="added length between the body and the bit, metres")
+    radius_m: float = Field(0.008, gt=0, description="outer radius of the bar, metres")
+    extra_time_s: float = Field(0.0, ge=0, description="added to each operation with it, seconds")
+
+
+class ToolLibrary(BaseModel):
+    """The bits, sockets and extensions a driver can use (a bit / socket changer at the arm).
+
+    With a library the motion level picks, per fastener, the smallest bit or socket that fits
+    the head and the shortest extension that reaches it collision-free; the tool's own ``tcp``
+    translation and ``geometry.tip_*`` are then unused: the TCP lies on the body axis (the
+    ``tcp`` orientation) at body length + extension + bit / socket length from the flange.
+    Changing bit, socket or extension between two steps of an arm takes ``change_time_s``
+    (a quick-change chuck at the arm, shorter than a tool change at the station).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    bits: list[BitConfig] = Field(default_factory=list)
+    sockets: list[SocketConfig] = Field(default_factory=list)
+    extensions: list[ExtensionConfig] = Field(
+        default_factory=list, description="none: the bit / socket sits in the chuck (no extension)"
+    )
+    change_time_s: float = Field(3.0, ge=0, description="change of bit, socket or extension, seconds")
+
+
 class ToolConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -81,6 +187,19 @@ class ToolConfig(BaseModel):
     max_opening_m: float = Field(0.08, gt=0)
     min_opening_m: float = Field(0.0, ge=0)
     payload_kg: float = Field(5.0, gt=0)
+    library: ToolLibrary | None = Field(
+        None,
+        description="driver only: bits, sockets and extensions to choose from per fastener; "
+        "null: the driver's one fitted socket set (geometry.tip_radius_m)",
+    )
+
+    @field_validator("library")
+    @classmethod
+    def _library_on_driver(cls, v: ToolLibrary | None, info: ValidationInfo) -> ToolLibrary | None:
+        kind = info.data.get("kind")
+        if v is not None and kind is not None and kind is not Tool.DRIVER:
+            raise ValueError(f"only a driver carries a bit / socket library (this tool is a {kind.value})")
+        return v
 
 
 class ToolStationConfig(BaseModel):

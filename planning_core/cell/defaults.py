@@ -29,12 +29,17 @@ import numpy as np
 from planning_core.assembly.model import Tool
 from planning_core.cell.config import (
     ArmConfig,
+    BitConfig,
     CameraConfig,
     CellConfig,
+    DriveType,
+    ExtensionConfig,
     Pose,
     RotaryStageConfig,
+    SocketConfig,
     ToolConfig,
     ToolGeometry,
+    ToolLibrary,
     ToolStationConfig,
 )
 
@@ -42,6 +47,101 @@ FLOOR_Z_M = -0.75
 ARM_BASE_X_M = 0.95
 KR16_HOME_Q = [0.0, -2.4, 2.3, 0.0, 1.65, 0.0]
 DOWN = [np.pi, 0.0, 0.0]  # rpy turning +z to point down
+
+
+def _bits() -> list[BitConfig]:
+    """Power bits (1/4-inch E6.3 hex shank, 50 mm; catalogue figures of Wera / Wiha ranges):
+    the radius is that of the slim torsion zone in front of the chuck (reduced-shank bits for
+    recessed heads: 5 mm across for the small sizes, 6 mm for the middle ones, 8 mm for the
+    large). Head ranges follow the head diameters of ISO 7045 / 7046 (cross recess), ISO 4762 /
+    7380 (hex socket) and ISO 14580 / 14583 (Torx) for M2-M8: e.g. ISO 7045 M3 (5.6 mm) takes a
+    PH1, M3.5-M5 a PH2, M6-M8 a PH3; ISO 4762 M3 (5.5 mm) a 2.5 mm hex key."""
+    table: list[tuple[str, DriveType, float, float, float]] = [
+        # name, drive, head from / to (mm), radius (mm)
+        ("PH1", "phillips", 2.5, 6.0, 2.5),
+        ("PH2", "phillips", 6.0, 10.5, 3.0),
+        ("PH3", "phillips", 10.5, 20.0, 4.0),
+        ("H1.5", "hex", 2.5, 4.2, 2.5),
+        ("H2", "hex", 4.2, 5.0, 2.5),
+        ("H2.5", "hex", 5.0, 6.2, 2.5),
+        ("H3", "hex", 6.2, 8.0, 3.0),
+        ("H4", "hex", 8.0, 9.8, 3.0),
+        ("H5", "hex", 9.8, 12.0, 4.0),
+        ("H6", "hex", 12.0, 20.0, 4.0),
+        ("T10", "torx", 2.5, 6.2, 2.5),
+        ("T20", "torx", 6.2, 8.0, 3.0),
+        ("T25", "torx", 8.0, 9.8, 3.0),
+        ("T30", "torx", 9.8, 12.0, 4.0),
+        ("T40", "torx", 12.0, 20.0, 4.0),
+    ]
+    return [
+        BitConfig(
+            name=n,
+            drive=d,
+            head_min_m=round(lo / 1000, 6),
+            head_max_m=round(hi / 1000, 6),
+            tip_radius_m=round(r / 1000, 6),
+            length_m=0.05,
+        )
+        for n, d, lo, hi, r in table
+    ]
+
+
+def _sockets() -> list[SocketConfig]:
+    """Deep hex sockets (DIN 3124-like sets: 1/4-inch drive up to 8 mm, 3/8-inch to 19 mm,
+    1/2-inch above). Each fits heads up to its across-corners width (across flats / cos 30 deg,
+    rounded up to 0.1 mm), from the previous size's; the largest (40 mm across flats) takes
+    heads up to 46 mm across corners, e.g. an M30 plastic nut (40 mm). Outer radius = half that
+    width + the wall (1.5 mm at 1/4-inch, 2-2.5 mm at 3/8-inch, 3-3.5 mm at 1/2-inch: catalogue
+    outer diameters of 15 mm for 10 mm, 19 mm for 13 mm, 34 mm for 24 mm, 49 mm for 36 mm);
+    lengths 50 / 63 / 78 mm (deep sockets of those drives)."""
+    table = [  # across flats (mm), wall (mm), length (mm)
+        (4.0, 1.5, 50.0),
+        (5.5, 1.5, 50.0),
+        (7.0, 1.5, 50.0),
+        (8.0, 1.5, 50.0),
+        (10.0, 2.0, 63.0),
+        (13.0, 2.0, 63.0),
+        (17.0, 2.5, 63.0),
+        (19.0, 2.5, 63.0),
+        (24.0, 3.0, 78.0),
+        (30.0, 3.5, 78.0),
+        (36.0, 3.5, 78.0),
+        (40.0, 3.5, 78.0),
+    ]
+    out: list[SocketConfig] = []
+    lo = 0.0
+    for af, wall, length in table:
+        hi = min(float(np.ceil(af / np.cos(np.pi / 6) * 10.0)) / 10.0, 46.0)
+        out.append(
+            SocketConfig(
+                name=f"{af:g} mm",
+                head_min_m=round(lo / 1000, 6),
+                head_max_m=round(hi / 1000, 6),
+                outer_radius_m=round((hi / 2 + wall) / 1000, 5),
+                length_m=length / 1000,
+                deep=True,
+            )
+        )
+        lo = hi
+    return out
+
+
+def driver_library() -> ToolLibrary:
+    """The default driver's library: bits for M2-M8 screws, deep sockets up to 46 mm across
+    corners, extensions of 0 / 75 / 150 mm (bars 14 mm across; a long bar slows the engagement
+    and run-down: +0.5 s / +1.0 s per operation); an automatic bit changer at the arm swaps a
+    bit, socket or extension in 3 s (the station's tool change takes 8 s plus the travel)."""
+    return ToolLibrary(
+        bits=_bits(),
+        sockets=_sockets(),
+        extensions=[
+            ExtensionConfig(name="no extension", length_m=0.0, radius_m=0.007, extra_time_s=0.0),
+            ExtensionConfig(name="75 mm extension", length_m=0.075, radius_m=0.007, extra_time_s=0.5),
+            ExtensionConfig(name="150 mm extension", length_m=0.15, radius_m=0.007, extra_time_s=1.0),
+        ],
+        change_time_s=3.0,
+    )
 
 
 def _tools(prefix: str) -> list[ToolConfig]:
@@ -82,6 +182,9 @@ def _tools(prefix: str) -> list[ToolConfig]:
             max_opening_m=0.03,  # largest fastener head (across corners) of the socket set
             min_opening_m=0.002,
             payload_kg=1.0,
+            # the bit / socket / extension library: the planner picks the fitting per fastener
+            # (the tip above is then unused; it stays for cells that copy this tool without it)
+            library=driver_library(),
         ),
     ]
 

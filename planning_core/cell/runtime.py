@@ -466,6 +466,10 @@ def _tool_reach(config: CellConfig, name: str) -> float:
     """How far (m) a tool's collision geometry reaches from the flange along its axis."""
     t = config.tool(name)
     g = t.geometry
+    if t.library is not None:  # the longest fitting (docked with it, it still clears the rack)
+        from planning_core.cell.library import max_reach_m
+
+        return max(g.length_m, max_reach_m(t))
     if g.tip_radius_m is not None and g.tip_length_m > 0:
         return max(g.length_m, float(np.linalg.norm(t.tcp.xyz)))
     return g.length_m

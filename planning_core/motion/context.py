@@ -15,6 +15,8 @@ import numpy.typing as npt
 import trimesh
 
 from planning_core.assembly.model import Assembly, FastenerType, PartKind, Tool
+from planning_core.cell.config import ToolConfig
+from planning_core.cell.library import HEAD_TOLERANCE, Choice, Fitting, fitting_candidates
 from planning_core.motion.grasps import AnalyticGraspSampler, GraspSampler, GraspTarget
 from planning_core.motion.options import MotionOptions
 from planning_core.motion.planner import RRTConnect
@@ -56,6 +58,7 @@ class MotionContext:
     tools: dict[str, ToolSpec] = field(default_factory=dict)
     margin: float = 0.0
     checks: list[int] = field(default_factory=lambda: [0])  # validity checks of all scenes
+    _choices: dict[tuple[str, int], Choice] = field(default_factory=dict)
 
     @staticmethod
     def build(
@@ -127,9 +130,41 @@ class MotionContext:
             "product is not placed on the stage (" + "; ".join(problems) + "): check the cell's product_pose"
         )
 
-    def tool(self, name: str, part: int | None = None) -> ToolSpec:
+    def fittings(self, name: str, part: int) -> Choice | None:
+        """The library fittings of driver ``name`` to try on ``part``'s head, best first (see
+        :func:`planning_core.cell.library.fitting_candidates`); None when the tool has no
+        library or the part no fastener head (the tool is then used as configured)."""
+        cfg = self.cell.config.tool(name)
+        if cfg.library is None or part not in self.heads:
+            return None
+        key = (name, part)
+        if key not in self._choices:
+            p = self.assembly.parts[part]
+            self._choices[key] = fitting_candidates(
+                cfg, p.name, p.label.fastener_type, 2.0 * self.heads[part].radius
+            )
+        return self._choices[key]
+
+    def grasp_config(self, name: str, fitting: Fitting | None) -> ToolConfig:
+        """The tool's configuration as the grasp sampler sees it: with a library fitting the
+        fit to the head is already decided, so its opening is the fitting's largest head."""
+        cfg = self.cell.config.tool(name)
+        if fitting is None:
+            return cfg
+        widest = fitting.piece.head_max_m * (1.0 + HEAD_TOLERANCE)
+        return cfg.model_copy(update={"max_opening_m": max(cfg.max_opening_m, widest)})
+
+    def tool(self, name: str, part: int | None = None, fitting: Fitting | None = None) -> ToolSpec:
         """The tool ``name`` as used on ``part``: a driver's socket is fitted to the part's
-        fastener head (:func:`socket_radius`), other tools are the same for every part."""
+        fastener head (:func:`socket_radius`), other tools are the same for every part; with
+        ``fitting`` the driver carries that library bit / socket and extension."""
+        if fitting is not None:
+            fkey = f"{name}#{fitting.kind}{fitting.index}/{fitting.extension}"
+            if fkey not in self.tools:
+                self.tools[fkey] = ToolSpec.of(
+                    self.cell, name, self.margin, tip_bore_m=fitting.bore_m, fitting=fitting
+                )
+            return self.tools[fkey]
         tip: float | None = None
         bore: float | None = None
         cfg = self.cell.config.tool(name).geometry
@@ -219,9 +254,11 @@ class MotionContext:
         worlds: SceneWorlds,
         carried: tuple[int, FloatArray] | None = None,
         part: int | None = None,
+        fitting: Fitting | None = None,
     ) -> TaskScene:
         """Validity checker of ``arm`` with ``tool``; ``carried`` = (part, flange -> assembly);
-        ``part`` (or the carried part) is the part worked on: it sizes a driver's socket."""
+        ``part`` (or the carried part) is the part worked on: it sizes a driver's socket;
+        ``fitting``: the driver's library bit / socket + extension."""
         c = None
         if carried is not None:
             part, in_flange = carried
@@ -233,7 +270,8 @@ class MotionContext:
                 part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=(centre, radius)
             )
         worked = carried[0] if carried is not None else part
-        return TaskScene(self.colliders[arm], worlds, self.tool(tool, worked), c, counter=self.checks)
+        spec = self.tool(tool, worked, fitting)
+        return TaskScene(self.colliders[arm], worlds, spec, c, counter=self.checks)
 
     def clearance_distance(
         self,

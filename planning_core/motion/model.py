@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from planning_core.assembly.model import Tool
+from planning_core.cell.library import Fitting
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,10 @@ class TaskMotion:
     camera: str | None = None  # camera the fastener head faces, for fasteners
     reason: str | None = None
     planning_time_s: float = 0.0
+    # a driver with a library: the bit / socket + extension used, e.g.
+    # "a_driver + PH2 bit + 75 mm extension" (None: the tool as configured)
+    tool_detail: str | None = None
+    fitting: Fitting | None = field(default=None, repr=False)
 
     @property
     def planned(self) -> bool:
@@ -65,16 +70,23 @@ class TaskMotion:
             "camera": self.camera,
             "reason": self.reason,
             "planning_time_s": self.planning_time_s,
+            "tool_detail": self.tool_detail,
         }
 
 
 @dataclass(frozen=True)
 class ToolChange:
+    """A tool change before a step: at the tool station (``from_tool`` -> ``to_tool``) and / or
+    of a driver's bit, socket or extension (``fitting_s`` of ``duration_s``; a change of the
+    fitting only has ``from_tool == to_tool``). ``detail`` says which fittings, if any."""
+
     step: int  # happens before this removal step
     arm: int
     from_tool: Tool | None
     to_tool: Tool
     duration_s: float
+    fitting_s: float = 0.0
+    detail: str | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +118,8 @@ class MotionPlan:
                     "from_tool": c.from_tool.value if c.from_tool else None,
                     "to_tool": c.to_tool.value,
                     "duration_s": c.duration_s,
+                    "fitting_s": c.fitting_s,
+                    "detail": c.detail,
                 }
                 for c in self.tool_changes
             ],

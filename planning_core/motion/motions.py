@@ -40,13 +40,15 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 from planning_core.assembly.model import Assembly
+from planning_core.cell.config import ToolConfig
+from planning_core.cell.library import Fitting
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
@@ -99,6 +101,7 @@ class Candidate:
     segments: list[FloatArray]  # approach (RRT edges...), insert, extract, retreat (RRT edges...)
     phase_segments: dict[str, tuple[int, int]]  # segment index ranges per phase
     length: float
+    fitting: Fitting | None = None  # a library driver's bit / socket + extension
 
 
 def _ik(
@@ -211,13 +214,48 @@ class MotionPlanner:
         remaining: list[int],
         arm_q: list[FloatArray],
     ) -> tuple[Candidate | None, str]:
+        """One stage pose; a driver with a library tries its fittings for the head in order
+        (:func:`planning_core.cell.library.fitting_candidates`: smallest bit / socket, shortest
+        extension first) and moves on to the next only when the last one collided: the first
+        collision-free fitting that reaches wins."""
+        args = (part, direction, angle, offset, camera, arm, tool, remaining, arm_q)
+        choice = self.ctx.fittings(tool, part)
+        if choice is None:
+            return self._attempt(*args, None)
+        if not choice.fittings:
+            return None, "grasp: " + choice.reason
+        failures: list[str] = []
+        grasp_only = True
+        for f in choice.fittings:
+            cand, why = self._attempt(*args, f)
+            if cand is not None:
+                return cand, why
+            grasp_only = grasp_only and why.startswith("grasp: ")
+            failures.append(f"{f.label}: {why.removeprefix('grasp: ')}")
+            if "collid" not in why and "collision" not in why or self.budget_left() <= 0:
+                break
+        return None, ("grasp: " if grasp_only else "") + "; ".join(failures)
+
+    def _attempt(
+        self,
+        part: int,
+        direction: int,
+        angle: float,
+        offset: FloatArray,
+        camera: str | None,
+        arm: int,
+        tool: str,
+        remaining: list[int],
+        arm_q: list[FloatArray],
+        fitting: Fitting | None,
+    ) -> tuple[Candidate | None, str]:
         ctx, o, rng, c = self.ctx, self.ctx.options, self.rng, self.c
         cell = ctx.cell
         T = cell.product_transform(angle, offset)
         neighbours = ctx.sliding_neighbours(part, direction, remaining)
         worlds = ctx.worlds(remaining, T, arm, arm_q, sliding=neighbours)
-        cfg = cell.config.tool(tool)
-        spec = ctx.tool(tool, part)
+        cfg = ctx.grasp_config(tool, fitting)
+        spec = ctx.tool(tool, part, fitting)
         c.grasp_attempts += 1
         grasps = ctx.sampler.sample(
             ctx.target(part, direction, T),
@@ -244,7 +282,7 @@ class MotionPlanner:
                 None,
                 f"extraction: the part is not clear of its neighbours within {o.max_extraction_m:.2f} m",
             )
-        free_scene = ctx.scene(arm, tool, worlds, part=part)
+        free_scene = ctx.scene(arm, tool, worlds, part=part, fitting=fitting)
         free = PhaseChecker(free_scene, False, o.validity_resolution_rad)
         q0 = arm_q[arm]
         drop = cell.dropoff_pose(arm)
@@ -272,7 +310,7 @@ class MotionPlanner:
                 continue
             q_g = insert[-1]
             in_flange = np.linalg.inv(cell.arms[arm].fk(q_g)) @ T
-            carry_scene = ctx.scene(arm, tool, worlds, carried=(part, in_flange))
+            carry_scene = ctx.scene(arm, tool, worlds, carried=(part, in_flange), fitting=fitting)
             lifted = g.tcp.copy()
             lifted[:3, 3] += lift * removal_c
             extract, why = _cartesian(
@@ -324,7 +362,7 @@ class MotionPlanner:
                 "retreat": (n_app + 2, len(segments)),
             }
             length = sum(path_length(s) for s in segments)
-            return Candidate(angle, offset, direction, camera, g, segments, phases, length), "ok"
+            return Candidate(angle, offset, direction, camera, g, segments, phases, length, fitting), "ok"
         return None, last
 
     # ------------------------------------------------------------------------------------
@@ -451,6 +489,7 @@ def plan_motions(
     adjustments: list[PoseAdjustment] = []
     phases: list[dict[str, tuple[int, int]] | None] = []
     unplanned: dict[int, int] = {}  # part left in place -> its step
+    fitted: dict[str, Fitting] = {}  # library driver -> the bit / socket + extension it carries
     for k, step in enumerate(steps):
         planner.check_cancel()
         t0 = time.perf_counter()
@@ -495,6 +534,10 @@ def plan_motions(
             else:
                 model = cell.arms[arm]
                 op = cfg_tool.operation_time_s
+                if cand.fitting is not None:
+                    op += cand.fitting.extra_time_s
+                    task.fitting, task.tool_detail = cand.fitting, cand.fitting.describe()
+                    _record_fitting_change(changes, fitted, k, arm, cand.fitting, cfg_tool)
                 insert_seg = cand.phase_segments["insert"][0]
                 ts, qs = time_path(
                     cand.segments, model.max_velocity, model.max_acceleration, {insert_seg: op}
@@ -554,6 +597,31 @@ def plan_motions(
         }
     )
     return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
+
+
+def _record_fitting_change(
+    changes: list[ToolChange],
+    fitted: dict[str, Fitting],
+    k: int,
+    arm: int,
+    fitting: Fitting,
+    tool: ToolConfig,
+) -> None:
+    """A change of bit, socket or extension before step ``k``: ``ToolLibrary.change_time_s`` on
+    the arm's tool-change (S1) resource, merged into the station tool change of the same step
+    if there is one (one S1 per job). A driver's first fitting is taken as mounted when the
+    cell is set up (like an arm's initial tool); it keeps its fitting while docked."""
+    prev = fitted.get(tool.name)
+    fitted[tool.name] = fitting
+    if prev is None or prev == fitting or tool.library is None:
+        return
+    dt = tool.library.change_time_s
+    detail = f"{tool.name}: {prev.label} -> {fitting.label}"
+    for i, c in enumerate(changes):
+        if c.step == k and c.arm == arm:
+            changes[i] = replace(c, duration_s=c.duration_s + dt, fitting_s=c.fitting_s + dt, detail=detail)
+            return
+    changes.append(ToolChange(k, arm, tool.kind, tool.kind, dt, fitting_s=dt, detail=detail))
 
 
 def held_by_unplanned(

@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planning_core.assembly.model import Assembly
+from planning_core.cell.library import Fitting
 from planning_core.errors import PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
@@ -139,31 +140,42 @@ def reachability(
                     others = [j for j in range(n) if j != p and j not in blockers]
                     tool = tools[0]
                     tc = cell.config.tool(tool)
-                    # arms with identical tools (other names) share the sampled grasps
-                    key = (d, tc.model_dump_json(exclude={"name"}))
-                    if key not in grasp_cache:
-                        # sampled once at angle 0 against the product and the cell (the stage
-                        # body is rotation-symmetric); the cell check is redone per angle
-                        world0 = ctx.worlds(others, T0, a, None).world
-                        found = ctx.sampler.sample(
-                            ctx.target(p, d, T0),
-                            ctx.part_mesh(p, T0),
-                            [world0],
-                            (cell.config.tool(tool), ctx.tool(tool, p)),
-                            rng,
-                            o.reach_grasp_candidates,
-                        )
-                        grasp_cache[key] = (found, getattr(ctx.sampler, "last_reason", ""))
-                    grasps, none_reason = grasp_cache[key]
-                    if not grasps:
-                        why = "grasp: " + (none_reason or f"no collision-free {kind.value} grasp")
+                    # a library driver: its fittings for the head, first that reaches wins
+                    choice = ctx.fittings(tool, p)
+                    if choice is not None and not choice.fittings:
+                        why = "grasp: " + choice.reason
                         continue
-                    ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng)
-                    if ok:
-                        matrix[p, a] = True
-                        witness[(p, a)] = angle
+                    for fit in [None] if choice is None else choice.fittings:
+                        # arms with identical tools (other names) share the sampled grasps
+                        fkey = None if fit is None else (fit.kind, fit.index, fit.extension)
+                        key = (d, tc.model_dump_json(exclude={"name"}), fkey)
+                        if key not in grasp_cache:
+                            # sampled once at angle 0 against the product and the cell (the
+                            # stage body is rotation-symmetric); the cell check is redone per angle
+                            world0 = ctx.worlds(others, T0, a, None).world
+                            found = ctx.sampler.sample(
+                                ctx.target(p, d, T0),
+                                ctx.part_mesh(p, T0),
+                                [world0],
+                                (ctx.grasp_config(tool, fit), ctx.tool(tool, p, fit)),
+                                rng,
+                                o.reach_grasp_candidates,
+                            )
+                            grasp_cache[key] = (found, getattr(ctx.sampler, "last_reason", ""))
+                        grasps, none_reason = grasp_cache[key]
+                        if not grasps:
+                            why = "grasp: " + (none_reason or f"no collision-free {kind.value} grasp")
+                            continue
+                        ok, why_g = _any_reachable(
+                            ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng, fit
+                        )
+                        if ok:
+                            matrix[p, a] = True
+                            witness[(p, a)] = angle
+                            break
+                        why = why_g
+                    if matrix[p, a]:
                         break
-                    why = why_g
                 if matrix[p, a]:
                     break
             if not matrix[p, a]:
@@ -185,11 +197,12 @@ def _any_reachable(
     others: list[int],
     T: npt.NDArray[np.float64],
     rng: np.random.Generator,
+    fitting: Fitting | None = None,
 ) -> tuple[bool, str]:
     """First grasp (carried to the stage angle by ``rotate``) the arm reaches collision-free."""
     o = ctx.options
     a = ctx.cell.arms[arm]
-    spec = ctx.tool(tool, part)
+    spec = ctx.tool(tool, part, fitting)
     why = "IK: no solution at the grasp"
     worlds: SceneWorlds | None = None
     for g in grasps:
@@ -208,7 +221,7 @@ def _any_reachable(
             continue
         if worlds is None:
             worlds = ctx.worlds(others, T, arm, None)
-        scene = ctx.scene(arm, tool, worlds, part=part)
+        scene = ctx.scene(arm, tool, worlds, part=part, fitting=fitting)
         if not scene.valid(q):
             why = "collision: arm at the grasp configuration"
             continue

@@ -89,7 +89,7 @@ def _check_task(
     T = cell.product_transform(task.stage_angle_rad, np.asarray(task.stage_offset_m))
     remaining = [int(j) for j in np.flatnonzero(present) if j != part]
     plain = ctx.worlds(remaining, T, task.arm, arm_q)
-    spec = ctx.tool(tool, part)
+    spec = ctx.tool(tool, part, task.fitting)
     G = np.asarray(task.grasp_pose)
     if spec.collides_at_tcp(G, [plain.world]):
         viol.append("tool collides at the grasp pose")
@@ -126,8 +126,8 @@ def _check_task(
     worlds = ctx.worlds(
         remaining, T, task.arm, arm_q, sliding=ctx.sliding_neighbours(part, direction, remaining)
     )
-    free = ctx.scene(task.arm, tool, worlds, part=part)
-    carry = ctx.scene(task.arm, tool, worlds, carried=(part, in_flange))
+    free = ctx.scene(task.arm, tool, worlds, part=part, fitting=task.fitting)
+    carry = ctx.scene(task.arm, tool, worlds, carried=(part, in_flange), fitting=task.fitting)
     for i in range(len(Q) - 1):
         n = max(1, int(np.ceil(float(np.max(np.abs(Q[i + 1] - Q[i]))) / o.recheck_step_rad)))
         for s in np.linspace(0.0, 1.0, n + 1)[: n if i < len(Q) - 2 else n + 1]:

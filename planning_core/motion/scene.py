@@ -57,6 +57,7 @@ import trimesh
 
 if TYPE_CHECKING:
     from planning_core.assembly.model import Assembly
+    from planning_core.cell.library import Fitting
     from planning_core.cell.runtime import ArmModel, Cell
 
 FloatArray = npt.NDArray[np.float64]
@@ -189,13 +190,24 @@ class ToolSpec:
         margin: float = 0.0,
         tip_radius_m: float | None = None,
         tip_bore_m: float | None = None,
+        fitting: Fitting | None = None,
     ) -> ToolSpec:
         """The tool of the cell; ``margin`` grows the cylinders' radii (not their length: the
         tip must reach the part); ``tip_radius_m`` picks a smaller bit / socket (see
         ``Cell.tool_geometries``); ``tip_bore_m`` makes the tip a deep socket, a tube with that
         inner radius (a bolt end or threaded rod protruding from a nut goes into the bore; the
-        tube is a closed surface mesh, so what stays inside the bore touches nothing)."""
-        pieces = cell.tool_geometries(name, tip_radius_m)
+        tube is a closed surface mesh, so what stays inside the bore touches nothing).
+        ``fitting`` (a driver's library bit / socket + extension, :mod:`planning_core.cell.library`)
+        replaces the tip and the TCP by those of the fitted driver (``tip_radius_m`` unused)."""
+        if fitting is not None:
+            from planning_core.cell.library import fitting_geometries, fitting_tcp
+
+            cfg = cell.config.tool(name)
+            pieces = fitting_geometries(cfg, fitting)
+            tcp = fitting_tcp(cfg, fitting)
+        else:
+            pieces = cell.tool_geometries(name, tip_radius_m)
+            tcp = np.asarray(cell.tool_tcp(name))
         grown: list[tuple[fcl.CollisionGeometry, FloatArray]] = []
         radii: list[float] = []
         for k, (geom, pose) in enumerate(pieces):
@@ -204,7 +216,7 @@ class ToolSpec:
             m = margin if k == 0 else min(margin, TIP_MARGIN_M)
             if not isinstance(geom, fcl.Cylinder):
                 pass
-            elif k > 0 and tip_bore_m is not None and 0 < tip_bore_m < geom.radius:
+            elif k == 1 and tip_bore_m is not None and 0 < tip_bore_m < geom.radius:
                 r_out = geom.radius + m
                 tube = trimesh.creation.annulus(tip_bore_m, r_out, geom.lz, sections=24)
                 radii.append(float(np.hypot(r_out, geom.lz / 2)) + 1e-3)
@@ -216,7 +228,7 @@ class ToolSpec:
             grown.append((geom, np.asarray(pose)))
         return ToolSpec(
             name=name,
-            tcp=np.asarray(cell.tool_tcp(name)),
+            tcp=tcp,
             geometry=grown[0][0],
             geometry_pose=grown[0][1],
             extra=tuple(grown[1:]),

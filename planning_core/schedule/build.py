@@ -59,8 +59,13 @@ def _effective_tool_change(
     """
     if pending is None:
         return own.duration_s if own is not None else None
+    # a driver's bit / socket / extension change (``fitting_s``) is needed whatever the
+    # excluded steps did at the station; a fitting-only record adds to the pending change
+    fit = own.fitting_s if own is not None else 0.0
     if pending.from_tool == tool:
-        return None
+        return fit if fit > 0 else None
+    if own is not None and own.from_tool == own.to_tool:
+        return pending.duration_s + fit
     return own.duration_s if own is not None else pending.duration_s
 
 

@@ -79,6 +79,43 @@ tools:
   max_opening_m: 0.03
   min_opening_m: 0.002
   payload_kg: 1.0
+  # bits, deep sockets and extensions the planner picks from per fastener (defaults.py says
+  # where the figures come from); with a library the tip above is unused
+  library: &driver_library
+    bits:
+    - {name: PH1, drive: phillips, head_min_m: 0.0025, head_max_m: 0.006, tip_radius_m: 0.0025, length_m: 0.05}
+    - {name: PH2, drive: phillips, head_min_m: 0.006, head_max_m: 0.0105, tip_radius_m: 0.003, length_m: 0.05}
+    - {name: PH3, drive: phillips, head_min_m: 0.0105, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.05}
+    - {name: H1.5, drive: hex, head_min_m: 0.0025, head_max_m: 0.0042, tip_radius_m: 0.0025, length_m: 0.05}
+    - {name: H2, drive: hex, head_min_m: 0.0042, head_max_m: 0.005, tip_radius_m: 0.0025, length_m: 0.05}
+    - {name: H2.5, drive: hex, head_min_m: 0.005, head_max_m: 0.0062, tip_radius_m: 0.0025, length_m: 0.05}
+    - {name: H3, drive: hex, head_min_m: 0.0062, head_max_m: 0.008, tip_radius_m: 0.003, length_m: 0.05}
+    - {name: H4, drive: hex, head_min_m: 0.008, head_max_m: 0.0098, tip_radius_m: 0.003, length_m: 0.05}
+    - {name: H5, drive: hex, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.05}
+    - {name: H6, drive: hex, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.05}
+    - {name: T10, drive: torx, head_min_m: 0.0025, head_max_m: 0.0062, tip_radius_m: 0.0025, length_m: 0.05}
+    - {name: T20, drive: torx, head_min_m: 0.0062, head_max_m: 0.008, tip_radius_m: 0.003, length_m: 0.05}
+    - {name: T25, drive: torx, head_min_m: 0.008, head_max_m: 0.0098, tip_radius_m: 0.003, length_m: 0.05}
+    - {name: T30, drive: torx, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.05}
+    - {name: T40, drive: torx, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.05}
+    sockets:
+    - {name: "4 mm", head_min_m: 0.0, head_max_m: 0.0047, outer_radius_m: 0.00385, length_m: 0.05, deep: true}
+    - {name: "5.5 mm", head_min_m: 0.0047, head_max_m: 0.0064, outer_radius_m: 0.0047, length_m: 0.05, deep: true}
+    - {name: "7 mm", head_min_m: 0.0064, head_max_m: 0.0081, outer_radius_m: 0.00555, length_m: 0.05, deep: true}
+    - {name: "8 mm", head_min_m: 0.0081, head_max_m: 0.0093, outer_radius_m: 0.00615, length_m: 0.05, deep: true}
+    - {name: "10 mm", head_min_m: 0.0093, head_max_m: 0.0116, outer_radius_m: 0.0078, length_m: 0.063, deep: true}
+    - {name: "13 mm", head_min_m: 0.0116, head_max_m: 0.0151, outer_radius_m: 0.00955, length_m: 0.063, deep: true}
+    - {name: "17 mm", head_min_m: 0.0151, head_max_m: 0.0197, outer_radius_m: 0.01235, length_m: 0.063, deep: true}
+    - {name: "19 mm", head_min_m: 0.0197, head_max_m: 0.022, outer_radius_m: 0.0135, length_m: 0.063, deep: true}
+    - {name: "24 mm", head_min_m: 0.022, head_max_m: 0.0278, outer_radius_m: 0.0169, length_m: 0.078, deep: true}
+    - {name: "30 mm", head_min_m: 0.0278, head_max_m: 0.0347, outer_radius_m: 0.02085, length_m: 0.078, deep: true}
+    - {name: "36 mm", head_min_m: 0.0347, head_max_m: 0.0416, outer_radius_m: 0.0243, length_m: 0.078, deep: true}
+    - {name: "40 mm", head_min_m: 0.0416, head_max_m: 0.046, outer_radius_m: 0.0265, length_m: 0.078, deep: true}
+    extensions:
+    - {name: no extension, length_m: 0.0, radius_m: 0.007, extra_time_s: 0.0}
+    - {name: "75 mm extension", length_m: 0.075, radius_m: 0.007, extra_time_s: 0.5}
+    - {name: "150 mm extension", length_m: 0.15, radius_m: 0.007, extra_time_s: 1.0}
+    change_time_s: 3.0
 - name: b_gripper
   kind: gripper
   tcp:
@@ -110,6 +147,7 @@ tools:
   max_opening_m: 0.03
   min_opening_m: 0.002
   payload_kg: 1.0
+  library: *driver_library
 stage:
   enabled: false
   axis: [0.0, 0.0, 1.0]
