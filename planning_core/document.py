@@ -73,6 +73,11 @@ class MotionDoc(_Doc):
     duration_s: float
     camera: str | None = None
     reason: str | None = Field(None, description="why no motion could be planned (null: planned)")
+    tool_detail: str | None = Field(
+        None,
+        description="a driver with a bit / socket library: the fitting used, e.g. "
+        "'a_driver + PH2 bit + 75 mm extension' (null: the tool as configured)",
+    )
 
 
 class ScheduleTaskDoc(_Doc):
@@ -295,6 +300,7 @@ def motion_text(plan: Plan) -> str:
             lines.append(
                 f"  {t.step + 1:4d}. {t.name:<36} {arm:<10} {t.tool.value:<8} "
                 f"stage {t.stage_angle_rad * 57.29578:5.0f} deg  {t.duration_s:6.2f} s"
+                + (f"  ({t.tool_detail})" if t.tool_detail else "")
             )
         else:
             lines.append(f"  {t.step + 1:4d}. {t.name:<36} {arm:<10} NOT PLANNED: {t.reason}")

@@ -129,16 +129,18 @@ def _sockets() -> list[SocketConfig]:
 
 def driver_library() -> ToolLibrary:
     """The default driver's library: bits for M2-M8 screws, deep sockets up to 46 mm across
-    corners, extensions of 0 / 75 / 150 mm (bars 14 mm across; a long bar slows the engagement
-    and run-down: +0.5 s / +1.0 s per operation); an automatic bit changer at the arm swaps a
-    bit, socket or extension in 3 s (the station's tool change takes 8 s plus the travel)."""
+    corners, extensions of 0 / 75 / 150 mm (1/4-inch bit-holder extension bars, 10 mm across;
+    the larger sockets' 3/8- and 1/2-inch bars are wider but sit behind a socket wider still, so
+    one bar radius is kept; a long bar slows the engagement and run-down: +0.5 s / +1.0 s per
+    operation); an automatic bit changer at the arm swaps a bit, socket or extension in 3 s (the
+    station's tool change takes 8 s plus the travel)."""
     return ToolLibrary(
         bits=_bits(),
         sockets=_sockets(),
         extensions=[
-            ExtensionConfig(name="no extension", length_m=0.0, radius_m=0.007, extra_time_s=0.0),
-            ExtensionConfig(name="75 mm extension", length_m=0.075, radius_m=0.007, extra_time_s=0.5),
-            ExtensionConfig(name="150 mm extension", length_m=0.15, radius_m=0.007, extra_time_s=1.0),
+            ExtensionConfig(name="no extension", length_m=0.0, radius_m=0.005, extra_time_s=0.0),
+            ExtensionConfig(name="75 mm extension", length_m=0.075, radius_m=0.005, extra_time_s=0.5),
+            ExtensionConfig(name="150 mm extension", length_m=0.15, radius_m=0.005, extra_time_s=1.0),
         ],
         change_time_s=3.0,
     )

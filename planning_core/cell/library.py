@@ -13,10 +13,12 @@ external hex (bolt, nut, washer, "hex head") takes a socket; other fasteners (sc
 countersunk, cap, combination heads) take a bit of the drive their name shows (cross, hex
 socket, Torx; any drive when the name says nothing), falling back to a socket when no bit is
 made for a head that large (a hex-head screw). Among the fittings whose head range holds the
-head (:data:`HEAD_TOLERANCE` for the modelling of CAD heads), the candidates are ordered by
-extension length (shortest first), then piece length, then radius (slimmest first); only the
-slimmest piece of each length is kept (a wider one of the same length collides wherever the
-slimmer one does).
+head (:data:`HEAD_TOLERANCE` for the modelling of CAD heads; a bit made for the head comes
+before one that takes it only within the tolerance, then the slimmest, then the drive order
+of :data:`DRIVE_ORDER`), the best piece of each length is kept (a wider one of the same length
+collides wherever the slimmer one does) and the candidates are ordered by extension length
+(shortest first), then piece length. A screw head smaller than every bit's range takes the
+smallest bits; a head no fitting takes gets a reason naming its size and the largest socket.
 """
 
 from __future__ import annotations
@@ -242,7 +244,14 @@ def fitting_candidates(
     pieces: list[tuple[Literal["bit", "socket"], int, BitConfig | SocketConfig]] = []
     if not wants_socket:
         bits = [(i, b) for i, b in enumerate(lib.bits) if b.drive in drives and _fits_bit(b, d)]
-        bits.sort(key=lambda ib: (ib[1].tip_radius_m, DRIVE_ORDER.index(ib[1].drive)))
+        # a bit made for the head before one that takes it within the tolerance, then slimmest
+        bits.sort(
+            key=lambda ib: (
+                not ib[1].head_min_m <= d <= ib[1].head_max_m,
+                ib[1].tip_radius_m,
+                DRIVE_ORDER.index(ib[1].drive),
+            )
+        )
         pieces += [("bit", i, b) for i, b in bits]
         drive_bits = [(i, b) for i, b in enumerate(lib.bits) if b.drive in drives]
         if not pieces and drive_bits and d < min(b.head_min_m for _, b in drive_bits):
@@ -255,18 +264,11 @@ def fitting_candidates(
         pieces += [("socket", i, s) for i, s in socks]
     if not pieces:
         return Choice([], _no_fit(lib, d, wants_socket, drives))
-    # per piece length, the slimmest piece only
+    # per piece length, the first (best) piece only: a wider one of that length collides
+    # wherever the slimmer one does
     best: dict[float, tuple[Literal["bit", "socket"], int, BitConfig | SocketConfig]] = {}
     for kind, i, p in pieces:
-        r = p.tip_radius_m if isinstance(p, BitConfig) else p.outer_radius_m
-        cur = best.get(p.length_m)
-        if cur is None:
-            best[p.length_m] = (kind, i, p)
-        else:
-            q = cur[2]
-            rq = q.tip_radius_m if isinstance(q, BitConfig) else q.outer_radius_m
-            if r < rq:
-                best[p.length_m] = (kind, i, p)
+        best.setdefault(p.length_m, (kind, i, p))
     chosen = [best[k] for k in sorted(best)]
     exts: list[tuple[int | None, ExtensionConfig | None]] = [
         (i, e) for i, e in sorted(enumerate(lib.extensions), key=lambda ie: ie[1].length_m)

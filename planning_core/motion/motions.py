@@ -232,7 +232,7 @@ class MotionPlanner:
                 return cand, why
             grasp_only = grasp_only and why.startswith("grasp: ")
             failures.append(f"{f.label}: {why.removeprefix('grasp: ')}")
-            if "collid" not in why and "collision" not in why or self.budget_left() <= 0:
+            if not ("collid" in why or "collision" in why) or self.budget_left() <= 0:
                 break
         return None, ("grasp: " if grasp_only else "") + "; ".join(failures)
 

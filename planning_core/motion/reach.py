@@ -111,7 +111,7 @@ def reachability(
             for a in range(m):
                 reasons[(p, a)] = "blocked by the base part in every direction"
             continue
-        grasp_cache: dict[tuple[int, str], tuple[list[Grasp], str]] = {}  # per part
+        grasp_cache: dict[tuple[int, str, object], tuple[list[Grasp], str]] = {}  # per part
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point
         for a in range(m):
@@ -166,9 +166,7 @@ def reachability(
                         if not grasps:
                             why = "grasp: " + (none_reason or f"no collision-free {kind.value} grasp")
                             continue
-                        ok, why_g = _any_reachable(
-                            ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng, fit
-                        )
+                        ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng, fit)
                         if ok:
                             matrix[p, a] = True
                             witness[(p, a)] = angle

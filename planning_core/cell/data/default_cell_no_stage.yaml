@@ -112,9 +112,9 @@ tools:
     - {name: "36 mm", head_min_m: 0.0347, head_max_m: 0.0416, outer_radius_m: 0.0243, length_m: 0.078, deep: true}
     - {name: "40 mm", head_min_m: 0.0416, head_max_m: 0.046, outer_radius_m: 0.0265, length_m: 0.078, deep: true}
     extensions:
-    - {name: no extension, length_m: 0.0, radius_m: 0.007, extra_time_s: 0.0}
-    - {name: "75 mm extension", length_m: 0.075, radius_m: 0.007, extra_time_s: 0.5}
-    - {name: "150 mm extension", length_m: 0.15, radius_m: 0.007, extra_time_s: 1.0}
+    - {name: no extension, length_m: 0.0, radius_m: 0.005, extra_time_s: 0.0}
+    - {name: "75 mm extension", length_m: 0.075, radius_m: 0.005, extra_time_s: 0.5}
+    - {name: "150 mm extension", length_m: 0.15, radius_m: 0.005, extra_time_s: 1.0}
     change_time_s: 3.0
 - name: b_gripper
   kind: gripper
