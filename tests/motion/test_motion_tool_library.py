@@ -197,9 +197,8 @@ def test_driver_without_library_behaves_as_before() -> None:
 
 def test_fittings_follow_the_collisions_shortest_extension_first(library_plan) -> None:  # type: ignore[no-untyped-def]
     """A bridge 60-70 mm above the small screw's head, with a hole just wide enough for the
-    extension bar and bit: the body (r 25 mm) meets it without an extension (it starts 50 mm above the
-    head, behind the bit), and clears it with the 75 mm one."""
-    asm, s = _two_screws()
+    extension bar and bit: the body (r 25 mm) meets it without an extension (it starts 50 mm
+    above the head, behind the bit), and clears it with the 75 mm one."""
     t = 0.02
     hole = 0.018  # half-width: the bar (5 mm) passes with room, the body (25 mm) does not
     top = t + 0.004 + 0.06  # 60 mm above the head's top
