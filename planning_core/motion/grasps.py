@@ -20,7 +20,8 @@ replace :class:`AnalyticGraspSampler` by implementing the protocol):
   out of the product (toward the removal direction), approach = -n;
 * driver: coaxial approach onto the fastener head, approach = fastener axis (head -> tip),
   TCP at the head centre, rotated about the axis; only when the head fits the largest
-  socket of the set (``max_opening_m``, across corners).
+  socket of the set (``max_opening_m``, across corners; a driver with a library gets the
+  opening of the fitting chosen for the head, ``MotionContext.grasp_config``).
 
 Every returned grasp has its tool geometry collision-free against ``obstacles`` (the
 remaining parts and the cell's static objects).

@@ -30,6 +30,15 @@ it still fastens, or blocks in every direction, is not planned either (``reason`
 the unplanned step it depends on; no tool change is recorded for it). So every planned
 task is physically possible given what the plan really removed.
 
+A driver with a bit / socket library (``ToolConfig.library``) tries, at each stage pose, the
+fittings of :func:`planning_core.cell.library.fitting_candidates` for the head (smallest bit or
+socket, shortest extension first; the next one only after a collision): the first that plans
+wins and is recorded (``TaskMotion.tool_detail`` / ``fitting``; an extension adds its
+``extra_time_s`` to the operation). A change of bit, socket or extension between two steps of
+a driver is a :class:`ToolChange` of ``ToolLibrary.change_time_s`` (``fitting_s``), merged into
+the station change of the same step if any (:func:`_record_fitting_change`). The task level
+still counts tool changes by kind only; bit changes are counted here and in the schedule.
+
 ``MotionPlan.stats`` holds counts (``ik``, ``grasps``, ``paths``: attempts / successes),
 ``offsets_used``, planning time per task and, per task, ``phases``: the waypoint index
 ranges of ``approach`` (to the pre-grasp), ``insert``, ``extract`` and ``retreat``.

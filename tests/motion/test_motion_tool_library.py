@@ -247,3 +247,60 @@ def test_fittings_follow_the_collisions_shortest_extension_first(library_plan) -
     assert plan.tasks[0].operation_s == pytest.approx(
         cell.config.tool("a_driver").operation_time_s + ext.extra_time_s
     )
+
+
+def _task(step: int, part: int, tool: Tool, reason: str | None = None) -> Any:
+    from planning_core.motion.model import TaskMotion
+
+    return TaskMotion(
+        step=step,
+        part=part,
+        name=f"part{part}",
+        arm=0,
+        tool=tool,
+        stage_angle_rad=0.0,
+        stage_offset_m=(0.0, 0.0, 0.0),
+        grasp_pose=None,
+        trajectory=[],
+        duration_s=5.0 if reason is None else 0.0,
+        operation_s=1.0,
+        reason=reason,
+    )
+
+
+def test_schedule_keeps_a_bit_change_after_excluded_steps() -> None:
+    """Excluded steps' station changes are merged as before; a fitting change stays."""
+    from planning_core.motion.model import ToolChange
+
+    names = [f"part{i}" for i in range(4)]
+    steps = [RemovalStep(part=p, direction=0) for p in (1, 2, 3)]
+    tools = [Tool.GRIPPER, Tool.DRIVER, Tool.DRIVER]
+    alloc = Allocation(arms=[0, 0, 0], tools=tools, objectives=TaskObjectives(0, 0, 0), tool_changes=0)
+    # driver -> gripper for a failed step, then back to the driver with a bit change: the arm
+    # still holds the driver, so only the bit change (3 s) remains
+    plan = MotionPlan(
+        tasks=[_task(0, 1, Tool.GRIPPER, "no grasp"), _task(1, 2, Tool.DRIVER), _task(2, 3, Tool.DRIVER)],
+        tool_changes=[
+            ToolChange(0, 0, Tool.DRIVER, Tool.GRIPPER, 9.0),
+            ToolChange(1, 0, Tool.GRIPPER, Tool.DRIVER, 12.0, fitting_s=3.0, detail="x"),
+            ToolChange(2, 0, Tool.DRIVER, Tool.DRIVER, 3.0, fitting_s=3.0, detail="y"),
+        ],
+        pose_adjustments=[],
+    )
+    jobs = problem_from_motion(steps, alloc, plan, names).jobs
+    assert [j.tool_change_s for j in jobs] == [3.0, 3.0]
+    # gripper held, a failed driver step changed to the driver; the next planned driver step
+    # has only a bit change of its own: it needs the station change too
+    plan = MotionPlan(
+        tasks=[_task(0, 1, Tool.DRIVER, "no path"), _task(1, 2, Tool.DRIVER)],
+        tool_changes=[
+            ToolChange(0, 0, Tool.GRIPPER, Tool.DRIVER, 12.0),
+            ToolChange(1, 0, Tool.DRIVER, Tool.DRIVER, 3.0, fitting_s=3.0),
+        ],
+        pose_adjustments=[],
+    )
+    alloc2 = Allocation(
+        arms=[0, 0], tools=[Tool.DRIVER, Tool.DRIVER], objectives=TaskObjectives(0, 0, 0), tool_changes=0
+    )
+    jobs = problem_from_motion(steps[:2], alloc2, plan, names).jobs
+    assert [j.tool_change_s for j in jobs] == [15.0]
