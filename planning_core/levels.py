@@ -43,14 +43,43 @@ def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
 
 
 def driver_corridor_of(cell: CellConfig) -> DriverCorridor:
-    """The corridor of the cell's largest driver (longest, then widest), or the default."""
+    """The room every driver fitting of the cell needs in front of a head (a necessary
+    condition: a part in it stops every fitting), or the default corridor.
+
+    A plain driver (no tool library) is its own envelope: the largest one (longest, then
+    widest). With a tool library (ours, issue 10) the envelope common to all fittings is
+    the shortest bit / socket near the head (sized per head up to the largest socket),
+    then, up to the shortest fitting's body end, the slimmest of the extension bars and the
+    body; what only some fittings need (a wide body close to the head, a long bar) is left
+    to the motion level, which tries the fittings and feeds collisions back to the sequence
+    (planning_core.feedback).
+    """
     from planning_core.assembly.model import Tool
 
-    drivers = [t.geometry for t in cell.tools if t.kind is Tool.DRIVER]
+    drivers = [t for t in cell.tools if t.kind is Tool.DRIVER]
     if not drivers:
         return DriverCorridor()
-    g = max(drivers, key=lambda g: (g.length_m + g.tip_length_m, g.radius_m))
-    return DriverCorridor.of_tool(g.radius_m, g.length_m, g.tip_radius_m, g.tip_length_m)
+    plain = [t.geometry for t in drivers if t.library is None]
+    libs = [(t.geometry, t.library) for t in drivers if t.library is not None]
+    if plain or not libs:
+        g = max(plain, key=lambda g: (g.length_m + g.tip_length_m, g.radius_m))
+        return DriverCorridor.of_tool(g.radius_m, g.length_m, g.tip_radius_m, g.tip_length_m)
+    corridors = []
+    for geometry, lib in libs:
+        tips = [b.length_m for b in lib.bits] + [s.length_m for s in lib.sockets]
+        widest = max([s.outer_radius_m for s in lib.sockets] + [b.tip_radius_m for b in lib.bits])
+        bars = [e.radius_m for e in lib.extensions if e.length_m > 0]
+        shortest = min([e.length_m for e in lib.extensions], default=0.0)
+        corridors.append(
+            DriverCorridor(
+                tip_length_m=min(tips),
+                max_tip_radius_m=widest,
+                body_radius_m=min([geometry.radius_m, *bars]),
+                body_length_m=shortest + geometry.length_m,
+            )
+        )
+    # several drivers: the least demanding one decides what is certainly blocked
+    return min(corridors, key=lambda c: (c.body_radius_m, c.body_length_m + c.tip_length_m))
 
 
 def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:

@@ -77,8 +77,11 @@ Torx (hexalobular), slot."""
 class BitConfig(BaseModel):
     """A screwdriver bit (in its holder) that drives a screw's recess.
 
-    The bit is a cylinder of ``tip_radius_m`` and ``length_m`` ending at the TCP; it is meant for
-    screw heads whose diameter (across corners for a hex head) lies in
+    The bit is a cylinder of ``tip_radius_m`` and ``length_m`` ending at the TCP, whose last
+    ``point_length_m`` is its drive profile, slimmer (``point_radius_m``): the fluted point of an
+    insert bit enters the recess and stands just above the head, so it fits the counterbore a
+    pan or cheese head sits in where the bit's full shank would not (ours, issue 10). It is
+    meant for screw heads whose diameter (across corners for a hex head) lies in
     [``head_min_m``, ``head_max_m``] (the recess size follows the thread: a PH2 drives M3.5-M5).
     """
 
@@ -90,6 +93,12 @@ class BitConfig(BaseModel):
     head_max_m: float = Field(gt=0, description="largest head diameter it is meant for, metres")
     tip_radius_m: float = Field(gt=0, description="outer radius of the bit / its holder, metres")
     length_m: float = Field(gt=0, description="length of the bit in front of the chuck, metres")
+    point_length_m: float = Field(
+        0.008, ge=0, description="length of the drive profile at the bit's end, metres (0: none)"
+    )
+    point_radius_m: float | None = Field(
+        None, gt=0, description="outer radius of the drive profile, metres; null: 0.75 x tip_radius_m"
+    )
 
     @field_validator("head_max_m")
     @classmethod
@@ -98,6 +107,19 @@ class BitConfig(BaseModel):
         if lo is not None and v < lo:
             raise ValueError(f"head_max_m ({v}) is smaller than head_min_m ({lo})")
         return v
+
+    @model_validator(mode="after")
+    def _point(self) -> BitConfig:
+        if self.point_length_m >= self.length_m:
+            raise ValueError(f"point_length_m ({self.point_length_m}) must be shorter than length_m")
+        if self.point_radius_m is not None and self.point_radius_m > self.tip_radius_m:
+            raise ValueError(f"point_radius_m ({self.point_radius_m}) is wider than tip_radius_m")
+        return self
+
+    @property
+    def point_radius(self) -> float:
+        """Radius of the drive profile (m)."""
+        return self.point_radius_m if self.point_radius_m is not None else 0.75 * self.tip_radius_m
 
 
 class SocketConfig(BaseModel):

@@ -198,9 +198,14 @@ def fitting_geometries(tool: ToolConfig, f: Fitting) -> list[tuple[fcl.Collision
 
     body = tool.geometry.length_m
     out = [cyl(tool.geometry.radius_m, 0.0, body)]
-    out.append(cyl(f.radius_m, body + f.extension_m, f.piece.length_m))
+    p = f.piece
+    point = p.point_length_m if isinstance(p, BitConfig) else 0.0
+    out.append(cyl(f.radius_m, body + f.extension_m, p.length_m - point))
     if f.bar is not None and f.bar.length_m > 0:
         out.append(cyl(f.bar.radius_m, body, f.bar.length_m))
+    if isinstance(p, BitConfig) and point > 0:
+        # the bit's drive profile: slimmer than its shank, it stands in the head's counterbore
+        out.append(cyl(p.point_radius, body + f.extension_m + p.length_m - point, point))
     return out
 
 

@@ -105,12 +105,16 @@ def test_fitted_geometry_body_extension_bit_tcp() -> None:
     f = next(f for f in choice.fittings if f.extension_m == pytest.approx(0.075))
     tcp = fitting_tcp(t, f)
     assert tcp[2, 3] == pytest.approx(t.geometry.length_m + 0.075 + f.piece.length_m)
-    body, bit, bar = fitting_geometries(t, f)
+    body, bit, bar, point = fitting_geometries(t, f)
     assert body[0].radius == t.geometry.radius_m
-    assert bit[0].radius == f.radius_m and bit[0].lz == pytest.approx(f.piece.length_m)
+    shank = f.piece.length_m - f.piece.point_length_m
+    assert bit[0].radius == f.radius_m and bit[0].lz == pytest.approx(shank)
     assert bar[0].lz == pytest.approx(0.075)
-    # the bit ends at the TCP, the bar starts at the body's end
-    assert bit[1][2, 3] + bit[0].lz / 2 == pytest.approx(tcp[2, 3])
+    # the slimmer drive profile ends at the TCP, the shank ends where it starts, the bar starts
+    # at the body's end
+    assert point[0].radius == pytest.approx(0.75 * f.radius_m) and point[0].lz == pytest.approx(0.008)
+    assert point[1][2, 3] + point[0].lz / 2 == pytest.approx(tcp[2, 3])
+    assert bit[1][2, 3] + bit[0].lz / 2 == pytest.approx(tcp[2, 3] - 0.008)
     assert bar[1][2, 3] - bar[0].lz / 2 == pytest.approx(t.geometry.length_m)
     assert max_reach_m(t) == pytest.approx(t.geometry.length_m + 0.15 + 0.078)
 
