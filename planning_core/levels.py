@@ -115,6 +115,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
             stagnation_generations=_stagnation(plan),
             targets_only=o.targets_only,
             stability=o.stability,
+            supported=o.supported_removal,
         ),
         allocation=evaluator,
         reachable=reach.matrix,
@@ -177,6 +178,47 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         progress=progress,
         cancel=cancel,
     )
+    _separate_supported(plan, ctx)
+
+
+def _separate_supported(plan: Plan, ctx: Any) -> None:
+    """A supported step and the carry-off after it run on different arms (ours, issue 10).
+
+    The arm that carries the held part off is the one holding it: when the optimiser put both
+    steps on one arm, the carry-off moves to another arm that reaches it, else the supported
+    step does; the allocation's figures are recomputed.
+    """
+    from planning_core.task.objectives import allocation_from_arms
+
+    assert plan.sequence is not None and plan.allocation is not None
+    steps = plan.sequence.chosen.steps
+    arms = list(plan.allocation.arms)
+    n_arms = len(plan.cell.arms)
+    moved = []
+    for k, st in enumerate(steps[:-1]):
+        if st.holds < 0 or arms[k] != arms[k + 1]:
+            continue
+        others = [a for a in range(n_arms) if a != arms[k]]
+        reach = plan.reachable
+        carry = [a for a in others if reach is None or reach[steps[k + 1].part, a]]
+        work = [a for a in others if reach is None or reach[st.part, a]]
+        if carry:
+            arms[k + 1] = carry[0]
+        elif work:
+            arms[k] = work[0]
+        moved.append(k)
+    if moved:
+        old = plan.allocation
+        new = allocation_from_arms(ctx, np.asarray(arms), old.tools, method=old.method)
+        new.front, new.notes = (
+            old.front,
+            [
+                *old.notes,
+                "supported steps " + ", ".join(str(k) for k in moved) + ": the held part's carry-off moved "
+                "to the other arm",
+            ],
+        )
+        plan.allocation = new
 
 
 def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:

@@ -73,6 +73,14 @@ class SequenceSection(_Section):
             "can hold loose parts or turn the product over"
         ),
     )
+    supported_removal: bool = Field(
+        True,
+        description=(
+            "(ours) with two arms, a regular part that would lose its last hold when a part is removed "
+            "may be held by the other arm meanwhile and carried off as the next step (both arms work "
+            "on that step; it costs like a change in f_efficiency); false: strict X^S"
+        ),
+    )
 
 
 class TaskSection(_Section):

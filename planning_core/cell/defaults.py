@@ -3,7 +3,7 @@
 Layout (cell frame: origin on the stage axis at the stage top, +z up, metres):
 
 * Rotary stage: radius 0.3 m, 0.1 m thick, on a column down to the floor at z = -0.75
-  (a 0.75 m working height). Angles 0/90/180/270 deg, offsets up to 3 cm, 2 s per turn.
+  (a 0.75 m working height). Angles every 45 deg, offsets up to 3 cm, 2 s per turn.
 * Two KUKA KR16-2 arms on the floor facing each other across the stage, bases at
   x = -0.95 (``kr16_a``, facing +x) and x = +0.95 (``kr16_b``, facing -x). Measured with IK
   (5x5 grid per face, tool 0.15 m, 4 tool yaws): each arm reaches 100 % of the top and of
@@ -220,7 +220,11 @@ def default_cell(rotary_stage: bool = True) -> CellConfig:
     tools_a = _tools("a")
     tools_b = _tools("b")
     if rotary_stage:
-        stage = RotaryStageConfig(enabled=True)
+        # a servo-driven stage stops at any angle; every 45 deg lets heads on diagonal faces
+        # (the 45-degree LCD screws of a controller box) face a side camera
+        stage = RotaryStageConfig(
+            enabled=True, allowed_angles_rad=[float(a) for a in np.deg2rad(range(0, 360, 45))]
+        )
     else:
         stage = RotaryStageConfig(enabled=False, allowed_angles_rad=[0.0], max_offset_m=0.0)
     return CellConfig(

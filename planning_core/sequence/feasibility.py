@@ -87,13 +87,22 @@ class OrderTrace:
     unsupported_at: npt.NDArray[np.int64]  # (n,): step at which part q loses support, or -1
     floating_at: npt.NDArray[np.int64]  # (n,): step after which part q floats, or -1
     removal_step: npt.NDArray[np.int64]  # (n,) T
+    # (m,): the part the other arm holds during step k and carries off at step k + 1, or -1
+    carried_after: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def m(self) -> int:
         return len(self.order)
 
     def first_failure(self) -> int:
-        """Index of the first step that is infeasible or unstable (m when none)."""
+        """Index of the first step that is infeasible or unstable (m when none); a prefix never
+        ends on a supported step (its carry-off must be in it)."""
+        L = self._first_failure()
+        if L > 0 and len(self.carried_after) >= L and self.carried_after[L - 1] >= 0:
+            L -= 1
+        return L
+
+    def _first_failure(self) -> int:
         m = self.m
         cand = [m]
         bad_dir = self.blocked.all(axis=0) if self.blocked.shape[0] else np.ones(m, dtype=bool)
@@ -162,7 +171,24 @@ def trace_order(model: SequenceModel, order: npt.NDArray[np.int64]) -> OrderTrac
     b = _bottleneck(model, T)
     flo = model.tied0 & (b >= 0) & (b < T) & (b < big)
     flo[model.base] = False
-    floating_at = np.where(flo, b, -1)
+    carried_after = np.full(m, -1, dtype=np.int64)
+    if model.supportable_bits:
+        # supported removals: q loses its holds at step s and leaves at s + 1, held meanwhile
+        s_u = np.where(unsup, E, big)
+        s_f = np.where(flo, b, big)
+        s = np.minimum(s_u, s_f)
+        ok = model.supportable & (unsup | flo) & (s + 1 == T) & (~unsup | (s == E)) & (~flo | (b == s))
+        idx = np.flatnonzero(ok)
+        # one pair at a time: the arm carrying a part off cannot hold another one
+        chained = np.isin(s[idx], T[idx])
+        idx = idx[~chained]
+        unsup[idx] = False
+        flo[idx] = False
+        carried_after[s[idx]] = idx
+        unsupported_at = np.where(unsup, E, -1)
+        floating_at = np.where(flo, b, -1)
+    else:
+        floating_at = np.where(flo, b, -1)
     return OrderTrace(
         order=order,
         blocked=blocked,
@@ -170,6 +196,7 @@ def trace_order(model: SequenceModel, order: npt.NDArray[np.int64]) -> OrderTrac
         unsupported_at=unsupported_at.astype(np.int64),
         floating_at=floating_at.astype(np.int64),
         removal_step=T,
+        carried_after=carried_after,
     )
 
 

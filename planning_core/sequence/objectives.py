@@ -6,9 +6,11 @@ prefix, cut after the last target in selective mode), with ``L`` its length:
 
 * ``f_difficulty = (mean_k c_k + mean_k |c_k - c_{k-1}|) / 2`` with ``c_k`` the removed
   part's degree of constraint at its step (blocked directions / |D|);
-* ``f_efficiency = (direction changes + tool-type changes) / (2 (L - 1))``; the
-  direction of each step is chosen to minimise the changes (see
-  :func:`~planning_core.sequence.feasibility.choose_directions`);
+* ``f_efficiency = (direction changes + tool-type changes + supported steps) / (2 (L - 1))``
+  (at most 1); the direction of each step is chosen to minimise the changes (see
+  :func:`~planning_core.sequence.feasibility.choose_directions`); a supported removal (the
+  other arm holds a part while this one is taken out, ours) costs like a change: both arms
+  work on one step, so the search uses one only where the order needs it;
 * ``f_priority``: weighted mean over targets of ``position / (N - 1)`` (N = non-base
   parts; the first removal scores 0; a target left in place scores 1); 0 without targets;
 * ``f_allocation``: the sum of the task objectives (``f_parallel + f_change +
@@ -47,6 +49,7 @@ class Decoded:
     violations: int
     available: bool
     allocation_violations: int = 0
+    holds: tuple[int, ...] = ()  # per step: the part held by the other arm meanwhile, or -1
 
     @property
     def removed(self) -> int:
@@ -54,7 +57,8 @@ class Decoded:
 
     @property
     def steps(self) -> list[RemovalStep]:
-        return [RemovalStep(p, d) for p, d in zip(self.prefix, self.directions, strict=True)]
+        holds = self.holds or (-1,) * len(self.prefix)
+        return [RemovalStep(p, d, h) for p, d, h in zip(self.prefix, self.directions, holds, strict=True)]
 
     def as_objectives(self) -> Objectives:
         return Objectives(*self.objectives)
@@ -84,14 +88,14 @@ def difficulty(degrees: npt.NDArray[np.float64]) -> float:
     return 0.5 * (float(degrees.mean()) + change)
 
 
-def efficiency(direction_changes: int, tools: npt.NDArray[np.int64]) -> float:
+def efficiency(direction_changes: int, tools: npt.NDArray[np.int64], supported: int = 0) -> float:
     L = len(tools)
     if L == 0:
         return 1.0
     if L == 1:
         return 0.0
     tool_changes = int(np.count_nonzero(tools[1:] != tools[:-1]))
-    return (direction_changes + tool_changes) / (2.0 * (L - 1))
+    return min(1.0, (direction_changes + tool_changes + supported) / (2.0 * (L - 1)))
 
 
 class OrderEvaluator:
@@ -124,6 +128,13 @@ class OrderEvaluator:
 
     def prefix_length(self, perm: npt.NDArray[np.int64]) -> tuple[int, npt.NDArray[np.bool_]]:
         """(decoded prefix length, blocked (D, m)) of a chromosome."""
+        L, blocked, _ = self.trace_prefix(perm)
+        return L, blocked
+
+    def trace_prefix(
+        self, perm: npt.NDArray[np.int64]
+    ) -> tuple[int, npt.NDArray[np.bool_], npt.NDArray[np.int64]]:
+        """(decoded prefix length, blocked (D, m), held part per step or -1) of a chromosome."""
         tr = trace_order(self.model, perm)
         L = tr.first_failure()
         if self.targets_only:
@@ -131,34 +142,43 @@ class OrderEvaluator:
             tpos = T[self.targets]
             if (tpos < L).all():
                 L = int(tpos.max()) + 1
-        return L, tr.blocked
+                if tr.carried_after[L - 1] >= 0:  # the held part leaves with it
+                    L += 1
+        return L, tr.blocked, tr.carried_after
 
     def __call__(self, perm: Sequence[int] | npt.NDArray[np.int64]) -> Decoded:
         self.evaluations += 1
         arr = np.asarray(perm, dtype=np.int64)
-        L, blocked = self.prefix_length(arr)
+        L, blocked, holds = self.trace_prefix(arr)
         key = arr[:L].tobytes()
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
-        dec = self.score_prefix(arr[:L], blocked[:, :L])
+        dec = self.score_prefix(arr[:L], blocked[:, :L], holds[:L])
         self._cache[key] = dec
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
         return dec
 
-    def score_prefix(self, prefix: npt.NDArray[np.int64], blocked: npt.NDArray[np.bool_]) -> Decoded:
-        """Objectives of a feasible+stable prefix with its per-step blocked directions."""
+    def score_prefix(
+        self,
+        prefix: npt.NDArray[np.int64],
+        blocked: npt.NDArray[np.bool_],
+        holds: npt.NDArray[np.int64] | None = None,
+    ) -> Decoded:
+        """Objectives of a feasible+stable prefix with its per-step blocked directions and the
+        part held by the other arm per step (-1: none; None: no supported step)."""
         model = self.model
         L = len(prefix)
+        held = np.full(L, -1, dtype=np.int64) if holds is None else np.asarray(holds, dtype=np.int64)
         D = model.n_directions
         masks = free_masks_of(blocked, L)
         dirs, dchanges = choose_directions(masks, model.dir_order)
         degrees = blocked.sum(axis=0).astype(float) / max(D, 1)
         tools = model.tool_codes[prefix]
         f_diff = difficulty(degrees)
-        f_eff = efficiency(dchanges, tools)
+        f_eff = efficiency(dchanges, tools, int(np.count_nonzero(held >= 0)))
         f_pri = self.priority(prefix)
         alloc_viol = 0
         if L == 0:
@@ -181,6 +201,7 @@ class OrderEvaluator:
             violations=violations,
             available=available,
             allocation_violations=int(alloc_viol),
+            holds=tuple(int(h) for h in held),
         )
 
     def priority(self, prefix: npt.NDArray[np.int64]) -> float:
@@ -201,5 +222,11 @@ class OrderEvaluator:
         for q in model.movers:
             ok, _ = model.removable(int(q), present)
             if ok:
+                return False
+            if (
+                (present >> int(q)) & 1
+                and model.fastener_free(int(q), present)
+                and model.any_free(int(q), present)
+            ) and model.supported_pair(int(q), present) >= 0:
                 return False
         return True

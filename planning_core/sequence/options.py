@@ -72,6 +72,7 @@ class SequenceOptions:
     polish_evaluations: int | None = None
     targets_only: bool = False
     stability: bool = True
+    supported: bool = False  # allow supported removals (two-arm cells; see SequenceModel.build)
     choice: ChoiceRule = "ideal"
     weights: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
     target_weights: dict[int, float] | None = None

@@ -124,7 +124,7 @@ def plan_sequence(
     opts = options or SequenceOptions()
     opts.validate()
     t0 = time.perf_counter()
-    model = SequenceModel.build(structure, stability=opts.stability)
+    model = SequenceModel.build(structure, stability=opts.stability, supported=opts.supported and n_arms >= 2)
     alloc = allocation or default_allocation(model, reachable, n_arms)
     rng = np.random.default_rng(opts.seed)
     evaluator = OrderEvaluator(

@@ -70,22 +70,32 @@ class PriorityRepair:
         attach = m.attach_bits
         base = m.base
         while remaining:
-            pick = -1
+            pick, held = -1, -1
             for i, x in enumerate(remaining):
-                if (feas >> x) & 1 and m.stable_after(x, present & ~(1 << x)):
-                    pick = i
-                    break
+                if (feas >> x) & 1:
+                    if m.stable_after(x, present & ~(1 << x)):
+                        pick = i
+                        break
+                    h = m.supported_pair(x, present)
+                    if h >= 0 and h in remaining:  # a supported removal: x, then the held part
+                        pick, held = i, h
+                        break
             if pick < 0:
                 break
-            q = remaining.pop(pick)
-            out.append(q)
-            present &= ~(1 << q)
-            feas &= ~(1 << q)
-            todo = affected[q] & present & ~feas
-            while todo:
-                low = todo & -todo
-                x = low.bit_length() - 1
-                todo ^= low
-                if x != base and not attach[x] & present and m.any_free(x, present):
-                    feas |= low
+            taken = [remaining.pop(pick)]
+            if held >= 0:
+                remaining.remove(held)
+                taken.append(held)
+            for q in taken:
+                out.append(q)
+                present &= ~(1 << q)
+                feas &= ~(1 << q)
+            for q in taken:
+                todo = affected[q] & present & ~feas
+                while todo:
+                    low = todo & -todo
+                    x = low.bit_length() - 1
+                    todo ^= low
+                    if x != base and not attach[x] & present and m.any_free(x, present):
+                        feas |= low
         return np.asarray(out + remaining, dtype=np.int64)

@@ -14,6 +14,9 @@ from typing import Any
 class RemovalStep:
     part: int
     direction: int  # index into StructureAnalysis.directions
+    # supported removal (ours): the part the other arm holds while this step runs and carries
+    # off as the next step; -1: none
+    holds: int = -1
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,7 @@ class SequenceResult:
                     "name": part_names[s.part],
                     "direction": [float(x) for x in directions[s.direction]],
                     "direction_index": s.direction,
+                    "supported_by_holding": None if s.holds < 0 else part_names[s.holds],
                 }
                 for k, s in enumerate(c.steps)
             ]

@@ -92,6 +92,10 @@ class SequenceModel:
     tie_cols: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # neighbours, by row
     tie_starts: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # segment starts
     notes: list[str] = field(default_factory=list)
+    # Supported removal (ours, issue 10): parts the other arm may hold while the last part holding
+    # them is removed, then carry off as the very next step. Empty: the strict X^S.
+    supportable: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    supportable_bits: int = 0
 
     @property
     def n_directions(self) -> int:
@@ -102,11 +106,17 @@ class SequenceModel:
         return len(self.movers)
 
     @staticmethod
-    def build(structure: StructureAnalysis, *, stability: bool = True) -> SequenceModel:
+    def build(
+        structure: StructureAnalysis, *, stability: bool = True, supported: bool = False
+    ) -> SequenceModel:
         """Validate ``structure`` and precompute the arrays (O(D n^2), done once).
 
         ``stability=False`` drops X^S (for cells that can turn the product over or hold
         loose parts): no part is then guarded by the floating/support rules.
+        ``supported=True`` (a cell with two arms or more) allows *supported removals*: a
+        regular part that would lose its last holder (or float) when a part is removed may
+        be held by the other arm meanwhile and must then leave as the very next step
+        (:func:`planning_core.sequence.feasibility.trace_order`).
         """
         n = structure.n
         if n < 1:
@@ -198,6 +208,10 @@ class SequenceModel:
                 + ", ".join(loose)
             )
         movers = np.array([p for p in range(n) if p != base], dtype=np.int64)
+        supportable = np.zeros(n, dtype=bool)
+        if supported and stability:
+            supportable = ~is_f
+            supportable[base] = False
         rows, cols = np.nonzero(tie)  # row-major: grouped by row
         tie_rows, starts = np.unique(rows, return_index=True)
         return SequenceModel(
@@ -229,6 +243,8 @@ class SequenceModel:
             tie_cols=cols.astype(np.int64),
             tie_starts=starts.astype(np.int64),
             notes=notes,
+            supportable=supportable,
+            supportable_bits=bits_of(supportable),
         )
 
     # ----- bitset primitives (present = int bitset of the parts still in place) -----
@@ -305,6 +321,26 @@ class SequenceModel:
     def stable_after(self, p: int, present_after: int) -> bool:
         """X^S after removing p, assuming the state before was stable."""
         return not self.unsupported_after(p, present_after) and not self.floating_after(p, present_after)
+
+    def supported_pair(self, p: int, present: int) -> int:
+        """The part the other arm holds while p leaves (and carries off next), or -1.
+
+        A supported removal: removing p (feasible) leaves exactly one guarded part q without
+        a holder (or floating), q may be held (``supportable``), and q can leave right after p
+        (no fastener left on it, a free direction, nothing left unstable by its removal).
+        """
+        if not self.supportable_bits:
+            return -1
+        after = present & ~(1 << p)
+        bad = self.unsupported_after(p, after) | self.floating_after(p, after)
+        if not bad or bad & (bad - 1):
+            return -1
+        q = bad.bit_length() - 1
+        if not (self.supportable_bits >> q) & 1:
+            return -1
+        if not self.fastener_free(q, after) or not self.free_mask(q, after):
+            return -1
+        return q if self.stable_after(q, after & ~(1 << q)) else -1
 
     def removable(self, p: int, present: int) -> tuple[bool, int]:
         """(feasible and stable, free-direction mask) for removing p from ``present``."""
