@@ -77,6 +77,13 @@ class MotionDoc(_Doc):
     duration_s: float
     camera: str | None = None
     reason: str | None = Field(None, description="why no motion could be planned (null: planned)")
+    supported_by: int | None = Field(
+        None, description="supported removal: the arm (0-based) holding another part during this step"
+    )
+    holds_during: int | None = Field(
+        None, description="carry-off: the supported step during which this part was held"
+    )
+    held_s: float = Field(0.0, description="time of this task spent before the supported step ended")
     tool_detail: str | None = Field(
         None,
         description="a driver with a bit / socket library: the fitting used, e.g. "
@@ -89,10 +96,11 @@ class ScheduleTaskDoc(_Doc):
     job: int = Field(description="removal step of the job")
     part: int
     name: str
-    stage: Literal[0, 1, 2, 3] = Field(
-        description="0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly"
+    stage: Literal[0, 1, 2, 3, 4, 5] = Field(
+        description="0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly, 4 hold (the "
+        "other arm holds a part during a supported removal), 5 the holding arm's tool change"
     )
-    kind: Literal["tool_change", "pose_adjustment", "disassembly", "refixture"]
+    kind: Literal["tool_change", "pose_adjustment", "disassembly", "refixture", "hold"]
     resource: str = Field(description="Arm{k}_S1 | ExternalAxis_S2 | Arm{k}_S3 | Operator")
     start_s: float
     end_s: float

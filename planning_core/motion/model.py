@@ -48,6 +48,13 @@ class TaskMotion:
     # "a_driver + PH2 bit + 75 mm extension" (None: the tool as configured)
     tool_detail: str | None = None
     fitting: Fitting | None = field(default=None, repr=False)
+    # supported removal (ours): ``supported_by`` is the arm holding another part during this
+    # step; on the carry-off step, ``holds_during`` is the supported step during which this part
+    # was grasped and held, and ``held_s`` the time of this task spent before it (approach,
+    # grasp) -- the rest (extraction, drop-off) follows the supported step.
+    supported_by: int | None = None
+    holds_during: int | None = None
+    held_s: float = 0.0
 
     @property
     def planned(self) -> bool:
@@ -66,6 +73,9 @@ class TaskMotion:
             "trajectory": [{"t_s": w.t_s, "q": list(w.q)} for w in self.trajectory],
             "duration_s": self.duration_s,
             "operation_s": self.operation_s,
+            "supported_by": self.supported_by,
+            "holds_during": self.holds_during,
+            "held_s": self.held_s,
             "path_length_rad": self.path_length_rad,
             "camera": self.camera,
             "reason": self.reason,

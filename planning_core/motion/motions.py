@@ -46,6 +46,7 @@ ranges of ``approach`` (to the pre-grasp), ``insert``, ``extract`` and ``retreat
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
 from collections.abc import Callable
@@ -384,7 +385,10 @@ class MotionPlanner:
         present: npt.NDArray[np.bool_],
         arm_q: list[FloatArray],
         current_angle: float,
+        fixed: tuple[float, FloatArray] | None = None,
     ) -> tuple[Candidate | None, str]:
+        """``fixed`` = (stage angle, offset): plan at that stage pose only (the other arm holds
+        a part on the product meanwhile, so the stage cannot move)."""
         ctx, o = self.ctx, self.ctx.options
         s = ctx.structure
         part = step.part
@@ -397,12 +401,22 @@ class MotionPlanner:
         choices, stage_reasons = rank_stage_choices(
             ctx.cell, arm, s.directions, dirs, point, current_angle, o, head
         )
+        if fixed is not None:
+            choices = [ch for ch in choices if abs(ch.angle - fixed[0]) <= ANGLE_EPS]
+            if not choices:
+                stage_reasons.append(
+                    f"angle {np.rad2deg(fixed[0]):.0f} deg (the other arm holds a part there): no admissible "
+                    "direction or camera"
+                )
         if not choices:
             return None, "stage: " + "; ".join(stage_reasons)
         remaining = [int(j) for j in np.flatnonzero(present) if j != part]
         self.step_start_checks = ctx.checks[0]
         stage = ctx.cell.config.stage
-        may_offset = ctx.cell.stage_enabled and stage.max_offset_m > 0 and o.offset_attempts > 0
+        may_offset = (
+            fixed is None and ctx.cell.stage_enabled and stage.max_offset_m > 0 and o.offset_attempts > 0
+        )
+        offset0 = np.zeros(3) if fixed is None else np.asarray(fixed[1], dtype=float)
         failures: list[str] = []
         tried: set[tuple[float, int]] = set()
         for ch in choices:
@@ -410,7 +424,7 @@ class MotionPlanner:
                 continue
             tried.add((ch.angle, ch.direction))
             cand, why = self.attempt(
-                part, ch.direction, ch.angle, np.zeros(3), ch.camera, arm, tool, remaining, arm_q
+                part, ch.direction, ch.angle, offset0, ch.camera, arm, tool, remaining, arm_q
             )
             if cand is not None:
                 return cand, "ok"
@@ -499,6 +513,7 @@ def plan_motions(
     phases: list[dict[str, tuple[int, int]] | None] = []
     unplanned: dict[int, int] = {}  # part left in place -> its step
     fitted: dict[str, Fitting] = {}  # library driver -> the bit / socket + extension it carries
+    held: dict[int, _Held] = {}  # carry-off step -> its motion, planned with the supported step
     for k, step in enumerate(steps):
         planner.check_cancel()
         t0 = time.perf_counter()
@@ -519,9 +534,27 @@ def plan_motions(
             operation_s=cfg_tool.operation_time_s if cfg_tool else 0.0,
         )
         phase: dict[str, tuple[int, int]] | None = None
-        held = held_by_unplanned(assembly, structure, part, present, unplanned)
-        if held is not None:
-            task.reason = held
+        pre = held.pop(k, None)
+        why_held = held_by_unplanned(assembly, structure, part, present, unplanned)
+        cand: Candidate | None = None
+        hold = -1
+        if pre is not None and why_held is None:
+            # the carry-off of a part held during the previous (supported) step: planned with it
+            cand, tool = pre.cand, pre.tool
+            cfg_tool = cell.config.tool(tool)
+            before = arm_tool[arm]
+            if before != tool:
+                station = cell.config.arms[arm].tool_station
+                prev = cell.config.tool(before).kind if before else None
+                changes.append(
+                    ToolChange(
+                        k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s)
+                    )
+                )
+                arm_tool[arm] = tool
+            task.holds_during = k - 1
+        elif why_held is not None:
+            task.reason = why_held
         elif not names:
             task.reason = f"tool: arm {cell.arms[arm].name!r} has no {kind.value} tool"
         else:
@@ -537,37 +570,55 @@ def plan_motions(
                     )
                 )
                 arm_tool[arm] = tool
-            cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
+            if step.holds >= 0 and k + 1 < len(steps) and steps[k + 1].part == step.holds:
+                hold = step.holds
+                cand, why = _plan_supported(
+                    planner,
+                    ctx,
+                    (k, step, steps[k + 1]),
+                    arm,
+                    tool,
+                    allocation,
+                    present,
+                    arm_q,
+                    arm_tool,
+                    angle,
+                    held,
+                )
+            else:
+                cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
             if cand is None:
                 task.reason = why
-            else:
-                model = cell.arms[arm]
-                op = cfg_tool.operation_time_s
-                if cand.fitting is not None:
-                    op += cand.fitting.extra_time_s
-                    task.fitting, task.tool_detail = cand.fitting, cand.fitting.describe()
-                    _record_fitting_change(changes, fitted, k, arm, cand.fitting, cfg_tool)
-                insert_seg = cand.phase_segments["insert"][0]
-                ts, qs = time_path(
-                    cand.segments, model.max_velocity, model.max_acceleration, {insert_seg: op}
-                )
-                task.trajectory = [
-                    JointWaypoint(float(t), tuple(float(x) for x in q)) for t, q in zip(ts, qs, strict=True)
-                ]
-                task.duration_s = float(ts[-1]) if len(ts) else op
-                task.operation_s = op
-                task.path_length_rad = cand.length
-                task.stage_offset_m = (float(cand.offset[0]), float(cand.offset[1]), float(cand.offset[2]))
-                task.grasp_pose = [[float(x) for x in row] for row in cand.grasp.tcp]
-                task.camera = cand.camera
-                if abs(cand.angle - angle) > ANGLE_EPS:
-                    adjustments.append(
-                        PoseAdjustment(k, angle, cand.angle, cell.config.stage.pose_adjust_time_s)
-                    )
-                    angle = cand.angle
-                task.stage_angle_rad = cand.angle
-                arm_q[arm] = qs[-1]
-                phase = _waypoint_phases(cand)
+        if cand is not None and task.reason is None:
+            assert cfg_tool is not None
+            model = cell.arms[arm]
+            op = cfg_tool.operation_time_s
+            if cand.fitting is not None:
+                op += cand.fitting.extra_time_s
+                task.fitting, task.tool_detail = cand.fitting, cand.fitting.describe()
+                _record_fitting_change(changes, fitted, k, arm, cand.fitting, cfg_tool)
+            insert_seg = cand.phase_segments["insert"][0]
+            ts, qs = time_path(cand.segments, model.max_velocity, model.max_acceleration, {insert_seg: op})
+            task.trajectory = [
+                JointWaypoint(float(t), tuple(float(x) for x in q)) for t, q in zip(ts, qs, strict=True)
+            ]
+            task.duration_s = float(ts[-1]) if len(ts) else op
+            task.operation_s = op
+            task.path_length_rad = cand.length
+            task.stage_offset_m = (float(cand.offset[0]), float(cand.offset[1]), float(cand.offset[2]))
+            task.grasp_pose = [[float(x) for x in row] for row in cand.grasp.tcp]
+            task.camera = cand.camera
+            if abs(cand.angle - angle) > ANGLE_EPS:
+                adjustments.append(PoseAdjustment(k, angle, cand.angle, cell.config.stage.pose_adjust_time_s))
+                angle = cand.angle
+            task.stage_angle_rad = cand.angle
+            arm_q[arm] = qs[-1]
+            phase = _waypoint_phases(cand)
+            if task.holds_during is not None:
+                # the part was grasped before the supported step: that much of the task ran then
+                task.held_s = float(ts[phase["extract"][0]])
+            if hold >= 0:
+                task.supported_by = allocation.arms[k + 1]
         if task.planned:
             present[part] = False
         else:
@@ -606,6 +657,86 @@ def plan_motions(
         }
     )
     return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
+
+
+@dataclass
+class _Held:
+    """The carry-off of a held part, planned together with the supported step before it."""
+
+    cand: Candidate
+    tool: str
+
+
+def _plan_supported(
+    planner: MotionPlanner,
+    ctx: MotionContext,
+    pair: tuple[int, RemovalStep, RemovalStep],
+    arm: int,
+    tool: str,
+    allocation: Allocation,
+    present: npt.NDArray[np.bool_],
+    arm_q: list[FloatArray],
+    arm_tool: list[str | None],
+    angle: float,
+    held: dict[int, _Held],
+) -> tuple[Candidate | None, str]:
+    """A supported removal (ours, issue 10): step ``k`` takes ``step.part`` out while the other
+    arm holds ``carry.part``, which it carries off as step ``k + 1``.
+
+    The holder's whole motion is planned first, as if the supported part were already gone
+    (its extraction happens after); its approach and grasp are then re-checked with that part
+    still present. The supported step is planned at the holder's stage pose (the stage cannot
+    turn while a part is held) with the holder frozen at its grasp. On success the holder's
+    motion is stored in ``held`` for step ``k + 1``.
+    """
+    k, step, carry = pair
+    cell = ctx.cell
+    names = ctx.structure.part_names
+    q = carry.part
+    holder = allocation.arms[k + 1]
+    if holder == arm:
+        return (
+            None,
+            f"supported removal: {names[q]} needs another arm than the one removing {names[step.part]}",
+        )
+    choices = cell.tools_for(holder, allocation.tools[k + 1])
+    if not choices:
+        return (
+            None,
+            f"supported removal: arm {cell.arms[holder].name!r} has no {allocation.tools[k + 1].value} tool",
+        )
+    current = arm_tool[holder]
+    tool_q = current if current in choices else choices[0]
+    without = present.copy()
+    without[step.part] = False
+    cand_q, why = planner.plan_step(k + 1, carry, holder, tool_q, without, arm_q, angle)
+    if cand_q is None:
+        return None, f"supported removal: the other arm cannot hold and carry off {names[q]}: {why}"
+    # the approach and the grasp happen while the supported part is still there
+    T = cell.product_transform(cand_q.angle, cand_q.offset)
+    remaining = [int(j) for j in np.flatnonzero(present) if j != q]
+    scene = ctx.scene(holder, tool_q, ctx.worlds(remaining, T, holder, arm_q), part=q, fitting=cand_q.fitting)
+    upto = cand_q.phase_segments["insert"][1]
+    res = ctx.options.validity_resolution_rad
+    for seg in cand_q.segments[:upto]:
+        if not scene.valid(seg[0]) or any(
+            not scene.segment_valid(a, b, res) for a, b in itertools.pairwise(seg)
+        ):
+            return (
+                None,
+                f"supported removal: reaching {names[q]}, the holding arm hits {names[step.part]} "
+                "or the product",
+            )
+    grasp_q = cand_q.segments[upto - 1][-1]
+    frozen = [np.asarray(x) for x in arm_q]
+    frozen[holder] = np.asarray(grasp_q, dtype=float)
+    cand, why = planner.plan_step(
+        k, step, arm, tool, present, frozen, angle, fixed=(cand_q.angle, cand_q.offset)
+    )
+    if cand is None:
+        return None, f"supported removal (arm {cell.arms[holder].name!r} holding {names[q]}): {why}"
+    held[k + 1] = _Held(cand_q, tool_q)
+    return cand, "ok"
 
 
 def _record_fitting_change(

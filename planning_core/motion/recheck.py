@@ -65,8 +65,15 @@ def recheck_plan(
         if task.planned:
             tool = arm_tool[task.arm]
             assert tool is not None
-            phases = plan.stats.get("phases", [None] * len(plan.tasks))[k]
-            viol = _check_task(ctx, task, part, present, arm_q, tool, phases)
+            all_phases = plan.stats.get("phases", [None] * len(plan.tasks))
+            phases = all_phases[k]
+            others = arm_q
+            nxt = plan.tasks[k + 1] if k + 1 < len(plan.tasks) else None
+            if nxt is not None and nxt.planned and nxt.holds_during == k and all_phases[k + 1]:
+                # a supported removal: the other arm stands at its grasp of the held part meanwhile
+                others = list(arm_q)
+                others[nxt.arm] = np.asarray(nxt.trajectory[int(all_phases[k + 1]["extract"][0])].q)
+            viol = _check_task(ctx, task, part, present, others, tool, phases)
             out += [f"step {k} ({task.name}): {v}" for v in viol]
             arm_q[task.arm] = np.asarray(task.trajectory[-1].q)
             present[part] = False  # an unplanned step's part stays in place

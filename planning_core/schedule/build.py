@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -154,17 +154,27 @@ def problem_from_motion(
         if pending_pose is not None:
             notes.append(f"step {k}: pose adjustment merged with those of excluded steps -> {pose_s}")
         pending_pose = None
-        jobs.append(
-            Job(
-                step=k,
-                part=step.part,
-                name=names[step.part],
-                arm=arm,
-                disassembly_s=tm.duration_s,
-                tool_change_s=tc_s,
-                pose_adjust_s=pose_s,
-            )
+        job = Job(
+            step=k,
+            part=step.part,
+            name=names[step.part],
+            arm=arm,
+            disassembly_s=tm.duration_s,
+            tool_change_s=tc_s,
+            pose_adjust_s=pose_s,
         )
+        if tm.holds_during is not None and jobs and jobs[-1].step == tm.holds_during:
+            # the carry-off of a supported removal: its arm grasped the part before the supported
+            # job and held it meanwhile; its tool change comes before that
+            supported = jobs[-1]
+            jobs[-1] = replace(
+                supported,
+                disassembly_s=supported.disassembly_s + tm.held_s,
+                holding_arm=arm,
+                holding_tool_change_s=tc_s,
+            )
+            job = replace(job, disassembly_s=max(0.0, tm.duration_s - tm.held_s), tool_change_s=None)
+        jobs.append(job)
     planned = {j.step for j in jobs}
     pairs = {(min(a, b), max(a, b)) for a, b in (independent or ()) if a != b}
     pairs = {p for p in pairs if p[0] in planned and p[1] in planned}

@@ -15,7 +15,10 @@ Rules (paper §IV-E, PLANNING.md §Scheduling), times in seconds:
 8. with ``ordered_setups``: S1 after the previous S3 of its arm, S2 after every earlier S3;
 9. the reported makespan is the largest end; the tool-change / pose-adjustment counts
    match the S1 / S2 tasks;
-10. a manual re-fixture (stage 0, ``Operator``) is a barrier: every task of an earlier job
+10. a supported removal's hold (stage 4, on the holding arm's S3) has the same start and end
+    as its job's S3 and comes after the holding arm's tool change (stage 5, its S1); for rules
+    3-6 a hold counts as a disassembly and stage 5 as a tool change;
+11. a manual re-fixture (stage 0, ``Operator``) is a barrier: every task of an earlier job
     ends before it starts, every other task of its job and of later jobs starts after it
     ends (so it overlaps nothing).
 
@@ -32,7 +35,15 @@ from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleP
 # so a valid schedule never needs more than float noise here.
 EPS = 1e-6
 
-_KIND = {0: "refixture", 1: "tool_change", 2: "pose_adjustment", 3: "disassembly"}
+_KIND = {
+    0: "refixture",
+    1: "tool_change",
+    2: "pose_adjustment",
+    3: "disassembly",
+    4: "hold",
+    5: "tool_change",
+}
+_AS = {0: 0, 1: 1, 2: 2, 3: 3, 4: 3, 5: 1}  # the stage each task counts as in rules 3-6
 
 
 def _overlap(a: ScheduledTask, b: ScheduledTask) -> bool:
@@ -52,6 +63,10 @@ def _expected(job: Job) -> dict[int, float]:
     if job.pose_adjust_s is not None:
         out[2] = job.pose_adjust_s
     out[3] = job.disassembly_s
+    if job.holding_arm is not None:
+        out[4] = job.disassembly_s
+        if job.holding_tool_change_s is not None:
+            out[5] = job.holding_tool_change_s
     return out
 
 
@@ -80,7 +95,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
     # Rule 1: presence, resources, durations.
     for job in problem.jobs:
         want = _expected(job)
-        for stage in (0, 1, 2, 3):
+        for stage in (0, 1, 2, 3, 4, 5):
             found = tasks.get((job.step, stage))
             if stage not in want:
                 if found is not None:
@@ -92,7 +107,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
                 errors.append(f"job {job.step} ({job.name}): stage-{stage} task missing")
                 continue
             t = found
-            arm = None if stage in (0, 2) else job.arm
+            arm = None if stage in (0, 2) else job.holding_arm if stage in (4, 5) else job.arm
             if t.resource != resource_name(stage, arm):
                 errors.append(f"{_label(t)}: resource should be {resource_name(stage, arm)}")
             if t.kind != _KIND[stage]:
@@ -112,6 +127,12 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
         for a, b in itertools.pairwise(present):
             if a.end_s > b.start_s + EPS:
                 errors.append(f"job {job.step}: {_label(a)} must end before {_label(b)} starts")
+        hold, own_s3, s5 = (tasks.get((job.step, p)) for p in (4, 3, 5))
+        if hold is not None and own_s3 is not None:
+            if abs(hold.start_s - own_s3.start_s) > EPS or abs(hold.end_s - own_s3.end_s) > EPS:
+                errors.append(f"job {job.step}: the hold {_label(hold)} must span {_label(own_s3)}")
+            if s5 is not None and s5.end_s > hold.start_s + EPS:
+                errors.append(f"job {job.step}: {_label(s5)} must end before the hold {_label(hold)} starts")
 
     all_tasks = list(tasks.values())
     # Rules 3-6: pairwise exclusions.
@@ -120,7 +141,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
             a, b = all_tasks[x], all_tasks[y]
             if not _overlap(a, b):
                 continue
-            stages = {a.stage, b.stage}
+            stages = {_AS[a.stage], _AS[b.stage]}
             if a.resource == b.resource:
                 errors.append(f"{_label(a)} and {_label(b)} overlap on one resource")
             elif stages == {2, 3}:
@@ -184,7 +205,7 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
             errors.append(f"makespan {schedule.makespan_s:.6f} s, but the last task ends at {last:.6f} s")
     elif schedule.makespan_s != 0:
         errors.append("makespan of an empty schedule must be 0")
-    n1 = sum(1 for t in all_tasks if t.stage == 1)
+    n1 = sum(1 for t in all_tasks if t.stage in (1, 5))
     n2 = sum(1 for t in all_tasks if t.stage == 2)
     if schedule.tool_changes != n1:
         errors.append(f"tool_changes = {schedule.tool_changes}, but {n1} tool-change tasks")

@@ -53,7 +53,13 @@ from planning_core.schedule.model import (
 
 log = logging.getLogger(__name__)
 
-KINDS: dict[int, TaskKind] = {1: "tool_change", 2: "pose_adjustment", 3: "disassembly"}
+KINDS: dict[int, TaskKind] = {
+    1: "tool_change",
+    2: "pose_adjustment",
+    3: "disassembly",
+    4: "hold",
+    5: "tool_change",
+}
 
 
 def to_ms(seconds: float) -> int:
@@ -124,6 +130,11 @@ def _tasks(jobs: list[Job]) -> list[_Task]:
         if j.pose_adjust_s is not None:
             out.append(_Task(i, 2, None, to_ms(j.pose_adjust_s)))
         out.append(_Task(i, 3, j.arm, to_ms(j.disassembly_s)))
+        if j.holding_arm is not None:
+            # supported removal: the holding arm's tool change, then its hold spanning the S3
+            if j.holding_tool_change_s is not None:
+                out.append(_Task(i, 5, j.holding_arm, to_ms(j.holding_tool_change_s)))
+            out.append(_Task(i, 4, j.holding_arm, to_ms(j.disassembly_s)))
     return out
 
 
@@ -166,11 +177,16 @@ def _build(problem: ScheduleProblem, horizon: int, windows: list[tuple[int, int]
     def end(t_idx: int) -> cp_model.LinearExpr:
         return starts[t_idx] + tasks[t_idx].dur
 
-    # Intra-job precedence S1 -> S2 -> S3 over the stages the job has.
+    # Intra-job precedence S1 -> S2 -> S3 over the stages the job has; a hold runs with the
+    # S3 (same start, same length) after the holding arm's own tool change.
     for i in range(len(problem.jobs)):
         chain = [by_job[(i, p)] for p in (1, 2, 3) if (i, p) in by_job]
         for a, b in itertools.pairwise(chain):
             m.add(end(a) <= starts[b])
+        if (i, 4) in by_job:
+            m.add(starts[by_job[(i, 4)]] == starts[by_job[(i, 3)]])
+            if (i, 5) in by_job:
+                m.add(end(by_job[(i, 5)]) <= starts[by_job[(i, 4)]])
     s2 = [k for k, t in enumerate(tasks) if t.stage == 2]
     for arm in range(problem.n_arms):
         group = [k for k, t in enumerate(tasks) if t.arm == arm] + s2
@@ -204,6 +220,9 @@ def _add_ordered_setups(
         if (i, 1) in by_job and j.arm in last_on_arm:
             prev = s3_of[last_on_arm[j.arm]]
             m.add(starts[prev] + tasks[prev].dur <= starts[by_job[(i, 1)]])
+        if (i, 5) in by_job and j.holding_arm in last_on_arm:
+            prev = s3_of[last_on_arm[j.holding_arm]]
+            m.add(starts[prev] + tasks[prev].dur <= starts[by_job[(i, 5)]])
         if (i, 2) in by_job:
             # Serial S3: the previous job's S3 ends last among the earlier ones.
             earlier = range(i) if problem.allow_parallel_s3 else range(max(0, i - 1), i)
@@ -211,6 +230,8 @@ def _add_ordered_setups(
                 prev = s3_of[h]
                 m.add(starts[prev] + tasks[prev].dur <= starts[by_job[(i, 2)]])
         last_on_arm[j.arm] = i
+        if j.holding_arm is not None:
+            last_on_arm[j.holding_arm] = i  # the hold ends with this job's S3
 
 
 def _packing_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
@@ -305,6 +326,20 @@ def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
             start[k2] = s2
             s2_spans.append((s2, s2 + tasks[k2].dur))
             s2_end = ready = s2 + tasks[k2].dur
+        hold_ready = 0
+        if job.holding_arm is not None:
+            b_arm = job.holding_arm
+            k5 = index.get((i, 5))
+            hold_ready = arm_free[b_arm]
+            if k5 is not None:
+                d5 = tasks[k5].dur
+                s5 = arm_free[b_arm]
+                for a, b in s2_spans:
+                    if s5 < b and a < s5 + d5:
+                        s5 = b
+                start[k5] = s5
+                s1_end_max = max(s1_end_max, s5 + d5)
+                hold_ready = s5 + d5
         after = 0
         for h in range(i):
             other = problem.jobs[h]
@@ -316,10 +351,13 @@ def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
             if not free:
                 after = max(after, s3_end[h])
         k3 = index[(i, 3)]
-        s3 = max(ready, arm_free[job.arm], s2_end, after)
+        s3 = max(ready, arm_free[job.arm], s2_end, after, hold_ready)
         start[k3] = s3
         s3_end.append(s3 + tasks[k3].dur)
         arm_free[job.arm] = s3_end[-1]
+        if job.holding_arm is not None:
+            start[index[(i, 4)]] = s3
+            arm_free[job.holding_arm] = s3_end[-1]
     return start
 
 
@@ -364,7 +402,7 @@ def _windows(built: _Model, values: list[int], makespan: int, serial: bool) -> l
     for t in tasks:
         if t.stage == 3:
             d3[t.job] = t.dur
-        else:
+        elif t.stage in (1, 2):
             setup[t.job] += t.dur
     tail = [0] * (n_jobs + 1)  # sum of S3 durations from job i to the last job
     for i in range(n_jobs - 1, -1, -1):
@@ -374,9 +412,12 @@ def _windows(built: _Model, values: list[int], makespan: int, serial: bool) -> l
         head[i + 1] = head[i] + d3[i]
     out: list[tuple[int, int]] = []
     for t in tasks:
-        if t.stage == 3:
+        if t.stage in (3, 4):  # a hold starts with its S3
             latest_s3 = makespan - (tail[t.job] if serial else d3[t.job])
             lo, hi = (head[t.job] if serial else 0), latest_s3
+        elif t.stage == 5:  # the holding arm's tool change ends before the hold starts
+            latest_s3 = makespan - (tail[t.job] if serial else d3[t.job])
+            lo, hi = 0, latest_s3 - t.dur
         else:
             latest_s3 = makespan - (tail[t.job] if serial else d3[t.job])
             # S1 must leave room for S2 of its job too; S2 only for itself.
@@ -398,7 +439,7 @@ def solve_detailed(problem: ScheduleProblem) -> tuple[Schedule, SolveReport]:
     # The hint is a feasible schedule: its makespan bounds every domain (a much smaller
     # horizon than the sum of durations makes presolve fast on long problems).
     candidates = [_list_hint(problem, tasks)]
-    if not problem.ordered_setups:
+    if not problem.ordered_setups and not any(j.holding_arm is not None for j in problem.jobs):
         candidates.append(_packing_hint(problem, tasks))
 
     def hint_makespan(h: list[int]) -> int:
@@ -479,7 +520,7 @@ def solve_detailed(problem: ScheduleProblem) -> tuple[Schedule, SolveReport]:
         lower_bound_s=lower_s,
         gap=(makespan_s - lower_s) / makespan_s if makespan_s > 0 else 0.0,
         solve_time_s=first_time + report.second_time_s,
-        tool_changes=sum(1 for t in built.tasks if t.stage == 1),
+        tool_changes=sum(1 for t in built.tasks if t.stage in (1, 5)),
         pose_adjustments=sum(1 for t in built.tasks if t.stage == 2),
         second_pass_status=report.second_status,
     )

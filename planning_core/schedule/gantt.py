@@ -22,6 +22,7 @@ COLOURS = {
     "pose_adjustment": "#67c23a",
     "disassembly": "#409eff",
     "refixture": "#b37feb",  # manual: the operator turns the product over (hatched)
+    "hold": "#8cc5ff",  # the other arm holds a part during a supported removal (dotted)
 }
 LABEL_CHARS = 14
 
@@ -77,14 +78,20 @@ def render_gantt(
             facecolor=COLOURS.get(t.kind, "#909399"),
             edgecolor="black",
             linewidth=0.4,
-            hatch="//" if t.kind == "refixture" else None,
+            hatch="//" if t.kind == "refixture" else ".." if t.kind == "hold" else None,
         )
         bar.set_gid(f"task-{t.id}")
         ax.add_patch(bar)
         if t.kind == "refixture":
             # nobody else works meanwhile: shade the whole chart over the manual step
             ax.axvspan(t.start_s, t.end_s, color=COLOURS["refixture"], alpha=0.15, linewidth=0)
-        label = "re-fixture (manual)" if t.kind == "refixture" else _truncate(t.name)
+        label = (
+            "re-fixture (manual)"
+            if t.kind == "refixture"
+            else "hold " + _truncate(t.name)
+            if t.kind == "hold"
+            else _truncate(t.name)
+        )
         wide = (t.end_s - t.start_s) * px_per_s > 5.5 * len(label)
         ax.text(
             (t.start_s + t.end_s) / 2,
@@ -118,7 +125,7 @@ def render_gantt(
                 label=k.replace("_", " ") + (" (manual)" if k == "refixture" else ""),
             )
             for k, c in COLOURS.items()
-            if k != "refixture" or any(t.kind == "refixture" for t in schedule.tasks)
+            if k not in ("refixture", "hold") or any(t.kind == k for t in schedule.tasks)
         ],
         loc="upper left",
         fontsize=7,

@@ -16,18 +16,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-TaskKind = Literal["tool_change", "pose_adjustment", "disassembly", "refixture"]
+TaskKind = Literal["tool_change", "pose_adjustment", "disassembly", "refixture", "hold"]
 
 OPERATOR = "Operator"
 """Resource of the manual re-fixture (stage 0) tasks: the operator turning the product over."""
 
 
 def resource_name(stage: int, arm: int | None) -> str:
-    """Resource of a stage: arm is 0-based; stages 0 (manual re-fixture) and 2 have no arm."""
+    """Resource of a stage: arm is 0-based; stages 0 (manual re-fixture) and 2 have no arm;
+    4 (hold) and 5 (the holding arm's tool change) use the holding arm's S3 / S1."""
     if stage == 0:
         return OPERATOR
     if stage == 2:
         return "ExternalAxis_S2"
+    if stage == 4:
+        stage = 3
+    if stage == 5:
+        stage = 1
     assert arm is not None
     return f"Arm{arm + 1}_S{stage}"
 
@@ -45,6 +50,12 @@ class Job:
     # the product onto another face. A barrier: every task of an earlier job ends before it
     # starts, every task of this and later jobs starts after it ends. None: no re-fixture.
     refixture_s: float | None = None
+    # (ours, issue 10) a supported removal: another arm holds a part during this job's S3 (a
+    # "hold" task on that arm's S3 resource, same start and end), after its own tool change
+    # (``holding_tool_change_s`` on that arm's S1 resource, None: none). The held part leaves in
+    # the next job.
+    holding_arm: int | None = None
+    holding_tool_change_s: float | None = None
 
 
 @dataclass
@@ -76,7 +87,9 @@ class ScheduledTask:
     job: int  # step index
     part: int
     name: str
-    stage: Literal[0, 1, 2, 3]  # 0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly
+    # 0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly, 4 hold (the other arm
+    # holds a part during the disassembly), 5 the holding arm's tool change
+    stage: Literal[0, 1, 2, 3, 4, 5]
     kind: TaskKind
     resource: str
     start_s: float
