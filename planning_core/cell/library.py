@@ -139,6 +139,9 @@ class Fitting:
     extension: int | None  # into ToolLibrary.extensions; None: no extension
     piece: BitConfig | SocketConfig = field(compare=False, hash=False, repr=False)
     bar: ExtensionConfig | None = field(compare=False, hash=False, repr=False)
+    # the head it is fitted to (diameter, m): a bit's drive profile is no wider than the head it
+    # drives (a hex key in a grub screw's bore); None: unknown
+    head_m: float | None = field(default=None, compare=False, hash=False, repr=False)
 
     @property
     def radius_m(self) -> float:
@@ -205,7 +208,8 @@ def fitting_geometries(tool: ToolConfig, f: Fitting) -> list[tuple[fcl.Collision
         out.append(cyl(f.bar.radius_m, body, f.bar.length_m))
     if isinstance(p, BitConfig) and point > 0:
         # the bit's drive profile: slimmer than its shank, it stands in the head's counterbore
-        out.append(cyl(p.point_radius, body + f.extension_m + p.length_m - point, point))
+        r = p.point_radius if f.head_m is None else min(p.point_radius, f.head_m / 2)
+        out.append(cyl(r, body + f.extension_m + p.length_m - point, point))
     return out
 
 
@@ -279,7 +283,7 @@ def fitting_candidates(
         (i, e) for i, e in sorted(enumerate(lib.extensions), key=lambda ie: ie[1].length_m)
     ] or [(None, None)]
     out = [
-        Fitting(tool.name, kind, i, e, p, bar)
+        Fitting(tool.name, kind, i, e, p, bar, head_m=float(head_diameter_m))
         for e, bar in exts
         for kind, i, p in sorted(chosen, key=lambda c: (c[2].length_m, _radius(c[2])))
     ]

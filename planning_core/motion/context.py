@@ -159,7 +159,7 @@ class MotionContext:
         fastener head (:func:`socket_radius`), other tools are the same for every part; with
         ``fitting`` the driver carries that library bit / socket and extension."""
         if fitting is not None:
-            fkey = f"{name}#{fitting.kind}{fitting.index}/{fitting.extension}"
+            fkey = f"{name}#{fitting.kind}{fitting.index}/{fitting.extension}@{fitting.head_m}"
             if fkey not in self.tools:
                 self.tools[fkey] = ToolSpec.of(
                     self.cell, name, self.margin, tip_bore_m=fitting.bore_m, fitting=fitting

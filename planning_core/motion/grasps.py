@@ -124,13 +124,13 @@ surface (m)."""
 def _what_is_hit(tcp: FloatArray, spec: ToolSpec, obstacles: list[CollisionWorld]) -> str:
     """'<names> (best candidate)': what the tool at the best-scored candidate hits, per piece
     (body / tip), so a reason says e.g. which not-yet-removed cover is in the way."""
-    pieces = ["body", "tip", "extension"]
     out = []
     for k, obj in enumerate(spec.objects_at_tcp(tcp)):
         names = sorted({n for w in obstacles for n in w.hits(obj)})
         if names:
             shown = ", ".join(names[:4]) + (f" +{len(names) - 4}" if len(names) > 4 else "")
-            out.append(f"{pieces[min(k, 2)]}: {shown}")
+            label = spec.labels[k] if k < len(spec.labels) else ("body" if k == 0 else "tip")
+            out.append(f"{label}: {shown}")
     return (" / ".join(out) if out else "the product or the cell") + " (best candidate)"
 
 

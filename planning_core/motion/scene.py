@@ -182,6 +182,7 @@ class ToolSpec:
     geometry_pose: FloatArray
     extra: tuple[tuple[fcl.CollisionGeometry, FloatArray], ...] = ()
     radii: tuple[float, ...] = ()  # bounding-sphere radius of each piece about its pose
+    labels: tuple[str, ...] = ()  # what each piece is (failure reasons name it)
 
     @staticmethod
     def of(
@@ -226,6 +227,16 @@ class ToolSpec:
                 geom = fcl.Cylinder(geom.radius + m, geom.lz)
             radii.append(piece_radius(geom))
             grown.append((geom, np.asarray(pose)))
+        if fitting is not None:
+            from planning_core.cell.config import BitConfig
+
+            labels = ["body", fitting.kind]
+            if fitting.bar is not None and fitting.bar.length_m > 0:
+                labels.append("extension")
+            if isinstance(fitting.piece, BitConfig) and fitting.piece.point_length_m > 0:
+                labels.append("bit point")
+        else:
+            labels = ["body", "tip"]
         return ToolSpec(
             name=name,
             tcp=tcp,
@@ -233,6 +244,7 @@ class ToolSpec:
             geometry_pose=grown[0][1],
             extra=tuple(grown[1:]),
             radii=tuple(radii),
+            labels=tuple(labels[: len(grown)]),
         )
 
     @property
