@@ -139,7 +139,7 @@ class Fitting:
     extension: int | None  # into ToolLibrary.extensions; None: no extension
     piece: BitConfig | SocketConfig = field(compare=False, hash=False, repr=False)
     bar: ExtensionConfig | None = field(compare=False, hash=False, repr=False)
-    # the head it is fitted to (diameter, m): a bit's drive profile is no wider than the head it
+    # the head it is fitted to (diameter, m): a bit's drive profile is narrower than the head it
     # drives (a hex key in a grub screw's bore); None: unknown
     head_m: float | None = field(default=None, compare=False, hash=False, repr=False)
 
@@ -208,7 +208,9 @@ def fitting_geometries(tool: ToolConfig, f: Fitting) -> list[tuple[fcl.Collision
         out.append(cyl(f.bar.radius_m, body, f.bar.length_m))
     if isinstance(p, BitConfig) and point > 0:
         # the bit's drive profile: slimmer than its shank, it stands in the head's counterbore
-        r = p.point_radius if f.head_m is None else min(p.point_radius, f.head_m / 2)
+        # the drive profile sits in the head's recess: about 60 % of the head across (a PH1 in a
+        # 5.5 mm pan head, a 1.5 mm hex key in an M3 grub screw)
+        r = p.point_radius if f.head_m is None else min(p.point_radius, 0.3 * f.head_m)
         out.append(cyl(r, body + f.extension_m + p.length_m - point, point))
     return out
 
