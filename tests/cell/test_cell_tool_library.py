@@ -112,7 +112,10 @@ def test_fitted_geometry_body_extension_bit_tcp() -> None:
     assert bar[0].lz == pytest.approx(0.075)
     # the slimmer drive profile ends at the TCP, the shank ends where it starts, the bar starts
     # at the body's end
-    assert point[0].radius == pytest.approx(0.75 * f.radius_m) and point[0].lz == pytest.approx(0.008)
+    # its radius: 0.75 x the shank's, at most 60 % of the head across (here 5.6 mm: 1.68 mm)
+    assert point[0].radius == pytest.approx(min(0.75 * f.radius_m, 0.3 * 0.0056)) and point[
+        0
+    ].lz == pytest.approx(0.008)
     assert point[1][2, 3] + point[0].lz / 2 == pytest.approx(tcp[2, 3])
     assert bit[1][2, 3] + bit[0].lz / 2 == pytest.approx(tcp[2, 3] - 0.008)
     assert bar[1][2, 3] - bar[0].lz / 2 == pytest.approx(t.geometry.length_m)
