@@ -56,7 +56,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from planning_core.assembly.model import Assembly
+from planning_core.assembly.model import Assembly, Tool
 from planning_core.cell.config import ToolConfig
 from planning_core.cell.library import Fitting
 from planning_core.errors import InputError, PlanningCancelled
@@ -587,6 +587,33 @@ def plan_motions(
                 )
             else:
                 cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
+                alt = _OTHER_HAND.get(kind)
+                alt_names = cell.tools_for(arm, alt) if alt is not None else []
+                if cand is None and alt is not None and alt_names and "grasp:" in why:
+                    # no grasp for the labelled hand tool: a cell changes to its other one
+                    alt_tool = current if current in alt_names else alt_names[0]
+                    cand, why_alt = planner.plan_step(k, step, arm, alt_tool, present, arm_q, angle)
+                    if cand is not None:
+                        assert alt is not None
+                        changes[:] = [c for c in changes if not (c.step == k and c.arm == arm)]
+                        if current != alt_tool:
+                            station = cell.config.arms[arm].tool_station
+                            prev = cell.config.tool(current).kind if current else None
+                            changes.append(
+                                ToolChange(
+                                    k,
+                                    arm,
+                                    prev,
+                                    alt,
+                                    _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s),
+                                )
+                            )
+                        arm_tool[arm], tool, kind = alt_tool, alt_tool, alt
+                        cfg_tool = cell.config.tool(alt_tool)
+                        task.tool = alt
+                        task.operation_s = cfg_tool.operation_time_s
+                    else:
+                        why = f"{why}; with the {alt.value} instead: {why_alt}"
             if cand is None:
                 task.reason = why
         if cand is not None and task.reason is None:
@@ -657,6 +684,10 @@ def plan_motions(
         }
     )
     return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
+
+
+_OTHER_HAND = {Tool.GRIPPER: Tool.SUCTION, Tool.SUCTION: Tool.GRIPPER}
+"""When the labelled hand tool finds no grasp, the motion level tries the other one (ours)."""
 
 
 @dataclass
