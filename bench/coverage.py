@@ -53,7 +53,9 @@ def run_case(name: str, make: Callable[[], Assembly], seed: int) -> dict[str, An
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     done = set(planned_parts(p))
     movers = len(a.parts) - 1
-    rounds = [len(p.feedback)] + [len(ph.plan.feedback) for ph in getattr(p, "phases", [])]
+    rounds = (
+        [len(p.feedback)] + [len(ph.plan.feedback) for ph in p.phases] if hasattr(p, "feedback") else None
+    )
     row: dict[str, Any] = {
         "product": name,
         "status": p.status,
@@ -61,7 +63,7 @@ def run_case(name: str, make: Callable[[], Assembly], seed: int) -> dict[str, An
         "parts": movers,
         "share": len(done) / movers if movers else 1.0,
         "refixtures": len(getattr(p, "phases", [])),
-        "rounds": rounds if hasattr(p, "feedback") else None,
+        "rounds": rounds,
         "makespan_s": None if p.schedule is None else p.schedule.makespan_s,
         "tool_changes": None if p.schedule is None else p.schedule.tool_changes,
         "wall_s": wall,

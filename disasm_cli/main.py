@@ -81,6 +81,12 @@ def _options(args: argparse.Namespace) -> Any:
         opts.sequence.targets_only = True
     if getattr(args, "no_rotary_stage", False):
         opts.rotary_stage = False
+    if getattr(args, "no_refixture", False):
+        opts.fixture.refixture = False
+    if getattr(args, "feedback_rounds", None) is not None:
+        opts.feedback.rounds = args.feedback_rounds
+    if getattr(args, "no_supported_removal", False):
+        opts.sequence.supported_removal = False
     return opts
 
 
@@ -246,6 +252,13 @@ def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--options", metavar="FILE", help="JSON planning options (as the REST API's)")
     p.add_argument("--target", action="append", metavar="NAME", help="part to recover (repeatable)")
+    p.add_argument("--no-refixture", action="store_true", help="plan in the imported pose only (no flips)")
+    p.add_argument(
+        "--feedback-rounds", type=int, metavar="N", help="motion -> sequence feedback rounds (default 3)"
+    )
+    p.add_argument(
+        "--no-supported-removal", action="store_true", help="strict stability: no part held by the other arm"
+    )
     if cell:
         p.add_argument("--cell", metavar="FILE", help="cell configuration JSON/YAML (default: built-in)")
         p.add_argument("--no-rotary-stage", action="store_true", help="plan without the rotary stage")

@@ -140,3 +140,26 @@ def test_analyze_reads_sub_folders_unless_flat(
     assert main(["analyze", str(folder), "--manifest", str(manifest), "--json", "--flat"]) == 0
     names = {p["name"] for p in json.loads(capsys.readouterr().out)["parts"]}
     assert names == {"M4X10_Pan_Head_Screw", "M4_T-Slot_Nut", "Y_limit_switch_bracket___Y"}
+
+
+def test_refixture_on_a_cell_without_it_exits_2_naming_the_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from planning_core.cell import default_cell
+
+    cell = default_cell()
+    cell.refixture.operator = False
+    cell_file = tmp_path / "cell.json"
+    cell_file.write_text(cell.model_dump_json())
+    options = tmp_path / "options.json"
+    options.write_text(json.dumps({"fixture": {"refixture": True}}))
+    assert main(["plan", "sample:fig3", "--cell", str(cell_file), "--options", str(options)]) == 2
+    err = capsys.readouterr().err
+    assert "options.fixture.refixture" in err and "Traceback" not in err
+    # an unknown orientation in the cell is a bad cell config, named too
+    bad = json.loads(cell.model_dump_json())
+    bad["refixture"]["orientations"] = ["upright", "sideways"]
+    cell_file.write_text(json.dumps(bad))
+    assert main(["plan", "sample:fig3", "--cell", str(cell_file)]) == 2
+    err = capsys.readouterr().err
+    assert "refixture" in err and "orientations" in err and "Traceback" not in err
