@@ -109,7 +109,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         SequenceOptions(
             init=o.init,
             population=o.population,
-            generations=o.generations,
+            generations=_generations(plan),
             seed=plan.options.seed,
             time_budget_s=o.time_budget_s,
             stagnation_generations=_stagnation(plan),
@@ -125,6 +125,13 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     )
     if not plan.sequence.chosen.steps:
         raise LevelFailure("sequence", "no part can be removed: " + _left_reasons(plan))
+
+
+def _generations(plan: Plan) -> int:
+    """GA generations: a re-plan (feedback round, later pose) may run fewer."""
+    own = plan.options.sequence.generations
+    cap = plan.options.feedback.replan_generations
+    return own if not plan.replanning or cap is None else min(own, cap)
 
 
 def _stagnation(plan: Plan) -> int | None:

@@ -49,6 +49,13 @@ class FeedbackSection(_Section):
         "still present teaches 'those parts first' and sequence, task and motion are planned again; the "
         "best round by planned removals, then total task time, is kept; 0: no feedback",
     )
+    replan_generations: int | None = Field(
+        30,
+        ge=0,
+        le=10000,
+        description="at most this many sequence GA generations in a feedback round or a pose after a "
+        "re-fixture (a re-plan of a product already planned once); null: the sequence section's",
+    )
     replan_stagnation_generations: int | None = Field(
         20,
         ge=1,

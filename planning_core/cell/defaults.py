@@ -188,6 +188,25 @@ def _tools(prefix: str) -> list[ToolConfig]:
             # (the tip above is then unused; it stays for cells that copy this tool without it)
             library=driver_library(),
         ),
+        ToolConfig(
+            name=f"{prefix}_compact_driver",
+            kind=Tool.DRIVER,
+            tcp=Pose(xyz=[0.0, 0.0, 0.14]),
+            # A compact inline electric screwdriver (body 90 mm, r 20 mm, e.g. a 1/4-inch hex
+            # drive of 18-24 N cm class): for screws deep between parts where the nut-runner's
+            # longer body does not fit; slower, bits only (no sockets, no extension bars).
+            geometry=ToolGeometry(radius_m=0.02, length_m=0.09),
+            operation_time_s=5.0,
+            max_opening_m=0.012,
+            min_opening_m=0.002,
+            payload_kg=0.5,
+            library=driver_library().model_copy(
+                update={
+                    "sockets": [],
+                    "extensions": [e for e in driver_library().extensions if e.length_m == 0],
+                }
+            ),
+        ),
     ]
 
 

@@ -587,33 +587,36 @@ def plan_motions(
                 )
             else:
                 cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
-                alt = _OTHER_HAND.get(kind)
-                alt_names = cell.tools_for(arm, alt) if alt is not None else []
-                if cand is None and alt is not None and alt_names and "grasp:" in why:
-                    # no grasp for the labelled hand tool: a cell changes to its other one
-                    alt_tool = current if current in alt_names else alt_names[0]
-                    cand, why_alt = planner.plan_step(k, step, arm, alt_tool, present, arm_q, angle)
+                # no motion with the tool in hand: a cell changes to another tool that does the
+                # same job (another driver, the other hand tool when no grasp was found)
+                alternatives = [(kind, t) for t in names if t != tool]
+                alt_kind = _OTHER_HAND.get(kind)
+                if alt_kind is not None and "grasp:" in why:
+                    alternatives += [(alt_kind, t) for t in cell.tools_for(arm, alt_kind)]
+                for alt, alt_tool in alternatives:
                     if cand is not None:
-                        assert alt is not None
-                        changes[:] = [c for c in changes if not (c.step == k and c.arm == arm)]
-                        if current != alt_tool:
-                            station = cell.config.arms[arm].tool_station
-                            prev = cell.config.tool(current).kind if current else None
-                            changes.append(
-                                ToolChange(
-                                    k,
-                                    arm,
-                                    prev,
-                                    alt,
-                                    _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s),
-                                )
+                        break
+                    cand, why_alt = planner.plan_step(k, step, arm, alt_tool, present, arm_q, angle)
+                    if cand is None:
+                        why = f"{why}; with {alt_tool} instead: {why_alt}"
+                        continue
+                    changes[:] = [c for c in changes if not (c.step == k and c.arm == arm)]
+                    if current != alt_tool:
+                        station = cell.config.arms[arm].tool_station
+                        prev = cell.config.tool(current).kind if current else None
+                        changes.append(
+                            ToolChange(
+                                k,
+                                arm,
+                                prev,
+                                alt,
+                                _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s),
                             )
-                        arm_tool[arm], tool, kind = alt_tool, alt_tool, alt
-                        cfg_tool = cell.config.tool(alt_tool)
-                        task.tool = alt
-                        task.operation_s = cfg_tool.operation_time_s
-                    else:
-                        why = f"{why}; with the {alt.value} instead: {why_alt}"
+                        )
+                    arm_tool[arm], tool, kind = alt_tool, alt_tool, alt
+                    cfg_tool = cell.config.tool(alt_tool)
+                    task.tool = alt
+                    task.operation_s = cfg_tool.operation_time_s
             if cand is None:
                 task.reason = why
         if cand is not None and task.reason is None:
@@ -687,7 +690,8 @@ def plan_motions(
 
 
 _OTHER_HAND = {Tool.GRIPPER: Tool.SUCTION, Tool.SUCTION: Tool.GRIPPER}
-"""When the labelled hand tool finds no grasp, the motion level tries the other one (ours)."""
+"""When the labelled hand tool finds no grasp, the motion level tries the other one (ours); any
+tool fails over to the arm's other tools of the same kind first."""
 
 
 @dataclass

@@ -39,7 +39,10 @@ def _field_of(d: dict[str, Any]) -> str:
 def test_default_drivers_carry_a_library() -> None:
     cfg = default_cell()
     drivers = [t for t in cfg.tools if t.kind is Tool.DRIVER]
-    assert len(drivers) == 2 and all(t.library is not None for t in drivers)
+    # a nut-runner and a compact screwdriver per arm, both with a library
+    assert len(drivers) == 4 and all(t.library is not None for t in drivers)
+    compact = [t for t in drivers if "compact" in t.name]
+    assert len(compact) == 2 and all(not t.library.sockets for t in compact if t.library)
     lib = drivers[0].library
     assert lib is not None
     assert {b.drive for b in lib.bits} == {"phillips", "hex", "torx"}
