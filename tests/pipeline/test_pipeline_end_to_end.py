@@ -51,7 +51,12 @@ def assert_plan_consistent(result, assembly: Assembly) -> None:
         if s.kinds[p] is not PartKind.FASTENER and f in pos and p in pos:
             assert pos[f] < pos[p], f"{s.part_names[f]} must leave before {s.part_names[p]}"
     # every removed part the motion level planned is scheduled exactly once in stage 3
+    # (steps after a re-fixture continue the numbering of the first pose's)
     planned = [t.step for t in result.motion.tasks if t.planned]
+    offset = len(seq.chosen.steps)
+    for ph in result.phases:
+        planned += [t.step + offset for t in ph.plan.motion.tasks if t.planned]
+        offset += len(ph.plan.sequence.chosen.steps)
     s3 = sorted(t.job for t in result.schedule.tasks if t.stage == 3)
     assert s3 == sorted(planned)
     assert check_schedule(result.schedule_problem, result.schedule) == []
@@ -85,29 +90,33 @@ def test_step_as1_end_to_end(shared_assemblies: Path) -> None:
     assembly = load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
     result = plan(assembly, default_cell(), small_options())
     assert_plan_consistent(result, assembly)
-    assert len(result.sequence.chosen.steps) >= 14  # at least all bolts and nuts
+    # at least all bolts and nuts, over the poses (the nuts under the plate after a flip)
+    assert len(set(result.planned_parts())) >= 14
 
 
 def test_controller_box_end_to_end(shared_assemblies: Path) -> None:
     assembly = load_assembly(shared_assemblies / "cr10" / "Controller_Box", manifest=CR10)
     result = plan(assembly, default_cell(), small_options())
     assert_plan_consistent(result, assembly)
-    # Standing on its bottom cover, the box cannot drop that cover (the power supply resting
-    # on it would fall), and the screws inside the casing have no room for a driver until
-    # it is open: the stable plan stops there and says so for each part left.
-    # With driver access (the default) the screws whose nut-runner would hit the casing or
-    # a fan wait for them, so fewer parts come out than on the structure alone.
-    removed = len(result.sequence.chosen.steps)
-    assert removed >= 16
-    left = {result.structure.part_names[p.part]: p.reason for p in result.sequence.left_in_place}
-    assert "unsupported" in left["Bottom_cover"]
+    # Standing on its bottom cover, the box cannot drop that cover upright: its screws face
+    # down into the fixture and the power supply rests on it. Turned over, the cover comes off
+    # (its screws face up), and every part left keeps a reason.
+    first = {t.part for t in result.motion.tasks if t.planned}
+    everything = set(result.planned_parts())
+    cover = assembly.index_of("Bottom_cover")
+    assert cover not in first and cover in everything, result.fixture_notes
+    assert result.phases and len(everything) >= 30
     assert any(n.startswith("driver access") for n in result.structure.notes)
-    # Without the stability rule (a cell that holds loose parts) and without the driver's
-    # room, every part comes out: the structural analysis lets the planner beat the
+    doc = result.to_json()
+    assert doc["coverage"]["planned"] == len(everything)
+    assert all(x["reason"] for x in doc["coverage"]["not_planned"])
+    # Without the stability rule (a cell that holds loose parts), without the driver's room
+    # and without the fixture below, every part comes out: the structural analysis lets the planner beat the
     # independent peeling's 43 of 49.
     loose = small_options()
     loose.sequence.stability = False
     loose.structure.driver_access = False
+    loose.fixture.fixture_below = False  # and nothing under the product
     relaxed = plan(assembly, default_cell(), loose, stop_after="sequence")
     assert len(relaxed.sequence.chosen.steps) + 1 >= 43
 
