@@ -54,7 +54,8 @@ def problem_from_json(d: dict[str, Any]) -> ScheduleProblem:
 
 def schedule_from_json(d: dict[str, Any]) -> Schedule:
     return Schedule(
-        tasks=[ScheduledTask(**t) for t in d["tasks"]],
+        # "manual" is derived from the kind (a re-fixture) when published
+        tasks=[ScheduledTask(**{k: v for k, v in t.items() if k != "manual"}) for t in d["tasks"]],
         makespan_s=float(d["makespan_s"]),
         solver_status=str(d["solver_status"]),
         lower_bound_s=float(d["lower_bound_s"]),

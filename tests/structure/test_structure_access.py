@@ -72,9 +72,20 @@ def test_corridor_is_off_for_the_bare_analysis_and_sized_per_head() -> None:
 
 
 def test_plans_use_it_by_default_with_the_cells_driver() -> None:
-    assert driver_corridor_of(default_cell()) == DriverCorridor()  # the default nut-runner
-    on = plan(_assembly(0.010, 0.15), default_cell(), stop_after="structure").structure  # default: on
+    plain = default_cell()
+    for t in plain.tools:
+        t.library = None
+    assert driver_corridor_of(plain) == DriverCorridor()  # the default nut-runner, no library
+    # with the tool library: what every fitting needs (the shortest bit / socket, then the
+    # slimmest bar up to the shortest fitting's body end)
+    lib = driver_corridor_of(default_cell())
+    assert lib.tip_length_m == 0.05 and lib.body_radius_m == 0.005 and lib.max_tip_radius_m > 0.02
+    # a post 4 mm beside the screw's axis, above the head, is in every fitting's way; one 10 mm
+    # away only in the wide nut-runner body's (the motion level tries the fittings for that)
+    on = plan(_assembly(0.004, 0.15), default_cell(), stop_after="structure").structure  # default: on
     opts = PlanOptions.model_validate({"structure": {"driver_access": False}})
-    off = plan(_assembly(0.010, 0.15), default_cell(), opts, stop_after="structure").structure
+    off = plan(_assembly(0.004, 0.15), default_cell(), opts, stop_after="structure").structure
     assert off is not None and on is not None
     assert not _blocked_up_by(off, "post") and _blocked_up_by(on, "post")
+    wide = plan(_assembly(0.010, 0.15), default_cell(), stop_after="structure").structure
+    assert wide is not None and not _blocked_up_by(wide, "post")
