@@ -435,13 +435,17 @@ def plan(
         return result
     if refixture:
         t0 = time.perf_counter()
-        if unplaced.product_pose is not None:
+        if unplaced.product_pose is None:
+            levels_before = sum(result.timings.get(n, 0.0) for n in LEVELS)
+            _refixture_phases(result, unplaced, _muted(cancel))
+            # the later poses' levels are counted under their level; this is the rest (choosing poses)
+            levels_after = sum(result.timings.get(n, 0.0) for n in LEVELS)
+            result.timings["refixture"] = time.perf_counter() - t0 - (levels_after - levels_before)
+        else:
             result.fixture_notes.append(
                 "the cell fixes the product's pose (product_pose): re-fixturing is not planned"
             )
-        else:
-            _refixture_phases(result, unplaced, _muted(cancel))
-        result.timings["refixture"] = time.perf_counter() - t0
+            result.timings["refixture"] = time.perf_counter() - t0
     elif result.motion is not None and len(result.planned_parts()) < len(assembly.parts) - 1:
         result.fixture_notes.append("re-fixturing off (options.fixture / cell.refixture): one pose only")
     if not _run_levels(result, ["schedule"], rep, True):
