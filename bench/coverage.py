@@ -71,6 +71,14 @@ def run_case(name: str, make: Callable[[], Assembly], seed: int) -> dict[str, An
         "timings": {k: round(v, 2) for k, v in p.timings.items()},
     }
     try:
+        from planning_core.verify import verify_plan
+
+        row["violations"] = verify_plan(p)
+    except ImportError:  # older checkouts: the schedule checker only
+        from planning_core.schedule import check_schedule
+
+        row["violations"] = [] if p.schedule is None else check_schedule(p.schedule_problem, p.schedule)
+    try:
         from planning_core.document import not_planned_reasons
 
         row["left"] = {a.parts[i].name: why for i, why in not_planned_reasons(p).items()}
@@ -102,6 +110,8 @@ def main() -> None:
             f"{r['rounds']!s:>12}{ms:>10}{r['wall_s']:>8.1f}{r['cpu_s']:>8.1f}",
             flush=True,
         )
+        if r["violations"]:
+            print(f"    VIOLATIONS: {r['violations'][:5]}")
         if args.reasons:
             for part, why in r["left"].items():
                 print(f"    left: {part}: {why[:300]}")
