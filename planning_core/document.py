@@ -480,10 +480,20 @@ def motion_text(plan: Plan) -> str:
                 f"  {t.step + 1:4d}. {t.name:<36} {arm:<10} {t.tool.value:<8} "
                 f"stage {t.stage_angle_rad * 57.29578:5.0f} deg  {t.duration_s:6.2f} s"
                 + (f"  ({t.tool_detail})" if t.tool_detail else "")
+                + _support_note(t, plan.cell, 0)
             )
         else:
             lines.append(f"  {t.step + 1:4d}. {t.name:<36} {arm:<10} NOT PLANNED: {t.reason}")
     return "\n".join(lines)
+
+
+def _support_note(t: Any, cell: Any, offset: int) -> str:
+    """' [supported: ... holds the next part]' / ' [held since step k]' for supported removals."""
+    if t.supported_by is not None:
+        return f"  [supported: {cell.arms[t.supported_by].name} holds the next part meanwhile]"
+    if t.holds_during is not None:
+        return f"  [held during step {t.holds_during + offset + 1}, then carried off]"
+    return ""
 
 
 def _round_text(p: Plan, indent: str) -> list[str]:
@@ -521,6 +531,8 @@ def phases_text(plan: Plan) -> str:
                 lines.append(
                     f"  {k:4d}. {t.name:<36} {arm:<10} {t.tool.value:<8} "
                     f"stage {t.stage_angle_rad * 57.29578:5.0f} deg  {t.duration_s:6.2f} s"
+                    + (f"  ({t.tool_detail})" if t.tool_detail else "")
+                    + _support_note(t, sub.cell, offset)
                 )
             else:
                 lines.append(f"  {k:4d}. {t.name:<36} {arm:<10} NOT PLANNED: {t.reason}")
