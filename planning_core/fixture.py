@@ -203,14 +203,13 @@ def unheld_parts(structure: StructureAnalysis) -> list[int]:
     fixture. Unlike the sequence level's local rule (some holder present), the chain must
     reach the fixture: a bracket and a rod holding each other under a plate both fall.
     """
-    n = structure.n
-    eye = np.eye(n, dtype=bool)
-    conn = np.asarray(structure.connection, dtype=bool) & structure.is_fastener[:, None] & ~eye
-    holders = (np.asarray(structure.gravity_blocking, dtype=bool) | conn | conn.T) & ~eye
-    held = np.zeros(n, dtype=bool)
+    from planning_core.sequence.state import SequenceModel
+
+    # the sequence level's holds (support along -z, fastening, the fixture plane for grounded
+    # parts, which it ties to the base)
+    holders = SequenceModel.build(structure).holders
+    held = np.zeros(structure.n, dtype=bool)
     held[structure.base] = True
-    if structure.grounded is not None:
-        held |= np.asarray(structure.grounded, dtype=bool)
     while True:
         nxt = held | (holders & held[None, :]).any(axis=1)
         if (nxt == held).all():

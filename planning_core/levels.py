@@ -261,7 +261,6 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
 
     from planning_core.schedule.phased import solve_phased
 
-    o = plan.options.schedule
     problem = _pose_problem(plan)
     offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
     for phase in plan.phases:
@@ -276,7 +275,6 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         problem.n_arms = max(problem.n_arms, sub.n_arms)
         assert phase.plan.sequence is not None
         offset += len(phase.plan.sequence.chosen.steps)
-    problem.second_pass_time_limit_s = o.second_pass_time_limit_s
     plan.schedule_problem = problem
     progress(0.1, {"jobs": len(problem.jobs)})
     schedule = solve_phased(problem)

@@ -74,6 +74,14 @@ DriveType = Literal["phillips", "pozidriv", "hex", "torx", "slot"]
 Torx (hexalobular), slot."""
 
 
+def _head_range(cls: type[BaseModel], v: float, info: ValidationInfo) -> float:
+    """``head_max_m`` is not below ``head_min_m`` (the head sizes a bit or socket fits)."""
+    lo = info.data.get("head_min_m")
+    if lo is not None and v < lo:
+        raise ValueError(f"head_max_m ({v}) is smaller than head_min_m ({lo})")
+    return v
+
+
 class BitConfig(BaseModel):
     """A screwdriver bit (in its holder) that drives a screw's recess.
 
@@ -100,13 +108,7 @@ class BitConfig(BaseModel):
         None, gt=0, description="outer radius of the drive profile, metres; null: 0.75 x tip_radius_m"
     )
 
-    @field_validator("head_max_m")
-    @classmethod
-    def _range(cls, v: float, info: ValidationInfo) -> float:
-        lo = info.data.get("head_min_m")
-        if lo is not None and v < lo:
-            raise ValueError(f"head_max_m ({v}) is smaller than head_min_m ({lo})")
-        return v
+    _range = field_validator("head_max_m")(classmethod(_head_range))
 
     @model_validator(mode="after")
     def _point(self) -> BitConfig:
@@ -140,13 +142,7 @@ class SocketConfig(BaseModel):
     length_m: float = Field(gt=0, description="length of the socket in front of the chuck, metres")
     deep: bool = Field(True, description="deep socket: its bore takes a protruding bolt end")
 
-    @field_validator("head_max_m")
-    @classmethod
-    def _range(cls, v: float, info: ValidationInfo) -> float:
-        lo = info.data.get("head_min_m")
-        if lo is not None and v < lo:
-            raise ValueError(f"head_max_m ({v}) is smaller than head_min_m ({lo})")
-        return v
+    _range = field_validator("head_max_m")(classmethod(_head_range))
 
     @field_validator("outer_radius_m")
     @classmethod

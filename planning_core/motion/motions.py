@@ -458,6 +458,30 @@ class MotionPlanner:
         return np.array([r * np.cos(a), r * np.sin(a), 0.0])
 
 
+def _change_tool(
+    ctx: MotionContext,
+    changes: list[ToolChange],
+    arm_tool: list[str | None],
+    arm_q: list[FloatArray],
+    k: int,
+    arm: int,
+    kind: Tool,
+    tool: str,
+) -> None:
+    """Mount ``tool`` (of ``kind``) on ``arm`` before step ``k``: a station change is recorded
+    when the arm holds another tool."""
+    current = arm_tool[arm]
+    if current == tool:
+        return
+    cfg = ctx.cell.config
+    prev = cfg.tool(current).kind if current else None
+    station = cfg.arms[arm].tool_station
+    changes.append(
+        ToolChange(k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s))
+    )
+    arm_tool[arm] = tool
+
+
 def _tool_change_time(ctx: MotionContext, arm: int, q: FloatArray, station_change_s: float) -> float:
     """Estimate: straight joint-space round trip to the docking configuration + change time."""
     a = ctx.cell.arms[arm]
@@ -542,16 +566,7 @@ def plan_motions(
             # the carry-off of a part held during the previous (supported) step: planned with it
             cand, tool = pre.cand, pre.tool
             cfg_tool = cell.config.tool(tool)
-            before = arm_tool[arm]
-            if before != tool:
-                station = cell.config.arms[arm].tool_station
-                prev = cell.config.tool(before).kind if before else None
-                changes.append(
-                    ToolChange(
-                        k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s)
-                    )
-                )
-                arm_tool[arm] = tool
+            _change_tool(ctx, changes, arm_tool, arm_q, k, arm, kind, tool)
             task.holds_during = k - 1
         elif why_held is not None:
             task.reason = why_held
@@ -561,15 +576,7 @@ def plan_motions(
             current = arm_tool[arm]
             tool = current if current in names else names[0]
             cfg_tool = cell.config.tool(tool)
-            if current != tool:
-                station = cell.config.arms[arm].tool_station
-                prev = cell.config.tool(current).kind if current else None
-                changes.append(
-                    ToolChange(
-                        k, arm, prev, kind, _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s)
-                    )
-                )
-                arm_tool[arm] = tool
+            _change_tool(ctx, changes, arm_tool, arm_q, k, arm, kind, tool)
             if step.holds >= 0 and k + 1 < len(steps) and steps[k + 1].part == step.holds:
                 hold = step.holds
                 cand, why = _plan_supported(
@@ -600,23 +607,13 @@ def plan_motions(
                     if cand is None:
                         why = f"{why}; with {alt_tool} instead: {why_alt}"
                         continue
+                    # the change recorded for the first tool is replaced by one to this tool
                     changes[:] = [c for c in changes if not (c.step == k and c.arm == arm)]
-                    if current != alt_tool:
-                        station = cell.config.arms[arm].tool_station
-                        prev = cell.config.tool(current).kind if current else None
-                        changes.append(
-                            ToolChange(
-                                k,
-                                arm,
-                                prev,
-                                alt,
-                                _tool_change_time(ctx, arm, arm_q[arm], station.change_time_s),
-                            )
-                        )
-                    arm_tool[arm], tool, kind = alt_tool, alt_tool, alt
+                    arm_tool[arm] = current
+                    _change_tool(ctx, changes, arm_tool, arm_q, k, arm, alt, alt_tool)
+                    tool, kind = alt_tool, alt
                     cfg_tool = cell.config.tool(alt_tool)
                     task.tool = alt
-                    task.operation_s = cfg_tool.operation_time_s
             if cand is None:
                 task.reason = why
         if cand is not None and task.reason is None:
