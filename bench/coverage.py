@@ -34,6 +34,13 @@ CASES: dict[str, Callable[[], Assembly]] = {
     "cr10/Y_limit_components": lambda: load_assembly(SHARED / "cr10" / "Y_limit_components"),
     "cr10/Sprinkler_assembly": lambda: load_assembly(SHARED / "cr10" / "Sprinkler_assembly"),
     "cr10/Controller_Box": lambda: load_assembly(SHARED / "cr10" / "Controller_Box"),
+    # Furniture without fasteners, +Y up, metres: not acceptance products, a check that the
+    # planner generalises (nothing was tuned on them).
+    **{
+        f"ikea/{d.parent.name}/{d.name}": (lambda d=d: load_assembly(d))
+        for d in sorted((SHARED / "ikea").glob("*/*"))
+        if d.is_dir()
+    },
     "condenser-74 (generated)": condenser_unit,
     "television-133 (generated)": television,
 }
@@ -115,10 +122,14 @@ def main() -> None:
         if args.reasons:
             for part, why in r["left"].items():
                 print(f"    left: {part}: {why[:300]}")
-    real = [r for r in rows if "generated" not in r["product"]]
+    real = [r for r in rows if "generated" not in r["product"] and not r["product"].startswith("ikea")]
     if real:
         tot, n = sum(r["planned"] for r in real), sum(r["parts"] for r in real)
         print(f"{'real CAD together':<28}{tot:>5}/{n:<4}{100 * tot / n:>7.0f}%")
+    ikea = [r for r in rows if r["product"].startswith("ikea")]
+    if ikea:
+        tot, n = sum(r["planned"] for r in ikea), sum(r["parts"] for r in ikea)
+        print(f"{'ikea together':<28}{tot:>5}/{n:<4}{100 * tot / n:>7.0f}%")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

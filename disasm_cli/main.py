@@ -87,6 +87,8 @@ def _options(args: argparse.Namespace) -> Any:
         opts.feedback.rounds = args.feedback_rounds
     if getattr(args, "no_supported_removal", False):
         opts.sequence.supported_removal = False
+    if getattr(args, "no_unit_removal", False):
+        opts.structure.unit_removal = False
     return opts
 
 
@@ -258,6 +260,11 @@ def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
     )
     p.add_argument(
         "--no-supported-removal", action="store_true", help="strict stability: no part held by the other arm"
+    )
+    p.add_argument(
+        "--no-unit-removal",
+        action="store_true",
+        help="interlocked groups stay (they are not removed as one body)",
     )
     if cell:
         p.add_argument("--cell", metavar="FILE", help="cell configuration JSON/YAML (default: built-in)")

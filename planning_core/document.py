@@ -159,14 +159,33 @@ class FixturePhaseDoc(_Doc):
 
 
 class NotPlannedDoc(_Doc):
-    part: int
+    part: int = Field(description="part id in the imported product")
     name: str
     reason: str = Field(description="why, in the last pose the part was in (blockers, tool hits, camera)")
 
 
+class UnitDoc(_Doc):
+    part: int = Field(
+        description="part id of the unit in this plan (the plan's parts are the contracted product)"
+    )
+    name: str
+    kind: Literal["interlocked", "subassembly"] = Field(
+        description="interlocked: a group of parts each blocked by another member; subassembly: the "
+        "smallest imported sub-assembly around such a group"
+    )
+    path: str | None = Field(None, description="sub-assembly path of a 'subassembly' unit")
+    members: list[int] = Field(description="part ids in the imported product (assembly.imported_parts)")
+    member_names: list[str]
+    reason: str = Field(
+        description="why the members cannot leave one by one; the unit is taken apart off the cell"
+    )
+
+
 class CoverageDoc(_Doc):
-    parts: int = Field(description="non-base parts of the product")
-    planned: int = Field(description="non-base parts removed with a collision-checked trajectory")
+    parts: int = Field(description="non-base parts of the product as imported (a unit counts its members)")
+    planned: int = Field(
+        description="non-base imported parts removed with a collision-checked trajectory (alone or in a unit)"
+    )
     fraction: float
     refixtures: int
     not_planned: list[NotPlannedDoc]
@@ -205,6 +224,11 @@ class PlanDocument(_Doc):
         default_factory=list, description="planning continued after each manual re-fixture"
     )
     fixture_notes: list[str] = Field(default_factory=list)
+    units: list[UnitDoc] = Field(
+        default_factory=list,
+        description="unit removals: groups of imported parts that leave as one body (part ids of this "
+        "plan then index the contracted product; assembly.imported_parts names the imported ones)",
+    )
     coverage: CoverageDoc | None = None
 
 
@@ -232,6 +256,7 @@ def plan_document(plan: Plan) -> dict[str, Any]:
             "unit_scale": a.unit_scale,
             "notes": list(a.notes),
             "subassemblies": a.subassembly_tree().to_dict(),
+            "imported_parts": [p.name for p in plan.imported_assembly.parts],
         },
         "cell": {
             "name": plan.cell.name,
@@ -297,6 +322,18 @@ def plan_document(plan: Plan) -> dict[str, Any]:
     doc["feedback"] = _feedback_docs(plan, list(range(len(a.parts))))
     doc["fixture_phases"] = _phase_docs(plan)
     doc["fixture_notes"] = list(plan.fixture_notes)
+    doc["units"] = [
+        {
+            "part": u.part,
+            "name": u.name,
+            "kind": u.kind,
+            "path": u.path,
+            "members": list(u.members),
+            "member_names": list(u.member_names),
+            "reason": u.reason,
+        }
+        for u in plan.units
+    ]
     doc["coverage"] = _coverage(plan) if plan.motion is not None else None
     return doc
 
@@ -390,17 +427,19 @@ def not_planned_reasons(plan: Plan) -> dict[int, str]:
 
 
 def _coverage(plan: Plan) -> dict[str, Any]:
-    a = plan.assembly
+    """Coverage over the imported product: a unit's members count as planned with it."""
+    a = plan.imported_assembly
     movers = len(a.parts) - 1
-    planned = len(set(plan.planned_parts()))
+    planned = len(set(plan.planned_imported_parts()))
     return {
         "parts": movers,
         "planned": planned,
         "fraction": planned / movers if movers else 1.0,
         "refixtures": len(plan.phases),
         "not_planned": [
-            {"part": i, "name": a.parts[i].name, "reason": why}
+            {"part": m, "name": a.parts[m].name, "reason": why}
             for i, why in not_planned_reasons(plan).items()
+            for m in plan.members_of(i)
         ],
     }
 
@@ -513,6 +552,10 @@ def _round_text(p: Plan, indent: str) -> list[str]:
 def phases_text(plan: Plan) -> str:
     """Feedback rounds, the poses after each re-fixture and the coverage, as text."""
     lines = _round_text(plan, "")
+    for u in plan.units:
+        lines.append(
+            f"unit removal: {u.name} leaves as one body ({len(u.members)} parts: {', '.join(u.member_names)})"
+        )
     offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
     for ph in plan.phases:
         sub = ph.plan

@@ -23,6 +23,12 @@ class StructureSection(_Section):
         "until they are removed (planning_core.structure.access); false: only the fastener's own "
         "path out counts, and the motion level reports what the driver cannot reach",
     )
+    unit_removal: bool = Field(
+        True,
+        description="(ours) an interlocked group of parts that cannot be separated in place (or the "
+        "smallest imported sub-assembly around it) leaves as one body when nothing else holds it "
+        "(planning_core.units); the plan lists each unit and its members; false: such parts stay",
+    )
 
 
 class FixtureSection(_Section):

@@ -35,6 +35,7 @@ from planning_core.schedule.model import Schedule, ScheduleProblem
 from planning_core.sequence.result import SequenceResult
 from planning_core.structure.model import StructureAnalysis
 from planning_core.task.model import Allocation
+from planning_core.units import RemovalUnit
 
 log = logging.getLogger(__name__)
 
@@ -150,6 +151,12 @@ class Plan:
     feedback: list[FeedbackRound] = field(default_factory=list)
     phases: list[FixturePhase] = field(default_factory=list)
     fixture_notes: list[str] = field(default_factory=list)
+    # unit removal (planning_core.units): ``assembly`` is then the contracted product, where
+    # each unit is one part; ``imported`` is the product as imported and ``unit_members[i]``
+    # the imported indices part i stands for. Empty / None: no unit (indices are the imported).
+    units: list[RemovalUnit] = field(default_factory=list)
+    imported: Assembly | None = None
+    unit_members: list[list[int]] = field(default_factory=list)
 
     # -- documents -------------------------------------------------------------------
     def schedule_json(self) -> dict[str, Any] | None:
@@ -161,11 +168,24 @@ class Plan:
         return plan_document(self)
 
     def planned_parts(self) -> list[int]:
-        """Part indices (imported product) removed with a collision-checked trajectory, in order."""
+        """Part indices (of ``assembly``) removed with a collision-checked trajectory, in order."""
         out = [] if self.motion is None else [t.part for t in self.motion.tasks if t.planned]
         for ph in self.phases:
             out += ph.planned_parts()
         return out
+
+    @property
+    def imported_assembly(self) -> Assembly:
+        """The product as imported (``assembly`` unless units were merged)."""
+        return self.imported if self.imported is not None else self.assembly
+
+    def members_of(self, part: int) -> list[int]:
+        """Imported part indices that part ``part`` of ``assembly`` stands for."""
+        return list(self.unit_members[part]) if self.unit_members else [part]
+
+    def planned_imported_parts(self) -> list[int]:
+        """Imported part indices removed with a trajectory (a unit's members with it), in order."""
+        return [i for p in self.planned_parts() for i in self.members_of(p)]
 
 
 def library_versions() -> dict[str, str]:
@@ -328,6 +348,8 @@ def _run_pose(
     if derived is None:
         if not _run_levels(result, ["structure"], rep, report):
             return False
+        if result.options.structure.unit_removal:
+            _merge_units(result)
     else:
         result.structure = derived
         result.levels_run.append("structure")
@@ -392,6 +414,21 @@ def _run_pose(
     best[1].restore(result)
     result.feedback[best[2]].kept = True
     return True
+
+
+def _merge_units(result: Plan) -> None:
+    """Contract the interlocked groups that can leave as one body (planning_core.units)."""
+    from planning_core.units import contract_units
+
+    s = result.structure
+    if s is None or not s.units or result.imported is not None:
+        return
+    c = contract_units(result.assembly, s)
+    if c is None:
+        return
+    log.info("unit removal: %s", "; ".join(f"{u.name} ({len(u.members)} parts)" for u in c.units))
+    result.imported, result.assembly, result.structure = result.assembly, c.assembly, c.structure
+    result.units, result.unit_members = c.units, c.members
 
 
 def plan(
