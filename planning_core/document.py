@@ -145,11 +145,40 @@ class FeedbackRoundDoc(_Doc):
     kept: bool = Field(description="the round the plan uses (most planned, then least task time)")
 
 
+class FlipDoc(_Doc):
+    feasible: bool
+    reason: str | None = Field(description="why no flip was possible (null: planned)")
+    stage_angle_rad: float = Field(description="stage angle at which the arms take the product")
+    place_stage_angle_rad: float = Field(
+        description="stage angle of the next pose when the product is set down"
+    )
+    axis: list[float] = Field(description="unit turn axis, cell frame, horizontal, from arm 0 towards arm 1")
+    angle_rad: float
+    lift_m: float = Field(description="lift before the turn (clears the fixture while turning)")
+    mass_kg: float = Field(description="estimated mass of what is turned")
+    tools: list[str] = Field(description="gripper per arm")
+    grasp_poses: list[list[list[float]]] = Field(description="4x4 TCP pose per arm at the grasp, cell frame")
+    trajectories: list[list[WaypointDoc]] = Field(
+        description="per arm, home -> grasp -> turn -> release -> home"
+    )
+    tool_change_s: list[float] = Field(
+        description="per arm: time to mount its gripper first (0: already held)"
+    )
+    duration_s: float
+    held: list[int] = Field(description="[first, last] trajectory waypoint index with the product held")
+
+
 class FixturePhaseDoc(_Doc):
     index: int = Field(description="1 = after the first re-fixture")
     orientation: str = Field(description="face of the imported product down on the fixture")
     rotation: list[list[float]] = Field(description="3x3, imported assembly frame -> this pose's frame")
-    refixture_s: float = Field(description="duration of the manual re-fixture before this pose")
+    refixture_s: float = Field(
+        description="duration of the re-fixture before this pose (a flip: incl. gripper mounts)"
+    )
+    method: Literal["operator", "robot"] = Field(
+        "operator", description="operator: manual re-fixture; robot: both arms flip the product (see flip)"
+    )
+    flip: FlipDoc | None = Field(None, description="the planned two-arm flip (method robot)")
     reason: str = Field(description="why this orientation (removable parts per candidate)")
     parts: list[int] = Field(description="part ids (imported product) present when the pose starts")
     sequence: list[SequenceStepDoc] = Field(description="removal order; steps continue the plan's numbering")
@@ -382,6 +411,8 @@ def _phase_docs(plan: Plan) -> list[dict[str, Any]]:
                 "orientation": ph.orientation,
                 "rotation": ph.rotation,
                 "refixture_s": ph.refixture_s,
+                "method": ph.method,
+                "flip": None if ph.flip is None or not ph.flip.feasible else ph.flip.to_json(),
                 "reason": ph.reason,
                 "parts": list(m),
                 "sequence": [
@@ -563,7 +594,8 @@ def phases_text(plan: Plan) -> str:
         assert m is not None
         planned = [t for t in m.tasks if t.planned]
         lines.append(
-            f"re-fixture {ph.index} (manual, {ph.refixture_s:.0f} s): product turned {ph.orientation}; "
+            f"re-fixture {ph.index} ({'robot flip' if ph.method == 'robot' else 'manual'}, "
+            f"{ph.refixture_s:.0f} s): product turned {ph.orientation}; "
             f"{len(planned)}/{len(m.tasks)} removals planned"
         )
         lines += _round_text(sub, "  ")

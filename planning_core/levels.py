@@ -267,7 +267,7 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         sub = _pose_problem(phase.plan)
         jobs = [replace(j, step=j.step + offset, part=phase.part_map[j.part]) for j in sub.jobs]
         if jobs:
-            jobs[0] = replace(jobs[0], refixture_s=phase.refixture_s)
+            jobs[0] = replace(jobs[0], refixture_s=phase.refixture_s, refixture_by=phase.method)
         problem.jobs += jobs
         problem.independent |= {(a + offset, b + offset) for a, b in sub.independent}
         problem.excluded += [(k + offset, why) for k, why in sub.excluded]

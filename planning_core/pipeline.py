@@ -29,9 +29,10 @@ from planning_core.assembly.model import Assembly
 from planning_core.cell.config import CellConfig
 from planning_core.errors import InputError, LevelFailure, PlanningCancelled
 from planning_core.feedback import LearnedPrecedence
+from planning_core.motion.flip import FlipMotion
 from planning_core.motion.model import MotionPlan
 from planning_core.options import PlanOptions
-from planning_core.schedule.model import Schedule, ScheduleProblem
+from planning_core.schedule.model import RefixtureBy, Schedule, ScheduleProblem
 from planning_core.sequence.result import SequenceResult
 from planning_core.structure.model import StructureAnalysis
 from planning_core.task.model import Allocation
@@ -96,7 +97,7 @@ class FeedbackRound:
 
 @dataclass
 class FixturePhase:
-    """Planning after a manual re-fixture: what was left, turned onto another face.
+    """Planning after a re-fixture (manual, or a robot flip): what was left, turned onto another face.
 
     ``plan`` holds the levels structure .. motion of that pose; its part indices are those of
     ``plan.assembly`` (the posed sub-assembly): ``part_map[i]`` is part i's index in the
@@ -110,6 +111,9 @@ class FixturePhase:
     plan: Plan
     refixture_s: float
     reason: str
+    # who turned the product: the operator, or both arms (``flip``: the planned motion)
+    method: RefixtureBy = "operator"
+    flip: FlipMotion | None = None
 
     def planned_parts(self) -> list[int]:
         """Imported-product indices of the parts this phase removes with a trajectory."""
@@ -571,6 +575,22 @@ def _refixture_phases(result: Plan, unplaced: CellConfig, rep: _Reporter) -> Non
             for arm, tool in _last_tools(previous).items():
                 cell.arms[arm].initial_tool = tool
             cell = product_on_stage(cell, posed.assembly.bounds)
+            method: RefixtureBy = "operator"
+            flip: FlipMotion | None = None
+            refixture_s = unplaced.refixture.operator_time_s
+            if unplaced.refixture.robot:
+                flip = _robot_flip(previous, product, remaining, current, chosen, cell)
+                if flip.feasible:
+                    method, refixture_s = "robot", flip.duration_s
+                    for arm, tool in enumerate(flip.tools):
+                        cell.arms[arm].initial_tool = tool
+                elif not unplaced.refixture.operator:
+                    result.fixture_notes.append(f"re-fixture {k}: {chosen}: no robot flip ({flip.reason})")
+                    continue
+                else:
+                    result.fixture_notes.append(
+                        f"re-fixture {k}: {chosen}: no robot flip ({flip.reason}); the operator turns it"
+                    )
             sub = Plan(
                 assembly=posed.assembly,
                 cell=cell,
@@ -588,8 +608,10 @@ def _refixture_phases(result: Plan, unplaced: CellConfig, rep: _Reporter) -> Non
                 rotation=[[float(x) for x in row] for row in ORIENTATIONS[chosen]],
                 part_map=list(posed.part_map),
                 plan=sub,
-                refixture_s=unplaced.refixture.operator_time_s,
+                refixture_s=refixture_s,
                 reason=f"{-neg} parts removable in this pose ({'; '.join(why)})",
+                method=method,
+                flip=flip,
             )
             if ok and candidate.planned_parts():
                 phase = candidate
@@ -606,6 +628,32 @@ def _refixture_phases(result: Plan, unplaced: CellConfig, rep: _Reporter) -> Non
         planned |= set(got)
         current = phase.orientation
         previous = phase.plan
+
+
+def _robot_flip(
+    previous: Plan, product: Assembly, remaining: list[int], current: str, chosen: str, after_cfg: CellConfig
+) -> FlipMotion:
+    """Plan the two arms' flip of the ``remaining`` parts from pose ``current`` (``previous``'s
+    cell) to ``chosen`` (the cell ``after_cfg``)."""
+    import numpy as np
+    import trimesh
+
+    from planning_core.assembly.labels import LabelOptions
+    from planning_core.cell.runtime import Cell
+    from planning_core.fixture import ORIENTATIONS
+    from planning_core.motion.flip import plan_flip
+
+    before = previous.cell_runtime if previous.cell_runtime is not None else Cell.build(previous.cell, False)
+    after = Cell.build(after_cfg, check_reachability=False)
+    R_cur, R_next = ORIENTATIONS[current], ORIENTATIONS[chosen]
+    mesh = trimesh.util.concatenate([product.parts[i].mesh for i in remaining])
+    assert isinstance(mesh, trimesh.Trimesh)  # a list of meshes concatenates to one
+    T = np.eye(4)
+    T[:3, :3] = R_cur
+    mesh.apply_transform(T)
+    last = _last_tools(previous)
+    mass = sum(product.parts[i].volume for i in remaining) * LabelOptions().nominal_density
+    return plan_flip(before, after, mesh, R_next @ R_cur.T, [last.get(k) for k in range(2)], mass)
 
 
 def _greedy_removable(model: Any) -> int:

@@ -286,12 +286,18 @@ class RefixtureConfig(BaseModel):
     (a manual task of ``operator_time_s`` in the schedule; both arms wait at home). The
     orientations are the faces the fixture can hold the product on; turning about the
     vertical axis is the rotary stage's job. A cell without re-fixturing sets
-    ``operator: false``.
+    ``operator: false``. ``robot``: the two arms flip the product themselves when the flip
+    plans (payload, grasps, reach, collisions); otherwise the operator does, if allowed.
     """
 
     model_config = ConfigDict(extra="forbid")
 
     operator: bool = Field(True, description="an operator may turn the product over (manual re-fixture)")
+    robot: bool = Field(
+        False,
+        description="the two arms may turn the product over (a planned, collision-checked flip with "
+        "both grippers, planning_core.motion.flip); tried first, the operator when it is infeasible",
+    )
     operator_time_s: float = Field(
         45.0, ge=0, le=3600, description="seconds per manual re-fixture: unclamp, turn, clamp, confirm"
     )
@@ -302,7 +308,7 @@ class RefixtureConfig(BaseModel):
 
     @property
     def offered(self) -> bool:
-        return self.operator and len(set(self.orientations)) > 1
+        return (self.operator or self.robot) and len(set(self.orientations)) > 1
 
 
 class CameraConfig(BaseModel):
@@ -348,6 +354,14 @@ class CellConfig(BaseModel):
                     raise ValueError(f"arm {a.name!r} lists unknown tool {t!r} (known: {tool_names})")
             if a.initial_tool is not None and a.initial_tool not in a.tools:
                 raise ValueError(f"arm {a.name!r}: initial_tool {a.initial_tool!r} is not in its tools")
+        if self.refixture.robot:
+            if len(self.arms) != 2:
+                raise ValueError(
+                    f"refixture.robot: a robot flip needs two arms (the cell has {len(self.arms)})"
+                )
+            for a in self.arms:
+                if not any(self.tool(t).kind is Tool.GRIPPER for t in a.tools):
+                    raise ValueError(f"refixture.robot: arm {a.name!r} has no gripper to hold the product")
         return self
 
     def tool(self, name: str) -> ToolConfig:

@@ -18,9 +18,9 @@ Rules (paper §IV-E, PLANNING.md §Scheduling), times in seconds:
 10. a supported removal's hold (stage 4, on the holding arm's S3) has the same start and end
     as its job's S3 and comes after the holding arm's tool change (stage 5, its S1); for rules
     3-6 a hold counts as a disassembly and stage 5 as a tool change;
-11. a manual re-fixture (stage 0, ``Operator``) is a barrier: every task of an earlier job
-    ends before it starts, every other task of its job and of later jobs starts after it
-    ends (so it overlaps nothing).
+11. a re-fixture (stage 0: ``Operator`` when manual, ``Arm1+Arm2`` for a robot flip) is a
+    barrier: every task of an earlier job ends before it starts, every other task of its job
+    and of later jobs starts after it ends (so it overlaps nothing).
 
 Plain loops over pairs of intervals: slow (quadratic) but obviously right.
 """
@@ -29,7 +29,14 @@ from __future__ import annotations
 
 import itertools
 
-from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleProblem, resource_name
+from planning_core.schedule.model import (
+    Job,
+    Schedule,
+    ScheduledTask,
+    ScheduleProblem,
+    refixture_resource,
+    resource_name,
+)
 
 # Tolerance in seconds: the CP model works in whole milliseconds and rounds durations up,
 # so a valid schedule never needs more than float noise here.
@@ -108,8 +115,9 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
                 continue
             t = found
             arm = None if stage in (0, 2) else job.holding_arm if stage in (4, 5) else job.arm
-            if t.resource != resource_name(stage, arm):
-                errors.append(f"{_label(t)}: resource should be {resource_name(stage, arm)}")
+            resource = refixture_resource(job.refixture_by) if stage == 0 else resource_name(stage, arm)
+            if t.resource != resource:
+                errors.append(f"{_label(t)}: resource should be {resource}")
             if t.kind != _KIND[stage]:
                 errors.append(f"{_label(t)}: kind {t.kind!r}, expected {_KIND[stage]!r}")
             if t.part != job.part or t.name != job.name:

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
-from planning_core.schedule.model import Schedule
+from planning_core.schedule.model import OPERATOR, ROBOT_FLIP, Schedule
 
 COLOURS = {
     "tool_change": "#e6a23c",
@@ -35,7 +35,7 @@ def resource_rows(schedule: Schedule, n_arms: int | None = None) -> list[str]:
         if m:
             arms.add(int(m.group(1)))
     count = max([n_arms or 2, *arms])
-    operator = ["Operator"] if any(t.resource == "Operator" for t in schedule.tasks) else []
+    operator = [r for r in (OPERATOR, ROBOT_FLIP) if any(t.resource == r for t in schedule.tasks)]
     return (
         operator
         + [f"Arm{k}_S1" for k in range(1, count + 1)]
@@ -71,6 +71,7 @@ def render_gantt(
             y = len(rows)
             rows.append(t.resource)
             row_of[t.resource] = y
+        manual = t.kind == "refixture" and t.resource == OPERATOR
         bar = Rectangle(
             (t.start_s, y - 0.38),
             max(t.end_s - t.start_s, 0.0),
@@ -78,7 +79,7 @@ def render_gantt(
             facecolor=COLOURS.get(t.kind, "#909399"),
             edgecolor="black",
             linewidth=0.4,
-            hatch="//" if t.kind == "refixture" else ".." if t.kind == "hold" else None,
+            hatch="//" if manual else ".." if t.kind == "hold" else None,
         )
         bar.set_gid(f"task-{t.id}")
         ax.add_patch(bar)
@@ -87,6 +88,8 @@ def render_gantt(
             ax.axvspan(t.start_s, t.end_s, color=COLOURS["refixture"], alpha=0.15, linewidth=0)
         label = (
             "re-fixture (manual)"
+            if manual
+            else "robot flip"
             if t.kind == "refixture"
             else "hold " + _truncate(t.name)
             if t.kind == "hold"
@@ -122,7 +125,14 @@ def render_gantt(
             Patch(
                 facecolor=c,
                 edgecolor="black",
-                label=k.replace("_", " ") + (" (manual)" if k == "refixture" else ""),
+                label=k.replace("_", " ")
+                + (
+                    " (manual)"
+                    if k == "refixture" and not any(t.resource == ROBOT_FLIP for t in schedule.tasks)
+                    else " (manual / robot)"
+                    if k == "refixture"
+                    else ""
+                ),
             )
             for k, c in COLOURS.items()
             if k not in ("refixture", "hold") or any(t.kind == k for t in schedule.tasks)

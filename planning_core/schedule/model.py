@@ -20,6 +20,15 @@ TaskKind = Literal["tool_change", "pose_adjustment", "disassembly", "refixture",
 
 OPERATOR = "Operator"
 """Resource of the manual re-fixture (stage 0) tasks: the operator turning the product over."""
+ROBOT_FLIP = "Arm1+Arm2"
+"""Resource of a robot re-fixture (stage 0): both arms turn the product over together."""
+
+RefixtureBy = Literal["operator", "robot"]
+
+
+def refixture_resource(by: RefixtureBy) -> str:
+    """Resource of a stage-0 task: the operator, or both arms for a robot flip."""
+    return ROBOT_FLIP if by == "robot" else OPERATOR
 
 
 def resource_name(stage: int, arm: int | None) -> str:
@@ -50,6 +59,8 @@ class Job:
     # the product onto another face. A barrier: every task of an earlier job ends before it
     # starts, every task of this and later jobs starts after it ends. None: no re-fixture.
     refixture_s: float | None = None
+    # who re-fixtures: the operator (manual) or both arms (a planned flip, ours: issue 10)
+    refixture_by: RefixtureBy = "operator"
     # (ours, issue 10) a supported removal: another arm holds a part during this job's S3 (a
     # "hold" task on that arm's S3 resource, same start and end), after its own tool change
     # (``holding_tool_change_s`` on that arm's S1 resource, None: none). The held part leaves in
@@ -129,7 +140,7 @@ class Schedule:
                     "resource": t.resource,
                     "start_s": t.start_s,
                     "end_s": t.end_s,
-                    "manual": t.kind == "refixture",
+                    "manual": t.kind == "refixture" and t.resource == OPERATOR,
                 }
                 for t in self.tasks
             ],

@@ -14,7 +14,7 @@ from dataclasses import replace
 
 from planning_core.errors import InputError
 from planning_core.schedule.cpsat import solve, task_id
-from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleProblem, resource_name
+from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleProblem, refixture_resource
 
 _STATUS_RANK = {"OPTIMAL": 0, "FEASIBLE": 1}
 
@@ -68,7 +68,7 @@ def solve_phased(problem: ScheduleProblem) -> Schedule:
                     name=orig.name,
                     stage=0,
                     kind="refixture",
-                    resource=resource_name(0, None),
+                    resource=refixture_resource(orig.refixture_by),
                     start_s=offset,
                     end_s=offset + orig.refixture_s,
                 )

@@ -344,6 +344,7 @@ cameras:
   facing_tolerance_rad: 0.5235987755982988
 refixture:
   operator: true
+  robot: false  # true: the two arms flip the product with their grippers when the flip plans
   operator_time_s: 45.0
   orientations: [upright, flipped, on_+x, on_-x, on_+y, on_-y]
 product_pose: null
