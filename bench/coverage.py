@@ -53,12 +53,14 @@ def planned_parts(p: Any) -> list[int]:
     return [] if p.motion is None else [t.part for t in p.motion.tasks if t.planned]
 
 
-def run_case(name: str, make: Callable[[], Assembly], seed: int) -> dict[str, Any]:
+def run_case(name: str, make: Callable[[], Assembly], seed: int, robot_flip: bool = False) -> dict[str, Any]:
     a = make()
     t0, c0 = time.perf_counter(), time.process_time()
-    p = plan(a, default_cell(), PlanOptions(seed=seed))
+    cell = default_cell()
+    cell.refixture.robot = robot_flip
+    p = plan(a, cell, PlanOptions(seed=seed))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    done = set(planned_parts(p))
+    done = set(p.planned_imported_parts() if hasattr(p, "planned_imported_parts") else planned_parts(p))
     movers = len(a.parts) - 1
     rounds = (
         [len(p.feedback)] + [len(ph.plan.feedback) for ph in p.phases] if hasattr(p, "feedback") else None
@@ -70,6 +72,7 @@ def run_case(name: str, make: Callable[[], Assembly], seed: int) -> dict[str, An
         "parts": movers,
         "share": len(done) / movers if movers else 1.0,
         "refixtures": len(getattr(p, "phases", [])),
+        "robot_flips": sum(getattr(ph, "method", "operator") == "robot" for ph in getattr(p, "phases", [])),
         "rounds": rounds,
         "makespan_s": None if p.schedule is None else p.schedule.makespan_s,
         "tool_changes": None if p.schedule is None else p.schedule.tool_changes,
@@ -100,6 +103,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", type=Path, help="write the rows as JSON")
     ap.add_argument("--reasons", action="store_true", help="print why each part left stays")
+    ap.add_argument("--robot-flip", action="store_true", help="the cell's arms may flip the product")
     args = ap.parse_args()
     logging.basicConfig(level=logging.ERROR)
     rows = []
@@ -109,7 +113,7 @@ def main() -> None:
     for name, make in CASES.items():
         if args.only and not any(o in name for o in args.only):
             continue
-        r = run_case(name, make, args.seed)
+        r = run_case(name, make, args.seed, args.robot_flip)
         rows.append(r)
         ms = "-" if r["makespan_s"] is None else f"{r['makespan_s']:.1f}"
         print(

@@ -42,13 +42,20 @@ def _load_assembly(path: str, manifest: str | None, flat: bool = False) -> Any:
     return load_assembly(Path(path), manifest=Path(manifest) if manifest else None, recursive=not flat)
 
 
-def _load_cell(cell: str | None, no_stage: bool) -> Any:
+def _load_cell(cell: str | None, no_stage: bool, robot_flip: bool = False) -> Any:
     from planning_core.cell import default_cell, load_cell
 
     config = load_cell(Path(cell)) if cell else default_cell(rotary_stage=not no_stage)
     if no_stage and config.stage.enabled:
         config = config.model_copy(deep=True)
         config.stage.enabled = False
+    if robot_flip and not config.refixture.robot:
+        from planning_core.cell.config import CellConfig
+
+        # re-validated: a cell whose arms cannot flip (one arm, no gripper) is refused by name
+        config = CellConfig.model_validate(
+            {**config.model_dump(), "refixture": {**config.refixture.model_dump(), "robot": True}}
+        )
     return config
 
 
@@ -141,7 +148,11 @@ def _run_levels(args: argparse.Namespace, upto: str) -> Any:
     from planning_core.pipeline import plan
 
     assembly = _load_assembly(args.path, args.manifest, args.flat)
-    cell = _load_cell(getattr(args, "cell", None), getattr(args, "no_rotary_stage", False))
+    cell = _load_cell(
+        getattr(args, "cell", None),
+        getattr(args, "no_rotary_stage", False),
+        getattr(args, "robot_flip", False),
+    )
     return plan(assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto)
 
 
@@ -269,6 +280,11 @@ def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
     if cell:
         p.add_argument("--cell", metavar="FILE", help="cell configuration JSON/YAML (default: built-in)")
         p.add_argument("--no-rotary-stage", action="store_true", help="plan without the rotary stage")
+        p.add_argument(
+            "--robot-flip",
+            action="store_true",
+            help="the two arms may turn the product over (cell.refixture.robot); the operator otherwise",
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -44,6 +44,16 @@ def resource_rows(schedule: Schedule, n_arms: int | None = None) -> list[str]:
     )
 
 
+def _refixture_note(schedule: Schedule) -> str:
+    """' (manual)', ' (robot)' or ' (manual / robot)': who turns the product in this schedule."""
+    who = [
+        w
+        for w, r in (("manual", OPERATOR), ("robot", ROBOT_FLIP))
+        if any(t.resource == r for t in schedule.tasks)
+    ]
+    return f" ({' / '.join(who)})" if who else ""
+
+
 def _truncate(name: str) -> str:
     return name if len(name) <= LABEL_CHARS else name[: LABEL_CHARS - 1] + "…"
 
@@ -125,14 +135,7 @@ def render_gantt(
             Patch(
                 facecolor=c,
                 edgecolor="black",
-                label=k.replace("_", " ")
-                + (
-                    " (manual)"
-                    if k == "refixture" and not any(t.resource == ROBOT_FLIP for t in schedule.tasks)
-                    else " (manual / robot)"
-                    if k == "refixture"
-                    else ""
-                ),
+                label=k.replace("_", " ") + (_refixture_note(schedule) if k == "refixture" else ""),
             )
             for k, c in COLOURS.items()
             if k not in ("refixture", "hold") or any(t.kind == k for t in schedule.tasks)
