@@ -114,5 +114,5 @@ def test_a_robot_flip_needs_a_gripper_on_each_arm() -> None:
     data["refixture"]["robot"] = True
     data["arms"][1]["tools"] = [t for t in data["arms"][1]["tools"] if "gripper" not in t]
     data["arms"][1]["initial_tool"] = None
-    with pytest.raises(ValidationError, match="refixture.robot: arm .* has no gripper"):
+    with pytest.raises(ValidationError, match=r"refixture\.robot: arm .* has no gripper"):
         CellConfig.model_validate(data)
