@@ -27,13 +27,17 @@ from planning_core.pipeline import plan
 from planning_core.samples import condenser_unit, television
 
 HERE = Path(__file__).resolve().parent
+# the four acceptance products are bundled; more real sets (IKEA) may lie in DISASM_SHARED
+BUNDLED = HERE.parent / "examples" / "assemblies"
+if not (BUNDLED / "cr10").is_dir():  # an older checkout (before the sets were bundled)
+    BUNDLED = HERE.parent / ".." / "shared" / "assemblies"
 SHARED = Path(os.environ.get("DISASM_SHARED", HERE.parent / ".." / "shared" / "assemblies")).resolve()
 
 CASES: dict[str, Callable[[], Assembly]] = {
-    "step_as1": lambda: load_assembly(SHARED / "step_as1" / "as1-oc-214.stp"),
-    "cr10/Y_limit_components": lambda: load_assembly(SHARED / "cr10" / "Y_limit_components"),
-    "cr10/Sprinkler_assembly": lambda: load_assembly(SHARED / "cr10" / "Sprinkler_assembly"),
-    "cr10/Controller_Box": lambda: load_assembly(SHARED / "cr10" / "Controller_Box"),
+    "step_as1": lambda: load_assembly(BUNDLED / "step_as1" / "as1-oc-214.stp"),
+    "cr10/Y_limit_components": lambda: load_assembly(BUNDLED / "cr10" / "Y_limit_components"),
+    "cr10/Sprinkler_assembly": lambda: load_assembly(BUNDLED / "cr10" / "Sprinkler_assembly"),
+    "cr10/Controller_Box": lambda: load_assembly(BUNDLED / "cr10" / "Controller_Box"),
     # Furniture without fasteners, +Y up, metres: not acceptance products, a check that the
     # planner generalises (nothing was tuned on them).
     **{

@@ -1,4 +1,5 @@
-"""Shared fixtures. The real CAD assemblies live in ``../shared/assemblies`` beside the checkout."""
+"""Shared fixtures. The real CAD assemblies the tests use are bundled in ``examples/assemblies``
+(with their licences and provenance): a clone needs nothing beside it."""
 
 from __future__ import annotations
 
@@ -7,12 +8,12 @@ from pathlib import Path
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-SHARED_ASSEMBLIES = (REPO_ROOT / ".." / "shared" / "assemblies").resolve()
+REAL_ASSEMBLIES = REPO_ROOT / "examples" / "assemblies"
 
 
 @pytest.fixture(scope="session")
-def shared_assemblies() -> Path:
-    """Path of the shared real assemblies; a missing folder is an error, never a skip."""
-    if not SHARED_ASSEMBLIES.is_dir():
-        raise RuntimeError(f"shared assemblies not found at {SHARED_ASSEMBLIES}")
-    return SHARED_ASSEMBLIES
+def real_assemblies() -> Path:
+    """Path of the bundled real assemblies; a missing folder is an error, never a skip."""
+    if not REAL_ASSEMBLIES.is_dir():
+        raise RuntimeError(f"bundled real assemblies not found at {REAL_ASSEMBLIES}")
+    return REAL_ASSEMBLIES

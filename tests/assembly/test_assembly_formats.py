@@ -112,10 +112,10 @@ def test_zip_of_folder_with_wrapper_directory(tmp_path: Path) -> None:
     assert asm.name == "product"
 
 
-def test_zip_with_one_step_file_and_manifest(tmp_path: Path, shared_assemblies: Path) -> None:
+def test_zip_with_one_step_file_and_manifest(tmp_path: Path, real_assemblies: Path) -> None:
     zpath = tmp_path / "as1.zip"
     with zipfile.ZipFile(zpath, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.write(shared_assemblies / "step_as1" / "as1-oc-214.stp", "as1/as1-oc-214.stp")
+        zf.write(real_assemblies / "step_as1" / "as1-oc-214.stp", "as1/as1-oc-214.stp")
         zf.writestr("as1/manifest.json", '{"targets": ["rod_1"], "tools": {"rod_1": "suction"}}')
     asm = load_assembly(zpath)
     assert len(asm) == 18

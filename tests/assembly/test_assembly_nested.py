@@ -53,8 +53,8 @@ def zip_tree(folder: Path, dest: Path, wrapper: str | None = None) -> Path:
 
 
 @pytest.fixture(scope="module")
-def box(shared_assemblies: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return build_box(shared_assemblies, tmp_path_factory.mktemp("nested") / "box")
+def box(real_assemblies: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_box(real_assemblies, tmp_path_factory.mktemp("nested") / "box")
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +63,8 @@ def nested(box: Path) -> Assembly:
 
 
 @pytest.fixture(scope="module")
-def flat_original(shared_assemblies: Path) -> Assembly:
-    return load_assembly(_controller_box(shared_assemblies), CR10)
+def flat_original(real_assemblies: Path) -> Assembly:
+    return load_assembly(_controller_box(real_assemblies), CR10)
 
 
 def test_nested_folder_imports_every_part_named_by_relative_path(
@@ -114,9 +114,9 @@ def test_nested_folder_keeps_the_sub_assembly_tree(nested: Assembly) -> None:
 
 
 def test_only_an_intermediate_level_without_parts_is_still_a_node(
-    shared_assemblies: Path, tmp_path: Path
+    real_assemblies: Path, tmp_path: Path
 ) -> None:
-    src = shared_assemblies / "cr10" / "Y_limit_components"
+    src = real_assemblies / "cr10" / "Y_limit_components"
     (tmp_path / "y" / "Switch" / "Parts").mkdir(parents=True)
     for f in sorted(src.glob("*.stl")):
         dest = tmp_path / "y" / ("Switch/Parts" if f.name.startswith("limit") else "")
@@ -140,8 +140,8 @@ def test_flat_mode_reads_only_top_level_files_and_notes_each_sub_folder(
     assert not any("Left" in n for n in asm.notes)
 
 
-def test_existing_flat_folder_gives_the_same_names(flat_original: Assembly, shared_assemblies: Path) -> None:
-    assert flat_original.names == sorted(p.stem for p in _controller_box(shared_assemblies).glob("*.stl"))
+def test_existing_flat_folder_gives_the_same_names(flat_original: Assembly, real_assemblies: Path) -> None:
+    assert flat_original.names == sorted(p.stem for p in _controller_box(real_assemblies).glob("*.stl"))
     assert all(p.group == () for p in flat_original.parts)
     assert not any(n.startswith("skipped") for n in flat_original.notes)
 
@@ -175,8 +175,8 @@ def test_zip_members_left_out_are_noted(box: Path, tmp_path: Path) -> None:
     assert "skipped 'Fans/notes.md': unsupported suffix '.md' (part files are .stl, .obj, .ply)" in asm.notes
 
 
-def test_hidden_and_unsupported_files_are_noted(shared_assemblies: Path, tmp_path: Path) -> None:
-    folder = build_box(shared_assemblies, tmp_path / "box")
+def test_hidden_and_unsupported_files_are_noted(real_assemblies: Path, tmp_path: Path) -> None:
+    folder = build_box(real_assemblies, tmp_path / "box")
     (folder / ".DS_Store").write_bytes(b"junk")
     (folder / ".git").mkdir()
     (folder / ".git" / "Casing.stl").write_bytes(b"never read")
@@ -199,8 +199,8 @@ def test_hidden_and_unsupported_files_are_noted(shared_assemblies: Path, tmp_pat
     ]
 
 
-def test_non_utf8_names_and_folder_links_are_noted(shared_assemblies: Path, tmp_path: Path) -> None:
-    folder = build_box(shared_assemblies, tmp_path / "box")
+def test_non_utf8_names_and_folder_links_are_noted(real_assemblies: Path, tmp_path: Path) -> None:
+    folder = build_box(real_assemblies, tmp_path / "box")
     bad = os.path.join(os.fsencode(folder / "Fans"), b"caf\xe9.stl")
     try:
         with open(bad, "wb") as fh:
@@ -216,9 +216,9 @@ def test_non_utf8_names_and_folder_links_are_noted(shared_assemblies: Path, tmp_
 
 
 def test_sub_folder_manifest_names_parts_relative_to_its_folder(
-    shared_assemblies: Path, tmp_path: Path
+    real_assemblies: Path, tmp_path: Path
 ) -> None:
-    folder = build_box(shared_assemblies, tmp_path / "box")
+    folder = build_box(real_assemblies, tmp_path / "box")
     (folder / "Fans" / "manifest.json").write_text(
         json.dumps(
             {
@@ -316,8 +316,8 @@ def test_limits_apply_to_the_whole_tree(box: Path) -> None:
     assert err.value.code == "too-many-faces"
 
 
-def test_folder_with_parts_only_in_sub_folders(shared_assemblies: Path, tmp_path: Path) -> None:
-    src = shared_assemblies / "cr10" / "Sprinkler_assembly"
+def test_folder_with_parts_only_in_sub_folders(real_assemblies: Path, tmp_path: Path) -> None:
+    src = real_assemblies / "cr10" / "Sprinkler_assembly"
     root = tmp_path / "hotend"
     for f in sorted(src.glob("*.stl")):
         sub = root / ("Screws" if "Screw" in f.name or "Washer" in f.name else "Block")
@@ -332,8 +332,8 @@ def test_folder_with_parts_only_in_sub_folders(shared_assemblies: Path, tmp_path
     assert err.value.code == "empty-geometry" and "at its top level" in err.value.message
 
 
-def test_step_parts_keep_their_product_tree(shared_assemblies: Path) -> None:
-    asm = load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
+def test_step_parts_keep_their_product_tree(real_assemblies: Path) -> None:
+    asm = load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp")
     part = {p.name: p for p in asm.parts}
     # Names are unchanged; only the tree is added (the product root 'as1' is the tree's root).
     assert {"nut_3", "bolt_1_4", "l-bracket_1", "plate_1", "rod_1"} <= set(part)

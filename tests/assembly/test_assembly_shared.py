@@ -14,13 +14,13 @@ CR10 = {"units": "mm", "up_axis": "-y"}
 
 
 @pytest.fixture(scope="module")
-def as1(shared_assemblies: Path) -> Assembly:
-    return load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
+def as1(real_assemblies: Path) -> Assembly:
+    return load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp")
 
 
 @pytest.fixture(scope="module")
-def controller_box(shared_assemblies: Path) -> Assembly:
-    return load_assembly(shared_assemblies / "cr10" / "Controller_Box", CR10)
+def controller_box(real_assemblies: Path) -> Assembly:
+    return load_assembly(real_assemblies / "cr10" / "Controller_Box", CR10)
 
 
 def test_as1_step_parts_and_fasteners(as1: Assembly) -> None:
@@ -52,8 +52,8 @@ def test_as1_nested_placements_flattened(as1: Assembly) -> None:
     assert all(np.isfinite(p.transform).all() for p in as1.parts)
 
 
-def test_as1_manifest_units_do_not_rescale_step(shared_assemblies: Path, as1: Assembly) -> None:
-    asm = load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp", {"units": "mm", "base": "rod_1"})
+def test_as1_manifest_units_do_not_rescale_step(real_assemblies: Path, as1: Assembly) -> None:
+    asm = load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp", {"units": "mm", "base": "rod_1"})
     assert asm.unit_scale == 1.0 and np.allclose(asm.bounds, as1.bounds)
     assert any("ignored" in n for n in asm.notes)
     assert (
@@ -62,8 +62,8 @@ def test_as1_manifest_units_do_not_rescale_step(shared_assemblies: Path, as1: As
 
 
 @pytest.mark.parametrize(("folder", "count"), [("Y_limit_components", 6), ("Sprinkler_assembly", 17)])
-def test_cr10_small_sets(shared_assemblies: Path, folder: str, count: int) -> None:
-    asm = load_assembly(shared_assemblies / "cr10" / folder, CR10)
+def test_cr10_small_sets(real_assemblies: Path, folder: str, count: int) -> None:
+    asm = load_assembly(real_assemblies / "cr10" / folder, CR10)
     assert len(asm) == count
     assert asm.names == sorted(asm.names)  # per-part folders are sorted by name
     _check_cr10_fasteners(asm)
@@ -113,8 +113,8 @@ def test_cr10_controller_box_base_and_up_axis(controller_box: Assembly) -> None:
     assert cover.label.tool is Tool.SUCTION  # large exposed flat sheet, light
 
 
-def test_asap_beam_with_placements(shared_assemblies: Path) -> None:
-    folder = shared_assemblies / "asap_beam"
+def test_asap_beam_with_placements(real_assemblies: Path) -> None:
+    folder = real_assemblies / "asap_beam"
     cfg = json.loads((folder / "config.json").read_text())
     manifest = {"units": "cm", "placements": {k: v["final_state"] for k, v in cfg.items()}}
     asm = load_assembly(folder, manifest)
@@ -134,8 +134,8 @@ def test_asap_beam_with_placements(shared_assemblies: Path) -> None:
     assert asm.names[asm.base] == "6"
 
 
-def test_ikea_sets(shared_assemblies: Path) -> None:
-    folders = sorted(p for p in (shared_assemblies / "ikea").glob("*/*") if p.is_dir())
+def test_ikea_sets(real_assemblies: Path) -> None:
+    folders = sorted(p for p in (real_assemblies / "ikea").glob("*/*") if p.is_dir())
     assert len(folders) >= 6
     for folder in folders:
         asm = load_assembly(folder, {"units": "m", "up_axis": "+y"})

@@ -28,9 +28,9 @@ def small_options_file(tmp_path: Path) -> str:
 
 
 def test_analyze_json_lists_parts_with_labels(
-    shared_assemblies: Path, capsys: pytest.CaptureFixture[str]
+    real_assemblies: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    rc = main(["analyze", str(shared_assemblies / "step_as1" / "as1-oc-214.stp"), "--json"])
+    rc = main(["analyze", str(real_assemblies / "step_as1" / "as1-oc-214.stp"), "--json"])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
     names = {p["name"]: p for p in doc["parts"]}
@@ -41,9 +41,9 @@ def test_analyze_json_lists_parts_with_labels(
 
 
 def test_analyze_summary_text(
-    shared_assemblies: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    real_assemblies: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    folder = shared_assemblies / "cr10" / "Y_limit_components"
+    folder = real_assemblies / "cr10" / "Y_limit_components"
     manifest = tmp_path / "m.json"
     manifest.write_text(json.dumps({"units": "mm", "up_axis": "-y"}))
     rc = main(["analyze", str(folder), "--manifest", str(manifest)])
@@ -126,11 +126,11 @@ def test_compare_prints_both_cells_side_by_side(
 
 
 def test_analyze_reads_sub_folders_unless_flat(
-    shared_assemblies: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    real_assemblies: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     folder = tmp_path / "ylimit"
     (folder / "Switch").mkdir(parents=True)
-    for f in sorted((shared_assemblies / "cr10" / "Y_limit_components").glob("*.stl")):
+    for f in sorted((real_assemblies / "cr10" / "Y_limit_components").glob("*.stl")):
         shutil.copyfile(f, folder / ("Switch" if f.name.startswith(("limit", "M3X6")) else "") / f.name)
     manifest = tmp_path / "m.json"
     manifest.write_text(json.dumps({"units": "mm", "up_axis": "-y"}))

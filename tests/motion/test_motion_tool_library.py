@@ -1,6 +1,6 @@
 """The driver's bit / socket / extension library in the motion level (issue 10, item 4).
 
-Real CAD (``../shared/assemblies``, loaded as the CLI does): a Sprinkler screw the plain
+Real CAD (``examples/assemblies``, loaded as the CLI does): a Sprinkler screw the plain
 driver cannot reach collision-free takes a slim bit, the Controller_Box's M30 plastic nuts
 (40 mm across corners, wider than the plain driver's 30 mm socket set) a 40+ mm socket. On a
 box product: the smallest fitting is chosen, a bit change between two steps of an arm is a
@@ -64,8 +64,8 @@ def _grasps(ctx: MotionContext, part: int, remaining: list[int], angle: float, f
 
 
 @pytest.fixture(scope="module")
-def sprinkler(shared_assemblies: Path) -> tuple[Any, Any, Cell, MotionContext]:
-    return _real(shared_assemblies / "cr10" / "Sprinkler_assembly")
+def sprinkler(real_assemblies: Path) -> tuple[Any, Any, Cell, MotionContext]:
+    return _real(real_assemblies / "cr10" / "Sprinkler_assembly")
 
 
 @pytest.mark.parametrize("name", ["M3__18_Flush_Head_Screw", "M3X4_Screw"])
@@ -83,8 +83,8 @@ def test_sprinkler_screw_takes_a_slim_bit_where_the_plain_driver_collided(sprink
     assert _grasps(ctx, p, remaining, 0.0, first) > 0
 
 
-def test_controller_box_m30_nut_gets_a_40mm_socket(shared_assemblies: Path) -> None:
-    asm, _, cell, ctx = _real(shared_assemblies / "cr10" / "Controller_Box")
+def test_controller_box_m30_nut_gets_a_40mm_socket(real_assemblies: Path) -> None:
+    asm, _, cell, ctx = _real(real_assemblies / "cr10" / "Controller_Box")
     nut = asm.index_of("M30_Plastic_nut")
     assert 2 * ctx.heads[nut].radius > cell.config.tool("a_driver").max_opening_m  # > 30 mm
     choice = ctx.fittings("a_driver", nut)

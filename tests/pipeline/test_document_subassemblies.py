@@ -12,10 +12,10 @@ from planning_core.options import PlanOptions
 from planning_core.pipeline import plan
 
 
-def test_plan_document_lists_sub_assemblies(shared_assemblies: Path, tmp_path: Path) -> None:
+def test_plan_document_lists_sub_assemblies(real_assemblies: Path, tmp_path: Path) -> None:
     folder = tmp_path / "ylimit"
     (folder / "Switch").mkdir(parents=True)
-    for f in sorted((shared_assemblies / "cr10" / "Y_limit_components").glob("*.stl")):
+    for f in sorted((real_assemblies / "cr10" / "Y_limit_components").glob("*.stl")):
         shutil.copyfile(f, folder / ("Switch" if f.name.startswith("limit") else "") / f.name)
     assembly = load_assembly(folder, {"units": "mm", "up_axis": "-y"})
     opts = PlanOptions.model_validate({"sequence": {"population": 12, "generations": 4}})

@@ -86,16 +86,16 @@ def test_same_seed_same_plan() -> None:
     assert a["schedule"]["makespan_s"] == b["schedule"]["makespan_s"]
 
 
-def test_step_as1_end_to_end(shared_assemblies: Path) -> None:
-    assembly = load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
+def test_step_as1_end_to_end(real_assemblies: Path) -> None:
+    assembly = load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp")
     result = plan(assembly, default_cell(), small_options())
     assert_plan_consistent(result, assembly)
     # at least all bolts and nuts, over the poses (the nuts under the plate after a flip)
     assert len(set(result.planned_parts())) >= 14
 
 
-def test_controller_box_end_to_end(shared_assemblies: Path) -> None:
-    assembly = load_assembly(shared_assemblies / "cr10" / "Controller_Box", manifest=CR10)
+def test_controller_box_end_to_end(real_assemblies: Path) -> None:
+    assembly = load_assembly(real_assemblies / "cr10" / "Controller_Box", manifest=CR10)
     result = plan(assembly, default_cell(), small_options())
     assert_plan_consistent(result, assembly)
     # Standing on its bottom cover, the box cannot drop that cover upright: its screws face

@@ -1,6 +1,6 @@
 """Re-fixturing and motion feedback on real CAD (issue 10): step_as1's nuts face down.
 
-The AS1 test assembly (BSD-3, ``../shared/assemblies/step_as1``) stands on its plate with six
+The AS1 test assembly (BSD-3, ``examples/assemblies/step_as1``) stands on its plate with six
 nuts under it: heads facing down never face a camera and nothing leaves through the fixture,
 so one pose cannot take the product apart. These tests check that the planner turns it over,
 that every pose's plan is physically valid, and that the feedback loop's precedences are
@@ -51,8 +51,8 @@ def _small(seed: int = 1) -> PlanOptions:
 
 
 @pytest.fixture(scope="module")
-def as1(shared_assemblies: Path):
-    return load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
+def as1(real_assemblies: Path):
+    return load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp")
 
 
 @pytest.fixture(scope="module")

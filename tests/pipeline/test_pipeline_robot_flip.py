@@ -1,5 +1,5 @@
 """Robot re-fixture on real CAD (issue 10, planning_core.motion.flip): step_as1's nuts face
-down (BSD-3, ``../shared/assemblies/step_as1``), so the product must be turned; a cell that
+down (BSD-3, ``examples/assemblies/step_as1``), so the product must be turned; a cell that
 offers it lets the two arms turn it with their grippers, a planned and collision-checked
 motion, instead of the operator."""
 
@@ -42,8 +42,8 @@ def _robot_cell(operator: bool = True) -> CellConfig:
 
 
 @pytest.fixture(scope="module")
-def as1(shared_assemblies: Path):
-    return load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
+def as1(real_assemblies: Path):
+    return load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp")
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,5 @@
 """Supported removal on real CAD (issue 10): the CR-10 hot end's heater cartridge is held in
-the heat block by one screw (GPLv3 CAD, ``../shared/assemblies/cr10/Sprinkler_assembly``).
+the heat block by one screw (GPLv3 CAD, ``examples/assemblies/cr10/Sprinkler_assembly``).
 Taking the screw out would leave the heater unsupported, so one arm holds it while the other
 drives the screw out, then carries it off."""
 
@@ -31,8 +31,8 @@ def _options(supported: bool) -> PlanOptions:
 
 
 @pytest.fixture(scope="module")
-def sprinkler(shared_assemblies: Path):
-    return load_assembly(shared_assemblies / "cr10" / "Sprinkler_assembly")
+def sprinkler(real_assemblies: Path):
+    return load_assembly(real_assemblies / "cr10" / "Sprinkler_assembly")
 
 
 @pytest.fixture(scope="module")

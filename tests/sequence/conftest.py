@@ -12,7 +12,7 @@ from planning_core.structure.model import StructureAnalysis
 
 
 @pytest.fixture(scope="session")
-def real_structure(shared_assemblies: Path) -> Callable[[str], StructureAnalysis]:
+def real_structure(real_assemblies: Path) -> Callable[[str], StructureAnalysis]:
     """``real_structure(name)``: the analysed shared assembly ``name`` (cached)."""
     from planning_core.assembly import load_assembly
     from planning_core.structure import analyze
@@ -22,7 +22,7 @@ def real_structure(shared_assemblies: Path) -> Callable[[str], StructureAnalysis
     def get(name: str) -> StructureAnalysis:
         if name not in cache:
             rel, manifest = SHARED_CASES[name]
-            cache[name] = analyze(load_assembly(shared_assemblies / rel, manifest))
+            cache[name] = analyze(load_assembly(real_assemblies / rel, manifest))
         return cache[name]
 
     return get

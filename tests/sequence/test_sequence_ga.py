@@ -106,7 +106,7 @@ def test_ga_on_real_fig3_is_valid_and_optimal() -> None:
 
 
 @pytest.mark.parametrize("name", ["sprinkler", "step_as1"])
-def test_ga_on_shared_assemblies_is_within_5_percent_of_exact(
+def test_ga_on_real_assemblies_is_within_5_percent_of_exact(
     name: str, real_structure: Callable[[str], StructureAnalysis]
 ) -> None:
     # the paper's settings (population 100, 100 generations); every objective, the

@@ -89,7 +89,7 @@ def test_same_seed_same_chromosomes() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(SHARED_CASES))
-def test_ccc_all_available_on_shared_assemblies(
+def test_ccc_all_available_on_real_assemblies(
     name: str, real_structure: Callable[[str], StructureAnalysis]
 ) -> None:
     assert_ccc_all_available(real_structure(name), count=10)

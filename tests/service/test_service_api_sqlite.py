@@ -43,9 +43,9 @@ def client(app_env: tuple[TestClient, str]) -> TestClient:
 
 
 @pytest.fixture(scope="module")
-def ylimit_zip(shared_assemblies: Path, tmp_path_factory: pytest.TempPathFactory) -> bytes:
+def ylimit_zip(real_assemblies: Path, tmp_path_factory: pytest.TempPathFactory) -> bytes:
     dest = tmp_path_factory.mktemp("zips") / "Y_limit_components.zip"
-    return zip_folder(shared_assemblies / "cr10" / "Y_limit_components", dest).read_bytes()
+    return zip_folder(real_assemblies / "cr10" / "Y_limit_components", dest).read_bytes()
 
 
 def upload(client: TestClient, data: bytes, name: str, manifest: Any = None, **headers: str) -> Any:
@@ -293,12 +293,12 @@ def test_readyz_is_503_when_the_broker_is_unreachable(tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def nested_ylimit_zip(shared_assemblies: Path) -> bytes:
+def nested_ylimit_zip(real_assemblies: Path) -> bytes:
     """Y-limit parts with the switch in ``Switch/`` and one screw in ``Switch/Screws/``."""
     where = {"limit_switch.stl": "Switch/", "M3X6Pan_Head_Screw005.stl": "Switch/Screws/"}
     files = {
         where.get(f.name, "") + f.name: f.read_bytes()
-        for f in sorted((shared_assemblies / "cr10" / "Y_limit_components").glob("*.stl"))
+        for f in sorted((real_assemblies / "cr10" / "Y_limit_components").glob("*.stl"))
     }
     return zip_bytes(files)
 

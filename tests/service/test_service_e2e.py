@@ -60,8 +60,8 @@ def db(pg_url: str) -> Iterator[Session]:
 
 
 @pytest.fixture(scope="module")
-def as1(client: httpx.Client, shared_assemblies: Path) -> dict[str, Any]:
-    path = shared_assemblies / "step_as1" / "as1-oc-214.stp"
+def as1(client: httpx.Client, real_assemblies: Path) -> dict[str, Any]:
+    path = real_assemblies / "step_as1" / "as1-oc-214.stp"
     with path.open("rb") as fh:
         r = client.post("/v1/assemblies", files={"file": (path.name, fh)})
     assert r.status_code == 201, r.text
@@ -71,10 +71,10 @@ def as1(client: httpx.Client, shared_assemblies: Path) -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def controller_box(
-    client: httpx.Client, shared_assemblies: Path, tmp_path_factory: pytest.TempPathFactory
+    client: httpx.Client, real_assemblies: Path, tmp_path_factory: pytest.TempPathFactory
 ) -> dict[str, Any]:
     z = zip_folder(
-        shared_assemblies / "cr10" / "Controller_Box", tmp_path_factory.mktemp("cb") / "Controller_Box.zip"
+        real_assemblies / "cr10" / "Controller_Box", tmp_path_factory.mktemp("cb") / "Controller_Box.zip"
     )
     with z.open("rb") as fh:
         r = client.post(
@@ -86,11 +86,11 @@ def controller_box(
 
 @pytest.fixture(scope="module")
 def ylimit(
-    client: httpx.Client, shared_assemblies: Path, tmp_path_factory: pytest.TempPathFactory
+    client: httpx.Client, real_assemblies: Path, tmp_path_factory: pytest.TempPathFactory
 ) -> dict[str, Any]:
     """cr10/Y_limit_components (6 parts): jobs of a few seconds for the fault tests."""
     z = zip_folder(
-        shared_assemblies / "cr10" / "Y_limit_components", tmp_path_factory.mktemp("yl") / "yl.zip"
+        real_assemblies / "cr10" / "Y_limit_components", tmp_path_factory.mktemp("yl") / "yl.zip"
     )
     with z.open("rb") as fh:
         r = client.post(

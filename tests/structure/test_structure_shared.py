@@ -1,4 +1,4 @@
-"""Structural analysis on the real third-party CAD in ../shared/assemblies (read-only)."""
+"""Structural analysis on the real third-party CAD in examples/assemblies (read-only)."""
 
 from __future__ import annotations
 
@@ -20,16 +20,16 @@ def _cr10(shared: Path, name: str) -> Assembly:
 
 
 @pytest.fixture(scope="module")
-def as1(shared_assemblies: Path) -> tuple[Assembly, StructureAnalysis]:
-    asm = load_assembly(shared_assemblies / "step_as1" / "as1-oc-214.stp")
+def as1(real_assemblies: Path) -> tuple[Assembly, StructureAnalysis]:
+    asm = load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp")
     return asm, analyze(asm)
 
 
 @pytest.fixture(scope="module")
-def cr10(shared_assemblies: Path) -> dict[str, tuple[Assembly, StructureAnalysis]]:
+def cr10(real_assemblies: Path) -> dict[str, tuple[Assembly, StructureAnalysis]]:
     out = {}
     for name in ("Y_limit_components", "Sprinkler_assembly", "Controller_Box"):
-        asm = _cr10(shared_assemblies, name)
+        asm = _cr10(real_assemblies, name)
         out[name] = (asm, analyze(asm))
     return out
 
