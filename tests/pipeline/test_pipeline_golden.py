@@ -1,0 +1,65 @@
+"""Same input and seed, same plan: stored plan documents of the paper's Fig. 3 example and of
+step_as1 (bundled real CAD) are reproduced exactly, wall-clock figures aside.
+
+A refactoring that changes no behaviour keeps these files; a change that is meant to alter
+plans regenerates them (``DISASM_UPDATE_GOLDEN=1 pytest tests/pipeline/test_pipeline_golden.py``)
+and says why in its commit. The RRT's wall-clock budget is a safety net these small products
+never reach, so their trajectories are a function of the seed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from planning_core.assembly import load_assembly
+from planning_core.cell import default_cell
+from planning_core.options import PlanOptions
+from planning_core.pipeline import plan
+from planning_core.samples import fig3_example
+
+GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden"
+# wall-clock figures and library versions: everything else must match
+VOLATILE = {"timings", "timings_s", "versions", "elapsed_s", "solve_time_s", "planning_time_s", "motion_stats"}
+
+
+def _stable(doc: Any) -> Any:
+    """The document without wall-clock fields, floats rounded to 1e-9 (JSON round trip)."""
+    if isinstance(doc, dict):
+        return {k: _stable(v) for k, v in doc.items() if k not in VOLATILE}
+    if isinstance(doc, list):
+        return [_stable(v) for v in doc]
+    if isinstance(doc, float):
+        return round(doc, 9)
+    return doc
+
+
+def _options() -> PlanOptions:
+    o = PlanOptions(seed=7)
+    o.sequence.population = 24
+    o.sequence.generations = 15
+    o.task.population = 16
+    o.task.generations = 10
+    o.schedule.time_limit_s = 5.0
+    return o
+
+
+def _check(name: str, assembly_factory: Any) -> None:
+    p = plan(assembly_factory(), default_cell(), _options())
+    assert p.status == "succeeded", p.failure_reason
+    got = _stable(json.loads(json.dumps(p.to_json())))
+    path = GOLDEN / f"{name}.json"
+    if os.environ.get("DISASM_UPDATE_GOLDEN") == "1":
+        path.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
+    want = json.loads(path.read_text())
+    assert got == want, f"plan of {name} differs from {path} (same input and seed)"
+
+
+def test_fig3_plan_is_reproduced() -> None:
+    _check("fig3", fig3_example)
+
+
+def test_step_as1_plan_is_reproduced(real_assemblies: Path) -> None:
+    _check("step_as1", lambda: load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp"))
