@@ -22,7 +22,15 @@ from planning_core.samples import fig3_example
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden"
 # wall-clock figures and library versions: everything else must match
-VOLATILE = {"timings", "timings_s", "versions", "elapsed_s", "solve_time_s", "planning_time_s", "motion_stats"}
+VOLATILE = {
+    "timings",
+    "timings_s",
+    "versions",
+    "elapsed_s",
+    "solve_time_s",
+    "planning_time_s",
+    "motion_stats",
+}
 
 
 def _stable(doc: Any) -> Any:
