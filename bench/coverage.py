@@ -31,7 +31,7 @@ HERE = Path(__file__).resolve().parent
 BUNDLED = HERE.parent / "examples" / "assemblies"
 if not (BUNDLED / "cr10").is_dir():  # an older checkout (before the sets were bundled)
     BUNDLED = HERE.parent / ".." / "shared" / "assemblies"
-SHARED = Path(os.environ.get("DISASM_SHARED", HERE.parent / ".." / "shared" / "assemblies")).resolve()
+SHARED = Path(os.environ.get("DISASM_SHARED", BUNDLED)).resolve()
 
 CASES: dict[str, Callable[[], Assembly]] = {
     "step_as1": lambda: load_assembly(BUNDLED / "step_as1" / "as1-oc-214.stp"),

@@ -1,4 +1,4 @@
-"""Import timings of the shared real assemblies (python bench/import_assemblies.py).
+"""Import timings of the bundled real assemblies (python bench/import_assemblies.py).
 
 Prints, per assembly: parts, triangles, fasteners, base, wall time of load_assembly
 (median of --repeat runs) and the time label inference alone takes on the loaded parts.
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from planning_core.assembly import infer_labels, load_assembly
 
-SHARED = (Path(__file__).resolve().parents[1] / ".." / "shared" / "assemblies").resolve()
+SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"
 CR10: dict[str, object] = {"units": "mm", "up_axis": "-y"}
 IKEA: dict[str, object] = {"units": "m", "up_axis": "+y"}
 

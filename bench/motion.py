@@ -31,7 +31,7 @@ from planning_core.structure import analyze
 from planning_core.task import TaskOptions, make_allocation_evaluator, optimise_allocation
 from planning_core.task.objectives import TaskContext
 
-SHARED = (Path(__file__).resolve().parents[1] / ".." / "shared" / "assemblies").resolve()
+SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"  # bundled real CAD
 CR10 = {"units": "mm", "up_axis": "-y"}
 
 

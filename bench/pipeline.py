@@ -28,7 +28,7 @@ from planning_core.pipeline import Plan, plan
 from planning_core.samples import condenser_unit, television
 
 HERE = Path(__file__).resolve().parent
-SHARED = (HERE.parent / ".." / "shared" / "assemblies").resolve()
+SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"  # bundled real CAD
 FIG = HERE / "figures"
 CR10 = {"units": "mm", "up_axis": "-y"}
 

@@ -35,7 +35,7 @@ from planning_core.sequence.result import SequenceResult
 from planning_core.structure import analyze
 from planning_core.structure.model import StructureAnalysis
 
-SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "assemblies"
+SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"  # bundled real CAD
 CR10 = {"units": "mm", "up_axis": "-y"}
 IKEA = {"units": "m", "up_axis": "+y"}
 CASES: list[tuple[str, str, dict[str, str] | None]] = [

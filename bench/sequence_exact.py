@@ -26,7 +26,7 @@ from planning_core.sequence.exact import OBJECTIVES
 from planning_core.structure import analyze
 from planning_core.structure.model import StructureAnalysis
 
-SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "assemblies"
+SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"  # bundled real CAD
 CASES: dict[str, tuple[str, dict[str, str] | None] | None] = {
     "fig3": None,
     "step_as1": ("step_as1/as1-oc-214.stp", None),

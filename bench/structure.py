@@ -21,7 +21,7 @@ from planning_core.assembly import Assembly, load_assembly
 from planning_core.samples import generate_product
 from planning_core.structure import StructureOptions, analyze, greedy_peel
 
-SHARED = (Path(__file__).resolve().parents[1] / ".." / "shared" / "assemblies").resolve()
+SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"  # bundled real CAD
 CR10 = {"units": "mm", "up_axis": "-y"}
 STAGES = ("prepare", "contact", "connection", "blocking", "constraints")
 

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import numpy.typing as npt
 
-from planning_core.sequence.choose import RULE_TEXT, choose_index, non_dominated
+from planning_core.moea import RULE_TEXT, choose_index, non_dominated
 from planning_core.sequence.feasibility import _dir_label, _names
 from planning_core.sequence.init_ccc import CCCInitialiser, ccc_chromosome
 from planning_core.sequence.initialise import initialise

@@ -89,9 +89,7 @@ def ylimit(
     client: httpx.Client, real_assemblies: Path, tmp_path_factory: pytest.TempPathFactory
 ) -> dict[str, Any]:
     """cr10/Y_limit_components (6 parts): jobs of a few seconds for the fault tests."""
-    z = zip_folder(
-        real_assemblies / "cr10" / "Y_limit_components", tmp_path_factory.mktemp("yl") / "yl.zip"
-    )
+    z = zip_folder(real_assemblies / "cr10" / "Y_limit_components", tmp_path_factory.mktemp("yl") / "yl.zip")
     with z.open("rb") as fh:
         r = client.post(
             "/v1/assemblies", files={"file": (z.name, fh)}, data={"manifest": json.dumps(CR10_MANIFEST)}
