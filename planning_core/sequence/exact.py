@@ -33,10 +33,11 @@ import numpy.typing as npt
 
 from planning_core.errors import InputError, LevelFailure
 from planning_core.sequence.objectives import OrderEvaluator, default_allocation
+from planning_core.sequence.options import OBJECTIVE_NAMES
 from planning_core.sequence.state import SequenceModel
 from planning_core.structure.model import StructureAnalysis
 
-OBJECTIVES = ("difficulty", "efficiency", "priority", "allocation")
+OBJECTIVES = OBJECTIVE_NAMES  # the sequence objectives, in the order of every objective vector
 MAX_STATES = 3_000_000
 
 Transition = tuple[int, int, int]  # (part, free mask, blocked-direction count)

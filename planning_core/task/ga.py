@@ -5,21 +5,21 @@ removal order, first removed first). Objectives: ``f_parallel``, ``f_change`` an
 ``f_distance`` from :func:`planning_core.task.objectives.evaluate` (the one definition
 shared with the sequence level), all minimised.
 
-Constraint handling (Deb's constraint domination): the violation of an assignment is
+The search runs on the engine of :mod:`planning_core.moea` (the task level is a problem,
+:class:`TaskProblem`, plus its operators). Constraint handling (Deb's constraint
+domination): the violation of an assignment is
 :func:`~planning_core.task.objectives.unreachable_steps`. Steps that *no* arm can reach
 are unavoidable violations; only the excess over that floor discriminates. Survival
-keeps the least-violating individuals first and applies NSGA-III niching
-(``deap.tools.selNSGA3`` with Das-Dennis reference points) among the non-violating ones.
+(:class:`~planning_core.moea.CleanFirstSurvival`) keeps the least-violating individuals
+first and applies NSGA-III niching (Das-Dennis reference points) among the non-violating ones.
 Operators only ever produce reachable genes from reachable parents (uniform / one- /
 two-point crossover, mutation that draws among the reachable arms of a step), and the
 population is seeded with the greedy allocation, so a reachable assignment is always
 returned when one exists.
 
 Randomness: every random choice is drawn from one ``numpy.random.Generator`` seeded by
-``TaskOptions.seed``. DEAP's ``selNSGA3`` draws from Python's global ``random`` and
-numpy's legacy global generator for its niche tie-breaks: both are seeded from our
-generator right before each call and restored right after (same input + seed => same
-result, and the callers' global random state is left as it was).
+``TaskOptions.seed`` (DEAP's hidden global randomness is pinned per call by
+:func:`planning_core.moea.select_nsga3`): same input + seed => same result.
 
 The returned front is an archive of every non-dominated, non-violating assignment seen
 during the run (one per distinct objective vector), not only the last population.
@@ -28,7 +28,6 @@ during the run (one per distinct objective vector), not only the last population
 from __future__ import annotations
 
 import logging
-import random
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -36,10 +35,10 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from deap import base, creator, tools
 
 from planning_core.assembly.model import Tool
 from planning_core.errors import InputError, PlanningCancelled
+from planning_core.moea import CleanFirstSurvival, NonDominatedArchive, das_dennis, evolve, ideal_distances
 from planning_core.task.model import Allocation, TaskObjectives
 from planning_core.task.objectives import (
     TOOL_CODES,
@@ -61,26 +60,7 @@ ProgressFn = Callable[[float, dict[str, Any]], None]
 CancelFn = Callable[[], bool]
 AllocationEvaluator = Callable[[Sequence[int]], tuple[TaskObjectives, int]]
 
-# DEAP's ``creator`` registers classes in a global namespace: create ours once, under
-# names no other level uses, and reuse them on every call.
-_FITNESS_NAME = "DisasmTaskFitness"
-_INDIVIDUAL_NAME = "DisasmTaskIndividual"
-
-
-def _deap_individual_class() -> Any:
-    if not hasattr(creator, _FITNESS_NAME):
-        creator.create(_FITNESS_NAME, base.Fitness, weights=(-1.0, -1.0, -1.0))
-    if not hasattr(creator, _INDIVIDUAL_NAME):
-        creator.create(_INDIVIDUAL_NAME, list, fitness=getattr(creator, _FITNESS_NAME))
-    return getattr(creator, _INDIVIDUAL_NAME)
-
-
-def _reference_points(population: int) -> npt.NDArray[np.float64]:
-    """Das-Dennis points on the 3-objective simplex: the most that fit the population."""
-    p = 1
-    while (p + 2) * (p + 3) // 2 <= population:
-        p += 1
-    return np.asarray(tools.uniform_reference_points(nobj=3, p=p), dtype=float)
+OBJECTIVE_NAMES: tuple[str, ...] = ("parallel", "change", "distance")
 
 
 @dataclass
@@ -96,9 +76,20 @@ class _Scored:
         o = self.objectives
         return (o.parallel, o.change, o.distance)
 
+    @property
+    def genes(self) -> IntArray:
+        return self.arms
 
-class _Evaluator:
-    """Memoised objective evaluation (many children repeat a parent)."""
+    @property
+    def key(self) -> bytes:
+        return self.arms.tobytes()
+
+
+class TaskProblem:
+    """Arm assignments of one removal order, scored by the task objectives; memoised (many
+    children repeat a parent)."""
+
+    objective_names = OBJECTIVE_NAMES
 
     def __init__(self, ctx: TaskContext) -> None:
         self.ctx = ctx
@@ -116,6 +107,9 @@ class _Evaluator:
             )
             self.cache[key] = hit
         return hit
+
+    def evaluate(self, genes: Sequence[object]) -> list[_Scored]:
+        return [self(np.asarray(g, dtype=np.int64)) for g in genes]
 
 
 class _Operators:
@@ -157,6 +151,12 @@ class _Operators:
                 mask[i:j] = True
         return np.where(mask, b, a), np.where(mask, a, b)
 
+    def mate(self, a: object, b: object, rng: np.random.Generator) -> tuple[object, object]:
+        """Crossover, then mutation of each child (``rng`` is the generator ``self`` draws from)."""
+        assert rng is self.rng
+        c1, c2 = self.crossover(np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64))
+        return self.mutate(c1), self.mutate(c2)
+
     def mutate(self, arms: IntArray) -> IntArray:
         out = arms.copy()
         rows = np.flatnonzero(self.rng.random(self.n) < self.mutation_prob)
@@ -175,87 +175,6 @@ class _Operators:
         return out
 
 
-def _non_dominated(vectors: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-    """Mask of the rows no other row dominates (minimisation)."""
-    if len(vectors) == 0:
-        return np.zeros(0, dtype=bool)
-    le = (vectors[:, None, :] <= vectors[None, :, :]).all(-1)
-    lt = (vectors[:, None, :] < vectors[None, :, :]).any(-1)
-    dominated: npt.NDArray[np.bool_] = np.asarray((le & lt).any(axis=0))  # [i, j]: i dominates j
-    return ~dominated
-
-
-class _Archive:
-    """Non-dominated, non-violating assignments seen so far; one per objective vector."""
-
-    def __init__(self) -> None:
-        self.members: list[_Scored] = []
-
-    def update(self, candidates: Sequence[_Scored]) -> None:
-        seen = {m.vector for m in self.members}
-        pool = list(self.members)
-        for c in candidates:
-            if c.violations == 0 and c.vector not in seen:
-                seen.add(c.vector)
-                pool.append(c)
-        if not pool:
-            return
-        keep = _non_dominated(np.array([c.vector for c in pool]))
-        self.members = [c for c, k in zip(pool, keep, strict=True) if k]
-
-
-def _seeded_nsga3(wrapped: list[Any], mu: int, ref_points: npt.NDArray[np.float64], seed: int) -> list[Any]:
-    """``deap.tools.selNSGA3`` with its hidden randomness pinned to ``seed``.
-
-    DEAP draws from Python's global ``random`` and numpy's legacy global generator
-    (``numpy.random.shuffle`` in the niching step). Both are seeded from our generator
-    for the call and restored afterwards, so the run is a function of
-    ``TaskOptions.seed`` and other users of the global generators are not disturbed.
-    """
-    py_state = random.getstate()
-    np_state = np.random.get_state()
-    try:
-        random.seed(seed)
-        np.random.seed(seed)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return list(tools.selNSGA3(wrapped, mu, ref_points))
-    finally:
-        random.setstate(py_state)
-        np.random.set_state(np_state)
-
-
-def _survivors(
-    union: list[_Scored], mu: int, ref_points: npt.NDArray[np.float64], rng: np.random.Generator
-) -> list[_Scored]:
-    """Constraint domination, then NSGA-III niching among the non-violating individuals.
-
-    Duplicated chromosomes compete only after every distinct one has been considered,
-    so the population does not collapse onto copies of the greedy seed.
-    """
-    distinct: dict[bytes, _Scored] = {}
-    repeats: list[_Scored] = []
-    for s in union:
-        key = s.arms.tobytes()
-        if key in distinct:
-            repeats.append(s)
-        else:
-            distinct[key] = s
-    pool = list(distinct.values())
-    clean = [s for s in pool if s.violations == 0]
-    if len(clean) > mu:
-        individual = _deap_individual_class()
-        wrapped = []
-        for i, s in enumerate(clean):
-            ind = individual([i])
-            ind.fitness.values = s.vector
-            wrapped.append(ind)
-        chosen = _seeded_nsga3(wrapped, mu, ref_points, int(rng.integers(2**32 - 1)))
-        return [clean[ind[0]] for ind in chosen]
-    rest = sorted((s for s in pool if s.violations > 0), key=lambda s: (s.violations, s.objectives.total))
-    out = clean + rest + repeats
-    return out[:mu]
-
-
 def choose(ctx: TaskContext, front: Sequence[tuple[IntArray, TaskObjectives]], rule: str) -> int:
     """Index of the front member to return.
 
@@ -268,9 +187,7 @@ def choose(ctx: TaskContext, front: Sequence[tuple[IntArray, TaskObjectives]], r
     lexicographically smallest arms.
     """
     vec = np.array([[o.parallel, o.change, o.distance] for _, o in front], dtype=float)
-    lo, hi = vec.min(axis=0), vec.max(axis=0)
-    span = np.where(hi - lo > 0, hi - lo, 1.0)
-    ideal_dist = np.round(np.linalg.norm((vec - lo) / span, axis=1), 12)
+    ideal_dist = np.round(ideal_distances(vec, eps=0.0), 12)
     total = np.round(vec.sum(axis=1), 12)
     changes = [tool_change_count(ctx, a) for a, _ in front]
 
@@ -314,33 +231,19 @@ def _run(
     cancel: CancelFn | None,
 ) -> _RunResult:
     rng = np.random.default_rng(options.seed)
-    ev = _Evaluator(ctx)
+    problem = TaskProblem(ctx)
     ops = _Operators(ctx, options, rng)
     mu = options.population + (options.population % 2)
-    ref_points = _reference_points(mu)
     greedy = greedy_allocation(ctx)
-    pop = [ev(a) for a in _initial_population(ops, greedy, mu)]
-    archive = _Archive()
+    pop = problem.evaluate(_initial_population(ops, greedy, mu))
+    archive: NonDominatedArchive[_Scored] = NonDominatedArchive()
     archive.update(pop)
-    started = time.monotonic()
-    stop_reason = "generation cap"
-    gen = 0
-    for gen in range(1, options.generations + 1):
-        now = time.monotonic()
+
+    def before_generation() -> None:
         if cancel is not None and cancel():
             raise PlanningCancelled("task-level search cancelled")
-        if options.time_budget_s is not None and now - started >= options.time_budget_s:
-            stop_reason = "time budget"
-            gen -= 1
-            break
-        order = rng.permutation(mu)
-        children: list[_Scored] = []
-        for i in range(0, mu, 2):
-            a, b = pop[order[i]].arms, pop[order[(i + 1) % mu]].arms
-            c1, c2 = ops.crossover(a, b)
-            children.append(ev(ops.mutate(c1)))
-            children.append(ev(ops.mutate(c2)))
-        pop = _survivors(pop + children, mu, ref_points, rng)
+
+    def on_generation(gen: int, _pop: list[_Scored], children: list[_Scored]) -> str | None:
         archive.update(children)
         if progress is not None:
             best = min(s.objectives.total for s in archive.members) if archive.members else float("nan")
@@ -350,11 +253,28 @@ def _run(
                     "generation": gen,
                     "front_size": len(archive.members),
                     "best_total": best,
-                    "evaluations": len(ev.cache),
+                    "evaluations": len(problem.cache),
                 },
             )
-    front = archive.members or sorted(pop, key=lambda s: (s.violations, s.objectives.total))[:1]
-    return _RunResult(front=front, generations=gen, evaluations=len(ev.cache), stop_reason=stop_reason)
+        return None
+
+    run = evolve(
+        pop,
+        problem,
+        ops,
+        CleanFirstSurvival(das_dennis(len(OBJECTIVE_NAMES), mu)),
+        rng,
+        generations=options.generations,
+        time_budget_s=options.time_budget_s,
+        before_generation=before_generation,
+        on_generation=on_generation,
+        clock=time.monotonic,
+    )
+    stop_reason = "generation cap" if run.stop_reason == "generations" else run.stop_reason
+    front = archive.members or sorted(run.population, key=lambda s: (s.violations, s.objectives.total))[:1]
+    return _RunResult(
+        front=front, generations=run.generations, evaluations=len(problem.cache), stop_reason=stop_reason
+    )
 
 
 def _check_tools(ctx: TaskContext, tools_by_step: Sequence[Tool]) -> None:
