@@ -28,7 +28,7 @@ class ServiceContext:
 
     @classmethod
     def build(cls, settings: Settings) -> ServiceContext:
-        from worker.celery_app import make_celery
+        from app.publish import make_celery
 
         settings.ensure_dirs()
         engine = make_engine(settings.resolved_database_url)

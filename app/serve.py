@@ -57,7 +57,7 @@ def backoff_of(settings: Settings) -> Backoff:
 
 def run_server(host: str = "127.0.0.1", port: int = 8000, with_worker: bool = True) -> None:
     """Serve the API on ``host:port`` until interrupted (and a worker, unless ``with_worker=False``)."""
-    from worker.celery_app import make_celery, publish_job
+    from app.publish import make_celery, publish_job
     from worker.reconciler import Reconciler
 
     settings = Settings()

@@ -19,8 +19,8 @@ from sqlalchemy.exc import OperationalError as DBOperationalError
 
 from app.context import ServiceContext
 from app.liveness import WorkerBeat
+from app.publish import TASK_NAME, make_celery, publish_job
 from app.settings import Settings
-from worker.celery_app import TASK_NAME, make_celery, publish_job
 from worker.reconciler import Reconciler
 from worker.runner import JobRunner
 

@@ -99,7 +99,7 @@ def new_job(s: Session, tenant_id: str, body: JobCreate) -> JobRow:
 def publish(ctx: ServiceContext, job_id: str) -> None:
     """Send the job to the broker. A failure is logged, not raised: the job row is committed and
     the reconciler re-sends jobs that stay queued (the database is the source of truth)."""
-    from worker.celery_app import publish_job
+    from app.publish import publish_job
 
     try:
         publish_job(ctx.celery, ctx.settings, job_id)

@@ -3,17 +3,55 @@
 Entry point: :func:`load_assembly` (see :mod:`planning_core.assembly.io.load`).
 """
 
-from planning_core.assembly.io import load_assembly, load_manifest
-from planning_core.assembly.labels import (
-    InferredLabels,
-    LabelOptions,
-    apply_labels,
-    infer_labels,
-    relabel,
-)
-from planning_core.assembly.limits import ImportLimits
-from planning_core.assembly.manifest import LabelOverride, Manifest
-from planning_core.assembly.model import Assembly, FastenerType, Label, Part, PartKind, SubAssembly, Tool
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from planning_core.assembly.io import load_assembly, load_manifest
+    from planning_core.assembly.labels import (
+        InferredLabels,
+        LabelOptions,
+        apply_labels,
+        infer_labels,
+        relabel,
+    )
+    from planning_core.assembly.limits import ImportLimits
+    from planning_core.assembly.manifest import LabelOverride, Manifest
+    from planning_core.assembly.model import Assembly, FastenerType, Label, Part, PartKind, SubAssembly, Tool
+
+# Each name is imported from its module on first use (PEP 562): importing one submodule
+# (the cell's pydantic config in the API, say) does not load the geometry stack.
+_WHERE: dict[str, str] = {
+    "load_assembly": "planning_core.assembly.io",
+    "load_manifest": "planning_core.assembly.io",
+    "InferredLabels": "planning_core.assembly.labels",
+    "LabelOptions": "planning_core.assembly.labels",
+    "apply_labels": "planning_core.assembly.labels",
+    "infer_labels": "planning_core.assembly.labels",
+    "relabel": "planning_core.assembly.labels",
+    "ImportLimits": "planning_core.assembly.limits",
+    "LabelOverride": "planning_core.assembly.manifest",
+    "Manifest": "planning_core.assembly.manifest",
+    "Assembly": "planning_core.assembly.model",
+    "FastenerType": "planning_core.assembly.model",
+    "Label": "planning_core.assembly.model",
+    "Part": "planning_core.assembly.model",
+    "PartKind": "planning_core.assembly.model",
+    "SubAssembly": "planning_core.assembly.model",
+    "Tool": "planning_core.assembly.model",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "Assembly",

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
-import trimesh
+
+if TYPE_CHECKING:  # the mesh type only: importing the model must not load the mesh stack
+    import trimesh
 
 Float3 = npt.NDArray[np.float64]
 """A 3-vector in the assembly frame (metres)."""

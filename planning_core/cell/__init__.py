@@ -15,12 +15,41 @@ Typical use::
 Frames: cell frame origin on the rotary-stage axis at the stage top, +z up; metres, radians, s.
 """
 
-from planning_core.cell.config import CellConfig
-from planning_core.cell.defaults import default_cell
-from planning_core.cell.load import dump_cell, load_cell
-from planning_core.cell.placement import product_on_stage
-from planning_core.cell.runtime import ArmModel, Cell
-from planning_core.cell.validate import validate_cell
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from planning_core.cell.config import CellConfig
+    from planning_core.cell.defaults import default_cell
+    from planning_core.cell.load import dump_cell, load_cell
+    from planning_core.cell.placement import product_on_stage
+    from planning_core.cell.runtime import ArmModel, Cell
+    from planning_core.cell.validate import validate_cell
+
+# Each name is imported from its module on first use (PEP 562): importing one submodule
+# (the cell's pydantic config in the API, say) does not load the geometry stack.
+_WHERE: dict[str, str] = {
+    "CellConfig": "planning_core.cell.config",
+    "default_cell": "planning_core.cell.defaults",
+    "dump_cell": "planning_core.cell.load",
+    "load_cell": "planning_core.cell.load",
+    "product_on_stage": "planning_core.cell.placement",
+    "ArmModel": "planning_core.cell.runtime",
+    "Cell": "planning_core.cell.runtime",
+    "validate_cell": "planning_core.cell.validate",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "ArmModel",

@@ -15,8 +15,8 @@ from sqlalchemy import func, select
 from app.context import ServiceContext
 from app.db.migrate import upgrade
 from app.db.models import AssemblyRow, JobRow, ResultRow, Tenant, utcnow
+from app.publish import publish_job
 from app.settings import Settings
-from worker.celery_app import publish_job
 from worker.reconciler import reconcile_once
 from worker.runner import JobRunner
 

@@ -1,4 +1,7 @@
-"""The Celery application shared by the API (to publish) and the workers (to consume).
+"""The Celery application: the API publishes "run job X" with it, the workers consume with it.
+
+It lives in ``app`` (configuration only, no task code) so that the API never imports the
+worker package; ``worker.tasks`` registers the task on the same configuration.
 
 The broker only carries "run job X"; the database is the source of truth. Results are
 never read from a result backend (``task_ignore_result``).
