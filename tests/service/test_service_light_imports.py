@@ -24,7 +24,7 @@ HEAVY = (
 def _loaded_after(statement: str) -> list[str]:
     code = (
         f"import sys, json\n{statement}\n"
-        f"print(json.dumps([m for m in {list(HEAVY) + ['worker']!r} if m in sys.modules]))"
+        f"print(json.dumps([m for m in {WATCHED!r} if m in sys.modules]))"
     )
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     return list(json.loads(out.stdout.strip().splitlines()[-1]))
