@@ -19,6 +19,7 @@ HEAVY = (
     "deap",
     "matplotlib",
 )
+WATCHED = [*HEAVY, "worker"]
 
 
 def _loaded_after(statement: str) -> list[str]:
