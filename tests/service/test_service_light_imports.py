@@ -23,10 +23,7 @@ WATCHED = [*HEAVY, "worker"]
 
 
 def _loaded_after(statement: str) -> list[str]:
-    code = (
-        f"import sys, json\n{statement}\n"
-        f"print(json.dumps([m for m in {WATCHED!r} if m in sys.modules]))"
-    )
+    code = f"import sys, json\n{statement}\nprint(json.dumps([m for m in {WATCHED!r} if m in sys.modules]))"
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     return list(json.loads(out.stdout.strip().splitlines()[-1]))
 
