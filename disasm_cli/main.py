@@ -42,13 +42,12 @@ def _load_assembly(path: str, manifest: str | None, flat: bool = False) -> Any:
     return load_assembly(Path(path), manifest=Path(manifest) if manifest else None, recursive=not flat)
 
 
-def _load_cell(cell: str | None, no_stage: bool, robot_flip: bool = False) -> Any:
+def _load_cell(cell: str | None, robot_flip: bool = False) -> Any:
+    """The cell file (or the built-in default cell). The no-stage flag is an option
+    (``PlanOptions.rotary_stage``), applied by the pipeline alone."""
     from planning_core.cell import default_cell, load_cell
 
-    config = load_cell(Path(cell)) if cell else default_cell(rotary_stage=not no_stage)
-    if no_stage and config.stage.enabled:
-        config = config.model_copy(deep=True)
-        config.stage.enabled = False
+    config = load_cell(Path(cell)) if cell else default_cell()
     if robot_flip and not config.refixture.robot:
         from planning_core.cell.config import CellConfig
 
@@ -148,11 +147,7 @@ def _run_levels(args: argparse.Namespace, upto: str) -> Any:
     from planning_core.pipeline import plan
 
     assembly = _load_assembly(args.path, args.manifest, args.flat)
-    cell = _load_cell(
-        getattr(args, "cell", None),
-        getattr(args, "no_rotary_stage", False),
-        getattr(args, "robot_flip", False),
-    )
+    cell = _load_cell(getattr(args, "cell", None), getattr(args, "robot_flip", False))
     return plan(assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto)
 
 
@@ -195,13 +190,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from planning_core.pipeline import plan
 
     assembly = _load_assembly(args.path, args.manifest, args.flat)
-    with_stage = _load_cell(args.cell, False)
+    cell = _load_cell(args.cell, getattr(args, "robot_flip", False))
     results = {}
     for label, stage in (("without rotary stage", False), ("with rotary stage", True)):
         opts = _options(args)
-        opts.rotary_stage = stage
-        cell = with_stage.model_copy(deep=True)
-        cell.stage.enabled = stage and with_stage.stage.enabled
+        opts.rotary_stage = stage  # the pipeline fixes the stage of the cell for "without"
         sys.stderr.write(f"planning {label}\n")
         results[label] = plan(assembly, cell, opts, progress=_ProgressBar())
     sys.stdout.write(compare_text(results) + "\n")

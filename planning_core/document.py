@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 if TYPE_CHECKING:
-    from planning_core.pipeline import Plan
+    from planning_core.plan import Plan
 
 SCHEMA_VERSION: Literal[1] = 1
 

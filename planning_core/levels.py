@@ -1,7 +1,7 @@
 """Adapters between :class:`~planning_core.options.PlanOptions` and each level's own API.
 
 Each ``run_<level>(plan, progress, cancel)`` reads what the earlier levels left on the
-:class:`~planning_core.pipeline.Plan`, runs its level, stores the result and raises
+:class:`~planning_core.plan.Plan`, runs its level, stores the result and raises
 :class:`~planning_core.errors.LevelFailure` when the level cannot produce anything usable.
 Kept apart from ``pipeline`` so the chaining logic stays readable.
 """
@@ -18,7 +18,7 @@ from planning_core.structure.options import DriverCorridor
 
 if TYPE_CHECKING:
     from planning_core.cell.config import CellConfig
-    from planning_core.pipeline import Plan
+    from planning_core.plan import Plan
 
 Progress = Callable[..., None]
 Cancel = Callable[[], bool]

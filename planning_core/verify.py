@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from planning_core.pipeline import Plan
+    from planning_core.plan import Plan
 
 
 def _pose_violations(p: Plan, label: str) -> list[str]:

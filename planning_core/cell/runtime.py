@@ -30,6 +30,7 @@ import numpy as np
 from planning_core.assembly.model import Tool
 from planning_core.cell.config import CellConfig, ToolConfig
 from planning_core.cell.robot import RobotModel, load_robot
+from planning_core.collision import fcl_transform
 from planning_core.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -46,10 +47,6 @@ CAMERA_BODY_M = 0.08
 
 FIXTURE_DEFAULT_RADIUS_M = 0.05
 """Pedestal radius when neither the config nor the placement sized it."""
-
-
-def _fcl_transform(T: np.ndarray) -> fcl.Transform:
-    return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
 
 
 def _inv(T: np.ndarray) -> np.ndarray:
@@ -87,7 +84,7 @@ def _self_collision_pairs(robot: RobotModel, rng: np.random.Generator) -> list[t
     req = fcl.CollisionRequest()
     for s in range(SELF_COLLISION_SAMPLES):
         for k, o in enumerate(objs):
-            o.setTransform(_fcl_transform(frames[s, k]))
+            o.setTransform(fcl_transform(frames[s, k]))
         for c, (i, j) in enumerate(candidates):
             hits[c] += fcl.collide(objs[i], objs[j], req, fcl.CollisionResult())
     return [p for p, h in zip(candidates, hits, strict=True) if h < 0.95 * SELF_COLLISION_SAMPLES]
@@ -140,7 +137,7 @@ class ArmModel:
     def collision_objects(self, q: np.ndarray) -> list[fcl.CollisionObject]:
         """Fresh fcl objects of the links posed at ``q`` (convenience; reuse objects in hot loops)."""
         return [
-            fcl.CollisionObject(g, _fcl_transform(T))
+            fcl.CollisionObject(g, fcl_transform(T))
             for g, T in zip(self.collision_geometries, self.link_poses(q), strict=True)
         ]
 
@@ -476,7 +473,7 @@ def _tool_reach(config: CellConfig, name: str) -> float:
 
 
 def _box_object(extents: np.ndarray, T: np.ndarray) -> fcl.CollisionObject:
-    return fcl.CollisionObject(fcl.Box(*[float(e) for e in extents]), _fcl_transform(T))
+    return fcl.CollisionObject(fcl.Box(*[float(e) for e in extents]), fcl_transform(T))
 
 
 def _translation(xyz: np.ndarray) -> np.ndarray:
@@ -522,7 +519,7 @@ def _static_objects(
             "stage",
             fcl.CollisionObject(
                 fcl.Cylinder(st.radius_m, st.height_m),
-                _fcl_transform(_translation(np.array([0, 0, -st.height_m / 2]))),
+                fcl_transform(_translation(np.array([0, 0, -st.height_m / 2]))),
             ),
         )
     )
@@ -534,7 +531,7 @@ def _static_objects(
                 "fixture",
                 fcl.CollisionObject(
                     fcl.Cylinder(r_fix, st.fixture_height_m),
-                    _fcl_transform(_translation(np.array([0, 0, st.fixture_height_m / 2]))),
+                    fcl_transform(_translation(np.array([0, 0, st.fixture_height_m / 2]))),
                 ),
             )
         )
@@ -545,7 +542,7 @@ def _static_objects(
                 "stage_column",
                 fcl.CollisionObject(
                     fcl.Cylinder(0.6 * st.radius_m, col_h),
-                    _fcl_transform(_translation(np.array([0, 0, floor_top + col_h / 2]))),
+                    fcl_transform(_translation(np.array([0, 0, floor_top + col_h / 2]))),
                 ),
             )
         )
@@ -575,7 +572,7 @@ def _static_objects(
                     f"camera_post.{cam.name}",
                     fcl.CollisionObject(
                         fcl.Cylinder(0.03, h),
-                        _fcl_transform(_translation(np.array([T[0, 3], T[1, 3], floor_top + h / 2]))),
+                        fcl_transform(_translation(np.array([T[0, 3], T[1, 3], floor_top + h / 2]))),
                     ),
                 )
             )

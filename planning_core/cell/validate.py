@@ -22,6 +22,7 @@ import fcl
 import numpy as np
 
 from planning_core.cell.config import CellConfig
+from planning_core.collision import fcl_transform
 from planning_core.errors import InputError
 
 if TYPE_CHECKING:
@@ -108,24 +109,22 @@ def check_static(config: CellConfig) -> None:
 
 
 def _base_object(arm: ArmModel) -> fcl.CollisionObject | None:
-    from planning_core.cell.runtime import _fcl_transform
 
     if not arm.base_links:
         return None
     i = arm.base_links[0]
     T = arm.link_poses(arm.home_q)[i]
-    return fcl.CollisionObject(arm.collision_geometries[i], _fcl_transform(T))
+    return fcl.CollisionObject(arm.collision_geometries[i], fcl_transform(T))
 
 
 def check_arm_models(config: CellConfig, arms: list[ArmModel]) -> None:
     """Arm bases outside the stage cylinder (and its column) and clear of one another."""
-    from planning_core.cell.runtime import _fcl_transform
 
     st = config.stage
     # The stage and the column under it, as one tall cylinder down to well below any base.
     depth = 5.0
     stage = fcl.CollisionObject(
-        fcl.Cylinder(st.radius_m, depth), _fcl_transform(_translation(np.array([0.0, 0.0, -depth / 2])))
+        fcl.Cylinder(st.radius_m, depth), fcl_transform(_translation(np.array([0.0, 0.0, -depth / 2])))
     )
     bases = [_base_object(a) for a in arms]
     for a, b in zip(arms, bases, strict=True):
@@ -190,11 +189,10 @@ def _ik_solutions(arm: ArmModel, pose: np.ndarray, rng: np.random.Generator) -> 
 
 
 def _tool_hits_static(cell: Cell, tool: str, flange: np.ndarray) -> str | None:
-    from planning_core.cell.runtime import _fcl_transform
 
     req = fcl.CollisionRequest()
     for geom, pose in cell.tool_geometries(tool):
-        obj = fcl.CollisionObject(geom, _fcl_transform(flange @ pose))
+        obj = fcl.CollisionObject(geom, fcl_transform(flange @ pose))
         for name, s in zip(cell.static_names, cell.static_objects, strict=True):
             if fcl.collide(obj, s, req, fcl.CollisionResult()):
                 return name

@@ -34,8 +34,9 @@ import trimesh
 
 from planning_core.assembly.model import Tool
 from planning_core.cell.runtime import ArmModel, Cell
+from planning_core.collision import fcl_transform
 from planning_core.motion.grasps import frame_from_z
-from planning_core.motion.scene import fcl_transform, mesh_bvh
+from planning_core.motion.scene import mesh_bvh
 from planning_core.motion.timing import travel_time
 
 FloatArray = npt.NDArray[np.float64]

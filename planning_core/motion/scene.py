@@ -55,16 +55,14 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
+from planning_core.collision import fcl_transform
+
 if TYPE_CHECKING:
     from planning_core.assembly.model import Assembly
     from planning_core.cell.library import Fitting
     from planning_core.cell.runtime import ArmModel, Cell
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def fcl_transform(T: FloatArray) -> fcl.Transform:
-    return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
 
 
 def mesh_bvh(mesh: trimesh.Trimesh) -> fcl.BVHModel:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from planning_core.cell import Cell, default_cell
-from planning_core.cell.runtime import _fcl_transform
+from planning_core.collision import fcl_transform
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +45,7 @@ def test_mounted_tool_at_home_clear_of_cell(cell: Cell) -> None:
         flange = arm.fk(arm.home_q)
         for name in cell.config.arms[arm.index].tools:
             geom, pose = cell.tool_geometry(name)
-            obj = fcl.CollisionObject(geom, _fcl_transform(flange @ pose))
+            obj = fcl.CollisionObject(geom, fcl_transform(flange @ pose))
             assert not _hits(obj, cell.static_objects), name
 
 
