@@ -20,7 +20,8 @@ from planning_core.options import PlanOptions
 from planning_core.pipeline import plan
 from planning_core.samples import fig3_example
 
-GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden"
+REPO = Path(__file__).resolve().parents[2]
+GOLDEN = REPO / "tests" / "data" / "golden"
 # wall-clock figures and library versions: everything else must match
 VOLATILE = {
     "timings",
@@ -34,13 +35,16 @@ VOLATILE = {
 
 
 def _stable(doc: Any) -> Any:
-    """The document without wall-clock fields, floats rounded to 1e-9 (JSON round trip)."""
+    """The document without wall-clock fields, floats rounded to 1e-9 (JSON round trip), file
+    paths relative to the checkout (a clone elsewhere plans the same)."""
     if isinstance(doc, dict):
         return {k: _stable(v) for k, v in doc.items() if k not in VOLATILE}
     if isinstance(doc, list):
         return [_stable(v) for v in doc]
     if isinstance(doc, float):
         return round(doc, 9)
+    if isinstance(doc, str):
+        return doc.replace(str(REPO) + "/", "")
     return doc
 
 
