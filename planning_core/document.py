@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from planning_core.options import PlanOptions
+
 if TYPE_CHECKING:
     from planning_core.plan import Plan
 
@@ -21,7 +23,8 @@ SCHEMA_VERSION: Literal[1] = 1
 
 
 class _Doc(BaseModel):
-    model_config = ConfigDict(extra="allow")
+    # exact: a field the document gains must be described here (and so in the schema)
+    model_config = ConfigDict(extra="forbid")
 
 
 class SequenceStepDoc(_Doc):
@@ -52,11 +55,24 @@ class AllocationStepDoc(_Doc):
     tool: str
 
 
+class TaskObjectivesDoc(_Doc):
+    parallel: float = Field(description="f_parallel, in [0, 1]")
+    change: float = Field(description="f_change (tool changes), in [0, 1]")
+    distance: float = Field(description="f_distance (arm travel), in [0, 1]")
+
+
+class AllocationFrontDoc(_Doc):
+    arms: list[int] = Field(description="0-based arm per removal step")
+    objectives: TaskObjectivesDoc
+
+
 class AllocationDoc(_Doc):
     steps: list[AllocationStepDoc]
-    objectives: dict[str, float]
+    objectives: TaskObjectivesDoc
     tool_changes: int
     method: str
+    front: list[AllocationFrontDoc] = Field(default_factory=list, description="non-dominated assignments")
+    notes: list[str] = Field(default_factory=list)
 
 
 class WaypointDoc(_Doc):
@@ -84,6 +100,9 @@ class MotionDoc(_Doc):
         None, description="carry-off: the supported step during which this part was held"
     )
     held_s: float = Field(0.0, description="time of this task spent before the supported step ended")
+    operation_s: float = Field(0.0, description="time at the part: grip / seal / unscrew")
+    path_length_rad: float = Field(0.0, description="joint-space length of the trajectory")
+    planning_time_s: float = Field(0.0, description="wall-clock time the motion level spent on this step")
     tool_detail: str | None = Field(
         None,
         description="a driver with a bit / socket library: the fitting used, e.g. "
@@ -101,10 +120,12 @@ class ScheduleTaskDoc(_Doc):
         "other arm holds a part during a supported removal), 5 the holding arm's tool change"
     )
     kind: Literal["tool_change", "pose_adjustment", "disassembly", "refixture", "hold"]
-    resource: str = Field(description="Arm{k}_S1 | ExternalAxis_S2 | Arm{k}_S3 | Operator")
+    resource: str = Field(
+        description="Arm{k}_S1 | ExternalAxis_S2 | Arm{k}_S3 | Operator | Arm1+Arm2 (robot flip)"
+    )
     start_s: float
     end_s: float
-    manual: bool = Field(False, description="done by the operator (a re-fixture), not by a robot")
+    manual: bool = Field(False, description="done by the operator (a manual re-fixture), not by a robot")
 
 
 class ScheduleDoc(_Doc):
@@ -116,11 +137,141 @@ class ScheduleDoc(_Doc):
     tool_changes: int
     pose_adjustments: int
     tasks: list[ScheduleTaskDoc]
+    second_pass_status: str | None = Field(
+        None, description="status of the earliest-start pass at the minimum makespan (null: not run)"
+    )
+
+
+class SequenceObjectivesDoc(_Doc):
+    difficulty: float
+    efficiency: float
+    priority: float
+    allocation: float
 
 
 class FrontMemberDoc(_Doc):
     order: list[int]
-    objectives: dict[str, float]
+    objectives: SequenceObjectivesDoc
+
+
+class GenerationDoc(_Doc):
+    generation: int
+    elapsed_s: float
+    best: list[float] = Field(description="per objective (difficulty, efficiency, priority, allocation)")
+    mean: list[float]
+    hypervolume: float
+    share_feasible: float
+
+
+class SequenceSummaryDoc(_Doc):
+    removed: int = Field(description="parts the chosen order removes")
+    init_method: str
+    evaluations: int
+    choice_rule: str
+
+
+class ToolChangeDoc(_Doc):
+    step: int = Field(description="happens before this removal step")
+    arm: int
+    from_tool: str | None
+    to_tool: str
+    duration_s: float
+    fitting_s: float = Field(description="part of duration_s spent changing bit / socket / extension")
+    detail: str | None
+
+
+class PoseAdjustmentDoc(_Doc):
+    step: int
+    from_angle_rad: float
+    to_angle_rad: float
+    duration_s: float
+
+
+class AttemptsDoc(_Doc):
+    attempts: int
+    success: int
+
+
+class PercentilesDoc(_Doc):
+    median: float
+    p95: float
+    max: float
+
+
+class MotionStatsDoc(_Doc):
+    ik: AttemptsDoc
+    grasps: AttemptsDoc
+    paths: AttemptsDoc
+    offsets_used: list[list[float]] = Field(description="stage offsets (m) used, one per use")
+    planned: int
+    failed: int
+    tool_changes: int
+    pose_adjustments: int
+    planning_time_s: float
+    planning_cpu_s: float
+    planning_time_per_task_s: PercentilesDoc
+    phases: list[dict[str, list[int]] | None] = Field(
+        description="per task: waypoint index ranges of approach / insert / extract / retreat"
+    )
+    notes: list[str]
+    seed: int
+    collision_checks: int
+
+
+class PartRefDoc(_Doc):
+    part: int
+    name: str
+
+
+class AssemblyDoc(_Doc):
+    name: str
+    source: str
+    parts: int = Field(description="parts of this plan (a unit counts once; see imported_parts)")
+    base: PartRefDoc
+    targets: list[PartRefDoc]
+    unit_scale: float = Field(description="metres per file unit applied on import")
+    notes: list[str]
+    subassemblies: SubAssemblyDoc
+    imported_parts: list[str] = Field(description="names of the parts as imported")
+
+
+class SubAssemblyDoc(_Doc):
+    name: str
+    path: str
+    parts: list[int]
+    children: list[SubAssemblyDoc]
+
+
+class CellDoc(_Doc):
+    name: str
+    arms: list[str]
+    rotary_stage: bool
+
+
+class StuckDoc(_Doc):
+    part: str
+    reason: str
+
+
+class StructureUnitDoc(_Doc):
+    parts: list[str]
+    reason: str
+
+
+class StructureDoc(_Doc):
+    parts: int
+    parts_by_kind: dict[str, list[str]] = Field(description="kind (base | fastener | regular) -> part names")
+    base: str
+    directions: list[str]
+    contacts: int
+    connections: int
+    constraint_edges: int
+    removable_now: list[str]
+    greedy_peel_removed: int
+    stuck: list[StuckDoc]
+    units: list[StructureUnitDoc]
+    timings_s: dict[str, float] = Field(description="seconds per stage of the analysis")
+    notes: list[str]
 
 
 class FailureDoc(_Doc):
@@ -227,21 +378,21 @@ class PlanDocument(_Doc):
     status: Literal["succeeded", "failed"]
     failure: FailureDoc | None
     levels_run: list[str]
-    assembly: dict[str, Any]
-    cell: dict[str, Any]
-    options: dict[str, Any]
+    assembly: AssemblyDoc
+    cell: CellDoc
+    options: PlanOptions
     seed: int
-    structure: dict[str, Any] | None = Field(description="structural analysis summary")
+    structure: StructureDoc | None = Field(description="structural analysis summary")
     sequence: list[SequenceStepDoc] | None
     left_in_place: list[LeftInPlaceDoc]
-    unreachable_targets: list[dict[str, Any]]
+    unreachable_targets: list[PartRefDoc]
     pareto_front: list[FrontMemberDoc]
-    history: list[dict[str, Any]]
-    objectives: dict[str, float] | None
+    history: list[GenerationDoc]
+    objectives: SequenceObjectivesDoc | None
     allocation: AllocationDoc | None
     motions: list[MotionDoc] | None
-    tool_changes: list[dict[str, Any]] | None
-    pose_adjustments: list[dict[str, Any]] | None
+    tool_changes: list[ToolChangeDoc] | None
+    pose_adjustments: list[PoseAdjustmentDoc] | None
     schedule: ScheduleDoc | None
     timings: dict[str, float]
     versions: dict[str, str]
@@ -259,6 +410,8 @@ class PlanDocument(_Doc):
         "plan then index the contracted product; assembly.imported_parts names the imported ones)",
     )
     coverage: CoverageDoc | None = None
+    sequence_summary: SequenceSummaryDoc | None = Field(None, description="how the chosen order was found")
+    motion_stats: MotionStatsDoc | None = Field(None, description="motion level counts and timings")
 
 
 def plan_document(plan: Plan) -> dict[str, Any]:
@@ -305,6 +458,8 @@ def plan_document(plan: Plan) -> dict[str, Any]:
         "motions": None,
         "tool_changes": None,
         "pose_adjustments": None,
+        "sequence_summary": None,
+        "motion_stats": None,
         "schedule": None,
         "timings": {k: round(v, 4) for k, v in plan.timings.items()},
         "versions": dict(plan.versions),
