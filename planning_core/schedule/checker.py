@@ -84,36 +84,38 @@ def _arm_of(resource: str) -> int | None:
     return None
 
 
-def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
-    """Human-readable violations of ``schedule`` for ``problem``; ``[]`` means valid."""
-    errors: list[str] = []
-    jobs = {j.step: j for j in problem.jobs}
-    tasks: dict[tuple[int, int], ScheduledTask] = {}
-    for t in schedule.tasks:
-        job = jobs.get(t.job)
-        if job is None:
-            errors.append(f"{t.id}: job {t.job} is not in the problem")
-            continue
-        if (t.job, t.stage) in tasks:
-            errors.append(f"{t.id}: job {t.job} has two stage-{t.stage} tasks")
-            continue
-        tasks[(t.job, t.stage)] = t
+Tasks = dict[tuple[int, int], ScheduledTask]
+"""The schedule's tasks by (job, stage)."""
 
-    # Rule 1: presence, resources, durations.
+
+def _index(problem: ScheduleProblem, schedule: Schedule, errors: list[str]) -> Tasks:
+    """Tasks by (job, stage); a task of an unknown job or a second task of a stage is an error."""
+    jobs = {j.step for j in problem.jobs}
+    tasks: Tasks = {}
+    for t in schedule.tasks:
+        if t.job not in jobs:
+            errors.append(f"{t.id}: job {t.job} is not in the problem")
+        elif (t.job, t.stage) in tasks:
+            errors.append(f"{t.id}: job {t.job} has two stage-{t.stage} tasks")
+        else:
+            tasks[(t.job, t.stage)] = t
+    return tasks
+
+
+def _rule1_tasks_of_each_job(problem: ScheduleProblem, tasks: Tasks) -> list[str]:
+    """Presence, resources, kinds, parts, start >= 0 and durations."""
+    errors: list[str] = []
     for job in problem.jobs:
         want = _expected(job)
         for stage in (0, 1, 2, 3, 4, 5):
-            found = tasks.get((job.step, stage))
+            t = tasks.get((job.step, stage))
             if stage not in want:
-                if found is not None:
-                    errors.append(
-                        f"{found.id}: job {job.step} has no stage-{stage} work but a task is scheduled"
-                    )
+                if t is not None:
+                    errors.append(f"{t.id}: job {job.step} has no stage-{stage} work but a task is scheduled")
                 continue
-            if found is None:
+            if t is None:
                 errors.append(f"job {job.step} ({job.name}): stage-{stage} task missing")
                 continue
-            t = found
             arm = None if stage in (0, 2) else job.holding_arm if stage in (4, 5) else job.arm
             resource = refixture_resource(job.refixture_by) if stage == 0 else resource_name(stage, arm)
             if t.resource != resource:
@@ -128,8 +130,12 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
                 errors.append(
                     f"{_label(t)}: lasts {t.end_s - t.start_s:.6f} s < required {want[stage]:.6f} s"
                 )
+    return errors
 
-    # Rule 2: intra-job precedence.
+
+def _rule2_precedence_in_a_job(problem: ScheduleProblem, tasks: Tasks) -> list[str]:
+    """S0 -> S1 -> S2 -> S3 within a job (rule 2), and the hold of a supported removal (rule 10)."""
+    errors: list[str] = []
     for job in problem.jobs:
         present = [tasks[(job.step, p)] for p in (0, 1, 2, 3) if (job.step, p) in tasks]
         for a, b in itertools.pairwise(present):
@@ -141,72 +147,71 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
                 errors.append(f"job {job.step}: the hold {_label(hold)} must span {_label(own_s3)}")
             if s5 is not None and s5.end_s > hold.start_s + EPS:
                 errors.append(f"job {job.step}: {_label(s5)} must end before the hold {_label(hold)} starts")
+    return errors
 
-    all_tasks = list(tasks.values())
-    # Rules 3-6: pairwise exclusions.
-    for x in range(len(all_tasks)):
-        for y in range(x + 1, len(all_tasks)):
-            a, b = all_tasks[x], all_tasks[y]
-            if not _overlap(a, b):
-                continue
-            stages = {_AS[a.stage], _AS[b.stage]}
-            if a.resource == b.resource:
-                errors.append(f"{_label(a)} and {_label(b)} overlap on one resource")
-            elif stages == {2, 3}:
-                errors.append(f"pose adjustment and disassembly overlap: {_label(a)}, {_label(b)}")
-            elif stages == {1, 2}:
-                errors.append(f"tool change and pose adjustment overlap: {_label(a)}, {_label(b)}")
-            elif stages == {1, 3} and _arm_of(a.resource) == _arm_of(b.resource):
-                errors.append(f"tool change and disassembly of one arm overlap: {_label(a)}, {_label(b)}")
 
-    # Rule 7: S3 order.
-    ordered = sorted(problem.jobs, key=lambda j: j.step)
-    s3 = [(j, tasks.get((j.step, 3))) for j in ordered]
-    for x in range(len(s3)):
-        for y in range(x + 1, len(s3)):
-            ja, ta = s3[x]
-            jb, tb = s3[y]
-            if ta is None or tb is None:
-                continue
-            if problem.allow_parallel_s3:
-                free = ja.arm != jb.arm and (ja.step, jb.step) in problem.independent
-                if free:
-                    continue
-            elif y != x + 1:
-                continue  # serial order is transitive: consecutive pairs suffice
-            if ta.end_s > tb.start_s + EPS:
-                errors.append(f"disassembly out of order: {_label(ta)} must end before {_label(tb)} starts")
-
-    # Rule 8: optional ordered setups.
-    if problem.ordered_setups:
-        for y, jb in enumerate(ordered):
-            for x in range(y):
-                ja = ordered[x]
-                ta = tasks.get((ja.step, 3))
-                if ta is None:
-                    continue
-                t1 = tasks.get((jb.step, 1))
-                if t1 is not None and ja.arm == jb.arm:
-                    later_same_arm = any(j.arm == jb.arm for j in ordered[x + 1 : y])
-                    if not later_same_arm and ta.end_s > t1.start_s + EPS:
-                        errors.append(f"tool change {_label(t1)} before the arm finished {_label(ta)}")
-                t2 = tasks.get((jb.step, 2))
-                if t2 is not None and ta.end_s > t2.start_s + EPS:
-                    errors.append(f"pose adjustment {_label(t2)} before {_label(ta)} ended")
-
-    # Rule 10: re-fixtures are barriers.
-    for r in all_tasks:
-        if r.stage != 0:
+def _rules3to6_exclusions(all_tasks: list[ScheduledTask]) -> list[str]:
+    """One task per resource; no S2 with S3, no S1 with S2, no S1 and S3 of one arm at once."""
+    errors: list[str] = []
+    for a, b in itertools.combinations(all_tasks, 2):
+        if not _overlap(a, b):
             continue
-        for t in all_tasks:
-            if t is r:
-                continue
-            if t.job < r.job and t.end_s > r.start_s + EPS:
-                errors.append(f"{_label(t)} of an earlier job runs into the re-fixture {_label(r)}")
-            if t.job >= r.job and t.start_s < r.end_s - EPS:
-                errors.append(f"{_label(t)} starts before the re-fixture {_label(r)} ended")
+        stages = {_AS[a.stage], _AS[b.stage]}
+        if a.resource == b.resource:
+            errors.append(f"{_label(a)} and {_label(b)} overlap on one resource")
+        elif stages == {2, 3}:
+            errors.append(f"pose adjustment and disassembly overlap: {_label(a)}, {_label(b)}")
+        elif stages == {1, 2}:
+            errors.append(f"tool change and pose adjustment overlap: {_label(a)}, {_label(b)}")
+        elif stages == {1, 3} and _arm_of(a.resource) == _arm_of(b.resource):
+            errors.append(f"tool change and disassembly of one arm overlap: {_label(a)}, {_label(b)}")
+    return errors
 
-    # Rule 9: reported figures.
+
+def _rule7_removal_order(problem: ScheduleProblem, tasks: Tasks) -> list[str]:
+    """S3 in removal order (only dependent pairs, or pairs on one arm, with parallel S3)."""
+    errors: list[str] = []
+    s3 = [(j, tasks.get((j.step, 3))) for j in sorted(problem.jobs, key=lambda j: j.step)]
+    for x, y in itertools.combinations(range(len(s3)), 2):
+        (ja, ta), (jb, tb) = s3[x], s3[y]
+        if ta is None or tb is None:
+            continue
+        if problem.allow_parallel_s3:
+            if ja.arm != jb.arm and (ja.step, jb.step) in problem.independent:
+                continue
+        elif y != x + 1:
+            continue  # serial order is transitive: consecutive pairs suffice
+        if ta.end_s > tb.start_s + EPS:
+            errors.append(f"disassembly out of order: {_label(ta)} must end before {_label(tb)} starts")
+    return errors
+
+
+def _rule8_ordered_setups(problem: ScheduleProblem, tasks: Tasks) -> list[str]:
+    """With ``ordered_setups``: S1 after its arm's previous S3, S2 after every earlier S3."""
+    errors: list[str] = []
+    if not problem.ordered_setups:
+        return errors
+    ordered = sorted(problem.jobs, key=lambda j: j.step)
+    for y, jb in enumerate(ordered):
+        for x in range(y):
+            ja = ordered[x]
+            ta = tasks.get((ja.step, 3))
+            if ta is None:
+                continue
+            t1 = tasks.get((jb.step, 1))
+            if t1 is not None and ja.arm == jb.arm:
+                later_same_arm = any(j.arm == jb.arm for j in ordered[x + 1 : y])
+                if not later_same_arm and ta.end_s > t1.start_s + EPS:
+                    errors.append(f"tool change {_label(t1)} before the arm finished {_label(ta)}")
+            t2 = tasks.get((jb.step, 2))
+            if t2 is not None and ta.end_s > t2.start_s + EPS:
+                errors.append(f"pose adjustment {_label(t2)} before {_label(ta)} ended")
+    return errors
+
+
+def _rule9_reported_figures(schedule: Schedule, all_tasks: list[ScheduledTask]) -> list[str]:
+    """Makespan = the last end; the tool-change / pose-adjustment counts match the tasks."""
+    errors: list[str] = []
     if all_tasks:
         last = max(t.end_s for t in all_tasks)
         if abs(schedule.makespan_s - last) > EPS:
@@ -219,4 +224,34 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
         errors.append(f"tool_changes = {schedule.tool_changes}, but {n1} tool-change tasks")
     if schedule.pose_adjustments != n2:
         errors.append(f"pose_adjustments = {schedule.pose_adjustments}, but {n2} pose-adjustment tasks")
+    return errors
+
+
+def _rule11_refixture_barriers(all_tasks: list[ScheduledTask]) -> list[str]:
+    """Nothing of an earlier job runs into a re-fixture, nothing later starts before it ends."""
+    errors: list[str] = []
+    for r in (t for t in all_tasks if t.stage == 0):
+        for t in all_tasks:
+            if t is r:
+                continue
+            if t.job < r.job and t.end_s > r.start_s + EPS:
+                errors.append(f"{_label(t)} of an earlier job runs into the re-fixture {_label(r)}")
+            if t.job >= r.job and t.start_s < r.end_s - EPS:
+                errors.append(f"{_label(t)} starts before the re-fixture {_label(r)} ended")
+    return errors
+
+
+def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
+    """Human-readable violations of ``schedule`` for ``problem``; ``[]`` means valid (rules:
+    module docstring)."""
+    errors: list[str] = []
+    tasks = _index(problem, schedule, errors)
+    all_tasks = list(tasks.values())
+    errors += _rule1_tasks_of_each_job(problem, tasks)
+    errors += _rule2_precedence_in_a_job(problem, tasks)
+    errors += _rules3to6_exclusions(all_tasks)
+    errors += _rule7_removal_order(problem, tasks)
+    errors += _rule8_ordered_setups(problem, tasks)
+    errors += _rule11_refixture_barriers(all_tasks)
+    errors += _rule9_reported_figures(schedule, all_tasks)
     return errors
