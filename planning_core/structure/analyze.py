@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -38,6 +39,9 @@ from planning_core.structure.options import (
 )
 from planning_core.structure.raycast import SceneSet
 from planning_core.structure.sampling import face_sample_count, sample_surface
+
+if TYPE_CHECKING:
+    import trimesh
 
 log = logging.getLogger(__name__)
 
@@ -195,28 +199,17 @@ def analyze(
 
     # ---- blocking
     t0 = time.perf_counter()
-    travel = None
-    if opts.escape_factor is not None or opts.fastener_approach_m is not None:
-        extent = np.array(
-            [[np.ptp(np.asarray(m.vertices) @ d) for m in meshes] for d in cast_dirs], dtype=float
-        )
-        travel = np.full_like(extent, np.inf)
-        if opts.escape_factor is not None:
-            travel[:] = opts.escape_factor * extent + 2.0 * tol.contact
-        if opts.fastener_approach_m is not None:
-            fast = np.array([p.is_fastener for p in parts], dtype=bool)
-            local = extent[:, fast] + opts.fastener_approach_m + 2.0 * tol.contact
-            travel[:, fast] = np.minimum(travel[:, fast], local)
+    travel = _travel_limits(opts, meshes, [p.is_fastener for p in parts], cast_dirs, tol.contact)
     full = ray_blocking(
         samples,
         scenes,
         bounds,
         cast_dirs,
-        opposite,
-        tol.inward,
-        opts.graze_cos,
-        opts.max_ray_hits,
-        check_cancel,
+        opposite=opposite,
+        inward=tol.inward,
+        graze_cos=opts.graze_cos,
+        max_hits=opts.max_ray_hits,
+        check_cancel=check_cancel,
         progress=lambda f: report("blocking", f),
         travel=travel,
         overlapping=np.asarray(contacts.overlap.any(axis=1), dtype=bool),
@@ -300,6 +293,29 @@ def analyze(
         grounded=_grounded(bounds, assembly.base, tol.contact),
         units=units,
     )
+
+
+def _travel_limits(
+    opts: StructureOptions,
+    meshes: list[trimesh.Trimesh],
+    is_fastener: list[bool],
+    cast_dirs: npt.NDArray[np.float64],
+    contact_tol: float,
+) -> npt.NDArray[np.float64] | None:
+    """(D, n) metres each part's path out is checked for, or None (the whole way out of the
+    product's box): the local-escape model's k x the part's own extent along d, and the
+    fasteners' approach length (``StructureOptions.escape_factor`` / ``fastener_approach_m``)."""
+    if opts.escape_factor is None and opts.fastener_approach_m is None:
+        return None
+    extent = np.array([[np.ptp(np.asarray(m.vertices) @ d) for m in meshes] for d in cast_dirs], dtype=float)
+    travel = np.full_like(extent, np.inf)
+    if opts.escape_factor is not None:
+        travel[:] = opts.escape_factor * extent + 2.0 * contact_tol
+    if opts.fastener_approach_m is not None:
+        fast = np.asarray(is_fastener, dtype=bool)
+        local = extent[:, fast] + opts.fastener_approach_m + 2.0 * contact_tol
+        travel[:, fast] = np.minimum(travel[:, fast], local)
+    return travel
 
 
 def _grounded(bounds: npt.NDArray[np.float64], base: int, tol: float) -> npt.NDArray[np.bool_]:

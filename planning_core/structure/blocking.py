@@ -92,6 +92,7 @@ def ray_blocking(
     scenes: SceneSet,
     bounds: npt.NDArray[np.float64],
     directions: npt.NDArray[np.float64],
+    *,
     opposite: npt.NDArray[np.int64],
     inward: float,
     graze_cos: float,
