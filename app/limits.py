@@ -2,6 +2,8 @@
 
 Clients that send ``Content-Length`` are refused before anything is read; chunked bodies are
 counted while they stream (Starlette spools multipart files to disk, never wholly to memory).
+Routes may have a cap of their own (``routes``: (method, path) -> (bytes, field, setting)), e.g.
+a cell configuration (``DISASM_MAX_CELL_BYTES``) far below the CAD upload cap.
 """
 
 from __future__ import annotations
@@ -10,28 +12,39 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.problems import ProblemError, ProblemItem, problem_response
 
+RouteLimit = tuple[int, str, str]
+"""(bytes, field named in the error, setting that sets it)."""
 
-def _too_large(limit: int) -> ProblemError:
+
+def _too_large(limit: int, field: str = "file", setting: str = "DISASM_MAX_UPLOAD_BYTES") -> ProblemError:
+    code = "upload-too-large" if field == "file" else "body-too-large"
     return ProblemError(
         413,
-        "upload-too-large",
-        f"The request body is larger than the limit of {limit} bytes.",
-        [ProblemItem(field="file", code="upload-too-large", message=f"more than {limit} bytes")],
+        code,
+        f"The request body is larger than the limit of {limit} bytes ({setting}).",
+        [ProblemItem(field=field, code=code, message=f"more than {limit} bytes")],
     )
 
 
 class BodySizeLimit:
-    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+    def __init__(
+        self, app: ASGIApp, max_bytes: int, routes: dict[tuple[str, str], RouteLimit] | None = None
+    ) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.routes = routes or {}
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
+        route = self.routes.get((scope.get("method", ""), scope.get("path", "").rstrip("/")))
+        limit, field, setting = (
+            route if route is not None else (self.max_bytes, "file", "DISASM_MAX_UPLOAD_BYTES")
+        )
         length = dict(scope.get("headers") or []).get(b"content-length")
-        if length is not None and length.isdigit() and int(length) > self.max_bytes:
-            await problem_response(None, _too_large(self.max_bytes))(scope, receive, send)
+        if length is not None and length.isdigit() and int(length) > limit:
+            await problem_response(None, _too_large(limit, field, setting))(scope, receive, send)
             return
         seen = 0
         exceeded = False
@@ -42,7 +55,7 @@ class BodySizeLimit:
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
-                if seen > self.max_bytes:
+                if seen > limit:
                     exceeded = True
                     # Pretend the client went away: the app stops reading and answers something
                     # we replace below.
@@ -54,10 +67,10 @@ class BodySizeLimit:
             if exceeded:
                 if not started and message["type"] == "http.response.start":
                     started = True
-                    await problem_response(None, _too_large(self.max_bytes))(scope, receive, send)
+                    await problem_response(None, _too_large(limit, field, setting))(scope, receive, send)
                 return
             await send(message)
 
         await self.app(scope, limited_receive, guarded_send)
         if exceeded and not started:
-            await problem_response(None, _too_large(self.max_bytes))(scope, receive, send)
+            await problem_response(None, _too_large(limit, field, setting))(scope, receive, send)

@@ -67,7 +67,9 @@ def create_app(settings: Settings | None = None, context: ServiceContext | None 
     metrics_mod.install(app, app.state.metrics)
     # multipart overhead on top of the file cap (manifest, boundaries)
     app.add_middleware(
-        BodySizeLimit, max_bytes=settings.max_upload_bytes + settings.max_manifest_bytes + 64 * 1024
+        BodySizeLimit,
+        max_bytes=settings.max_upload_bytes + settings.max_manifest_bytes + 64 * 1024,
+        routes={("POST", "/v1/cells"): (settings.max_cell_bytes, "body", "DISASM_MAX_CELL_BYTES")},
     )
     app.include_router(health.router)
     app.include_router(v1_router)

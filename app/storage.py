@@ -2,6 +2,9 @@
 
 Uploads are streamed to a temporary file while hashing, with a hard size cap, then moved
 into place atomically; the same content is stored once. Files are read-only once stored.
+An upload that must be validated first is *staged* (:meth:`FileStore.stage_fileobj`): it
+enters the store only when :meth:`FileStore.commit` is called, so a rejected upload leaves
+nothing behind (:meth:`FileStore.discard`).
 """
 
 from __future__ import annotations
@@ -21,6 +24,13 @@ class TooLarge(Exception):
     def __init__(self, limit: int) -> None:
         super().__init__(f"more than {limit} bytes")
         self.limit = limit
+
+
+class Staged:
+    """An upload streamed to the store's temporary folder, not yet in the store."""
+
+    def __init__(self, path: Path, sha256: str, size: int) -> None:
+        self.path, self.sha256, self.size = path, sha256, size
 
 
 class FileStore:
@@ -54,6 +64,39 @@ class FileStore:
         except BaseException:
             Path(tmp_name).unlink(missing_ok=True)
             raise
+
+    def stage_fileobj(self, src: BinaryIO, max_bytes: int) -> Staged:
+        """Copy ``src`` into a temporary file of the store (hashing, capped); not committed.
+        Raises :class:`TooLarge` (the partial file is removed)."""
+        self._tmp.mkdir(parents=True, exist_ok=True)
+        digest = hashlib.sha256()
+        size = 0
+        fd, tmp_name = tempfile.mkstemp(dir=self._tmp, prefix="staged-")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                while chunk := src.read(CHUNK):
+                    size += len(chunk)
+                    if size > max_bytes:
+                        raise TooLarge(max_bytes)
+                    digest.update(chunk)
+                    fh.write(chunk)
+        except BaseException:
+            Path(tmp_name).unlink(missing_ok=True)
+            raise
+        return Staged(Path(tmp_name), digest.hexdigest(), size)
+
+    def commit(self, staged: Staged) -> str:
+        """Move a validated upload into the store (dedup by content); returns its sha256."""
+        return self._commit(staged.path, staged.sha256)
+
+    @staticmethod
+    def discard(staged: Staged) -> None:
+        """Drop a rejected upload."""
+        staged.path.unlink(missing_ok=True)
+
+    def usage_bytes(self) -> int:
+        """Bytes of every file under the store's root (blobs and temporary files)."""
+        return sum(p.stat().st_size for p in self.root.rglob("*") if p.is_file())
 
     def save_bytes(self, data: bytes) -> str:
         """Store ``data`` (small documents); returns its sha256."""

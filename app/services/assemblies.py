@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
-from pathlib import PurePosixPath, PureWindowsPath
+from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
 
 from fastapi import Response
@@ -106,13 +106,15 @@ def run_import(
     manifest: dict[str, Any] | None,
     overrides: dict[str, Any],
     field_prefix: str | None = "manifest",
+    blob: Path | None = None,
 ) -> dict[str, Any]:
-    """Read the stored file in the import pool; the part summary, or a 4xx problem."""
+    """Read the file in the import pool (the stored blob ``sha``, or ``blob``: a staged upload
+    not yet in the store); the part summary, or a 4xx problem."""
     st = ctx.settings
     limits = (st.max_parts, st.max_faces, st.max_upload_bytes)
-    blob = str(ctx.store.path(sha))
+    blob_path = str(blob if blob is not None else ctx.store.path(sha))
     try:
-        future = ctx.import_pool().submit(import_summary, blob, file_name, manifest, overrides, limits)
+        future = ctx.import_pool().submit(import_summary, blob_path, file_name, manifest, overrides, limits)
         result = future.result(timeout=st.import_timeout_s)
     except FutureTimeout:
         raise ProblemError(

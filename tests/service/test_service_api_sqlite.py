@@ -160,6 +160,49 @@ def test_oversize_upload_is_413(tmp_path: Path) -> None:
         assert [p for p in store.rglob("*") if p.is_file()] == []
 
 
+def test_rejected_uploads_leave_nothing_in_the_store(client: TestClient, ylimit_zip: bytes) -> None:
+    """Ten uploads refused after they were read (422: a manifest naming no part, an unreadable
+    file) add no byte to the file store; an accepted upload adds its file once."""
+    store = client.app.state.ctx.store  # type: ignore[attr-defined]
+    before = store.usage_bytes()
+    for i in range(5):
+        r = upload(client, ylimit_zip + bytes([i]), f"y{i}.zip", {"base": "no-such-part"})
+        assert_problem(r, 422)
+        r = upload(client, b"solid x\n" + bytes([i]) * 3000, f"broken{i}.stl")
+        assert r.status_code == 422, r.text
+    assert store.usage_bytes() == before
+    extra = ylimit_zip + b"\0"  # a new file (different bytes), accepted
+    r = upload(client, extra, "y-extra.zip", {"units": "mm", "up_axis": "-y"})
+    assert r.status_code == 201, r.text
+    assert store.usage_bytes() == before + len(extra)
+
+
+def test_cell_body_over_max_cell_bytes_is_413(tmp_path: Path) -> None:
+    """DISASM_MAX_CELL_BYTES caps POST /v1/cells (far below the CAD upload cap), with and
+    without Content-Length; a cell just under the cap is accepted."""
+    from planning_core.cell import default_cell
+
+    cell = default_cell().model_dump(mode="json")
+    size = len(json.dumps(cell))
+    settings = Settings(data_dir=tmp_path, api_key=KEY, max_cell_bytes=size + 200)
+    upgrade(settings.resolved_database_url)
+    with TestClient(create_app(settings), headers={"X-API-Key": KEY}) as c:
+        assert c.post("/v1/cells", json=cell).status_code == 201
+        big = {**cell, "name": "x" * (size + 500)}
+        body = assert_problem(c.post("/v1/cells", json=big), 413, field="body")
+        assert "DISASM_MAX_CELL_BYTES" in body["detail"]
+
+        def chunks() -> Iterator[bytes]:
+            text = json.dumps(big).encode()
+            for i in range(0, len(text), 1000):
+                yield text[i : i + 1000]
+
+        r = c.post("/v1/cells", content=chunks(), headers={"content-type": "application/json"})
+        assert_problem(r, 413, field="body")
+        # the upload cap still applies to the other routes
+        assert c.get("/v1/cells/default").status_code == 200
+
+
 def test_job_body_validation(client: TestClient, ylimit: dict[str, Any]) -> None:
     bad_type = {"assembly_id": ylimit["id"], "options": {"sequence": {"population": "many"}}}
     assert_problem(client.post("/v1/jobs", json=bad_type), 422, field="options.sequence.population")

@@ -16,7 +16,7 @@ from app.db.models import AssemblyRow, new_id, utcnow
 from app.problems import ProblemError, ProblemItem, from_validation_error
 from app.schemas.assemblies import AssemblyOut, AssemblyPatch
 from app.services import assemblies as service
-from app.storage import TooLarge
+from app.storage import Staged, TooLarge
 from planning_core.assembly.manifest import Manifest
 
 log = logging.getLogger(__name__)
@@ -84,9 +84,28 @@ def create_assembly(
     manifest_data = _parse_manifest(ctx, manifest)
     file_name = service.safe_file_name(file.filename)
     try:
-        sha, size = ctx.store.save_fileobj(file.file, ctx.settings.max_upload_bytes)
+        staged = ctx.store.stage_fileobj(file.file, ctx.settings.max_upload_bytes)
     except TooLarge:
         raise service.upload_too_large(ctx.settings.max_upload_bytes) from None
+    try:
+        return _create_from_staged(ctx, tenant, response, staged, file_name, manifest_data, name, flat, key)
+    finally:
+        ctx.store.discard(staged)  # committed uploads were moved into the store; the rest goes
+
+
+def _create_from_staged(
+    ctx: Ctx,
+    tenant: str,
+    response: Response,
+    staged: Staged,
+    file_name: str,
+    manifest_data: dict[str, Any] | None,
+    name: str | None,
+    flat: bool,
+    key: str | None,
+) -> AssemblyOut:
+    """Validate (import) a staged upload; store it and its row only when it is accepted."""
+    sha, size = staged.sha256, staged.size
     body: dict[str, Any] = {"file": sha, "file_name": file_name, "manifest": manifest_data, "name": name}
     if flat:  # only when set: digests of earlier requests stay valid
         body["flat"] = True
@@ -98,7 +117,8 @@ def create_assembly(
                 return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
 
     overrides: dict[str, Any] = {"flat": True} if flat else {}
-    summary = service.run_import(ctx, sha, file_name, manifest_data, overrides)
+    summary = service.run_import(ctx, sha, file_name, manifest_data, overrides, blob=staged.path)
+    ctx.store.commit(staged)
     row = AssemblyRow(
         id=new_id("asm"),
         tenant_id=tenant,
