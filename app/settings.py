@@ -59,6 +59,27 @@ class Settings(BaseSettings):
     import_timeout_s: float = Field(300.0, gt=0, description="Longest time reading one upload may take.")
     max_cell_bytes: int = Field(1 * MB, gt=0, description="Largest accepted cell configuration body.")
 
+    # the cost of one job: caps on every option that scales work (checked when a job is posted;
+    # a job above a cap is refused with 422 naming the option and the setting)
+    max_population: int = Field(500, ge=4, description="Largest sequence / task GA population a job may ask.")
+    max_generations: int = Field(2000, ge=0, description="Most sequence / task GA generations a job may ask.")
+    max_time_budget_s: float = Field(
+        900.0, gt=0, description="Largest sequence / task time budget (s) a job may ask."
+    )
+    max_rrt_time_s: float = Field(
+        5.0, gt=0, description="Largest RRT-Connect budget per query (s) a job may ask."
+    )
+    max_grasp_candidates: int = Field(100, ge=1, description="Most grasp candidates per step a job may ask.")
+    max_schedule_time_s: float = Field(
+        120.0, gt=0, description="Largest CP-SAT time (s), both passes together, a job may ask."
+    )
+    max_feedback_rounds: int = Field(
+        5, ge=0, description="Most motion -> sequence feedback rounds a job may ask."
+    )
+    max_open_jobs_per_tenant: int = Field(
+        20, ge=1, description="Queued plus running jobs one tenant may have; more are refused with 429."
+    )
+
     # jobs
     job_soft_time_limit_s: float = Field(
         1800.0, gt=0, description="Soft time limit of one planning job; the job ends failed."

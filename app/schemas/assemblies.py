@@ -64,7 +64,7 @@ class AssemblyPatch(BaseModel):
     """Label, base and target overrides; each given field replaces the stored one
     (``labels`` merges per part; ``null`` for a part removes its override)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     labels: dict[str, LabelOverride | None] | None = Field(None, description="part name -> label override")
     base: str | None = Field(None, description="part name of the new base")

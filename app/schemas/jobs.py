@@ -13,7 +13,7 @@ JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
 
 class JobCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     assembly_id: str = Field(min_length=1, max_length=40)
     cell_id: str = Field("default", min_length=1, max_length=40, description="a cell id or a built-in")

@@ -23,7 +23,7 @@ Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
 
 class Pose(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     xyz: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="metres")
     rpy: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="radians, fixed-axis XYZ")
@@ -62,7 +62,7 @@ class ToolGeometry(BaseModel):
     measured back from the TCP. Without a tip (``tip_radius_m`` None) only the body exists.
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     radius_m: float = Field(0.04, gt=0)
     length_m: float = Field(0.15, gt=0)
     tip_radius_m: float | None = Field(None, gt=0, description="bit / socket outer radius")
@@ -93,7 +93,7 @@ class BitConfig(BaseModel):
     [``head_min_m``, ``head_max_m``] (the recess size follows the thread: a PH2 drives M3.5-M5).
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str = Field(description="label shown in plans, e.g. 'PH2'")
     drive: DriveType = Field(description="recess type the bit drives")
@@ -133,7 +133,7 @@ class SocketConfig(BaseModel):
     largest head / 2) takes a bolt end or threaded rod protruding from the nut.
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str = Field(description="label shown in plans, e.g. '13 mm deep'")
     head_min_m: float = Field(ge=0, description="smallest head it fits, across corners, metres")
@@ -164,7 +164,7 @@ class ExtensionConfig(BaseModel):
     ``length_m`` 0 is the bit / socket straight in the chuck.
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str = Field(description="label shown in plans, e.g. '75 mm extension'")
     length_m: float = Field(ge=0, description="added length between the body and the bit, metres")
@@ -183,7 +183,7 @@ class ToolLibrary(BaseModel):
     (a quick-change chuck at the arm, shorter than a tool change at the station).
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     bits: list[BitConfig] = Field(default_factory=list)
     sockets: list[SocketConfig] = Field(default_factory=list)
@@ -194,7 +194,7 @@ class ToolLibrary(BaseModel):
 
 
 class ToolConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str
     kind: Tool
@@ -221,14 +221,14 @@ class ToolConfig(BaseModel):
 
 
 class ToolStationConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     pose: Pose  # TCP-free flange pose at which tools are docked, cell frame
     change_time_s: float = Field(8.0, ge=0, description="undock + dock, excluding travel")
 
 
 class ArmConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str
     urdf: str = Field(
@@ -249,7 +249,7 @@ class ArmConfig(BaseModel):
 
 
 class RotaryStageConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     enabled: bool = True
     axis: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 1.0])
@@ -290,7 +290,7 @@ class RefixtureConfig(BaseModel):
     plans (payload, grasps, reach, collisions); otherwise the operator does, if allowed.
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     operator: bool = Field(True, description="an operator may turn the product over (manual re-fixture)")
     robot: bool = Field(
@@ -312,7 +312,7 @@ class RefixtureConfig(BaseModel):
 
 
 class CameraConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str
     pose: Pose  # optical axis = +z of this pose, cell frame
@@ -325,7 +325,7 @@ class CameraConfig(BaseModel):
 class CellConfig(BaseModel):
     """A whole disassembly cell (paper Fig. 1)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     schema_version: Literal[1] = 1
     name: str

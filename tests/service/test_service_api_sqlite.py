@@ -203,6 +203,68 @@ def test_cell_body_over_max_cell_bytes_is_413(tmp_path: Path) -> None:
         assert c.get("/v1/cells/default").status_code == 200
 
 
+def test_job_cost_is_capped_and_non_finite_numbers_are_refused(
+    client: TestClient, ylimit: dict[str, Any]
+) -> None:
+    """Every option that scales work has a server-wide cap (422 naming the option and the
+    setting); Infinity / NaN are refused wherever a number is read."""
+    huge = {
+        "assembly_id": ylimit["id"],
+        "options": {
+            "sequence": {"population": 2000, "generations": 10000, "time_budget_s": 1e6},
+            "task": {"population": 1000},
+            "motion": {"rrt_time_s": 60, "grasp_candidates": 500},
+            "schedule": {"time_limit_s": 600, "second_pass_time_limit_s": 600},
+        },
+    }
+    body = assert_problem(client.post("/v1/jobs", json=huge), 422, code="over-server-cap")
+    fields = {e["field"] for e in body["errors"]}
+    assert fields == {
+        "options.sequence.population",
+        "options.sequence.generations",
+        "options.sequence.time_budget_s",
+        "options.task.population",
+        "options.motion.rrt_time_s",
+        "options.motion.grasp_candidates",
+        "options.schedule.time_limit_s",
+    }
+    assert all("DISASM_MAX_" in e["message"] for e in body["errors"])
+    # JSON allows no Infinity / NaN, Python's parser does: refused as numbers
+    for bad in ("Infinity", "NaN", "-Infinity"):
+        text = json.dumps({"assembly_id": ylimit["id"], "options": {"sequence": {"time_budget_s": 1.5}}})
+        text = text.replace("1.5", bad)
+        r = client.post("/v1/jobs", content=text, headers={"content-type": "application/json"})
+        assert_problem(r, 422, field="options.sequence.time_budget_s")
+    cell_text = json.dumps(default_cell_json()).replace(
+        '"pose_adjust_time_s": 2.0', '"pose_adjust_time_s": NaN'
+    )
+    assert "NaN" in cell_text
+    r = client.post("/v1/cells", content=cell_text, headers={"content-type": "application/json"})
+    assert_problem(r, 422, field="stage.pose_adjust_time_s")
+
+
+def default_cell_json() -> dict[str, Any]:
+    from planning_core.cell import default_cell
+
+    return default_cell().model_dump(mode="json")
+
+
+def test_open_jobs_per_tenant_are_limited(tmp_path: Path, real_assemblies: Path) -> None:
+    settings = Settings(data_dir=tmp_path, api_key=KEY, max_open_jobs_per_tenant=2)
+    upgrade(settings.resolved_database_url)
+    zipped = zip_folder(real_assemblies / "cr10" / "Y_limit_components", tmp_path / "y.zip").read_bytes()
+    with TestClient(create_app(settings), headers={"X-API-Key": KEY}) as c:
+        asm = upload(c, zipped, "y.zip", {"units": "mm", "up_axis": "-y"}).json()
+        jobs = [c.post("/v1/jobs", json={"assembly_id": asm["id"]}) for _ in range(2)]
+        assert [r.status_code for r in jobs] == [202, 202]  # queued (no worker here)
+        r = c.post("/v1/jobs", json={"assembly_id": asm["id"]})
+        assert_problem(r, 429, code="too-many-open-jobs")
+        assert r.headers["retry-after"] == "30"
+        # a cancelled job no longer counts
+        assert c.delete(f"/v1/jobs/{jobs[0].json()['id']}").status_code in (200, 202)
+        assert c.post("/v1/jobs", json={"assembly_id": asm["id"]}).status_code == 202
+
+
 def test_job_body_validation(client: TestClient, ylimit: dict[str, Any]) -> None:
     bad_type = {"assembly_id": ylimit["id"], "options": {"sequence": {"population": "many"}}}
     assert_problem(client.post("/v1/jobs", json=bad_type), 422, field="options.sequence.population")

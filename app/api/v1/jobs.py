@@ -14,6 +14,7 @@ from app.auth import Ctx, TenantId
 from app.db.models import JobEvent
 from app.problems import ProblemError, ProblemItem
 from app.schemas.jobs import JobCreate, JobEventOut, JobEvents, JobOut, JobPage, JobStatus
+from app.services import caps
 from app.services import jobs as service
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -21,7 +22,18 @@ ENDPOINT = "POST /v1/jobs"
 JSON = "application/json"
 
 
-@router.post("", status_code=202, response_model=JobOut, responses=problems(404))
+@router.post(
+    "",
+    status_code=202,
+    response_model=JobOut,
+    responses=problems(404, 429),
+    description="Queue a planning job. Options that scale work are capped server-wide (settings "
+    "DISASM_MAX_POPULATION, DISASM_MAX_GENERATIONS, DISASM_MAX_TIME_BUDGET_S, DISASM_MAX_RRT_TIME_S, "
+    "DISASM_MAX_GRASP_CANDIDATES, DISASM_MAX_SCHEDULE_TIME_S, DISASM_MAX_FEEDBACK_ROUNDS): a job above "
+    "a cap is refused with 422 naming each option. A tenant may have DISASM_MAX_OPEN_JOBS_PER_TENANT "
+    "queued or running jobs; more are refused with 429 and Retry-After. Infinity / NaN are refused "
+    "with 422 everywhere.",
+)
 def create_job(
     ctx: Ctx,
     tenant: TenantId,
@@ -30,6 +42,7 @@ def create_job(
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key")] = None,
 ) -> JobOut:
     key = idempotency.check_key(idempotency_key)
+    caps.check_job_cost(ctx.settings, body.options)
     digest = idempotency.body_hash(body.model_dump(mode="json"))
     replay_id: str | None = None
     status = 202
@@ -39,6 +52,7 @@ def create_job(
             if rec is not None:
                 replay_id, status = rec.resource_id, rec.status_code
             else:
+                caps.check_open_jobs(s, ctx.settings, tenant)
                 row = service.new_job(s, tenant, body)
                 if key is not None:
                     idempotency.remember(s, tenant, ENDPOINT, key, digest, 202, row.id)
