@@ -18,6 +18,7 @@ from app.api import health
 from app.api.v1 import router as v1_router
 from app.auth import ensure_first_tenant
 from app.context import ServiceContext
+from app.headers import SecurityHeaders
 from app.limits import BodySizeLimit
 from app.settings import Settings
 from planning_core import __version__
@@ -71,6 +72,7 @@ def create_app(settings: Settings | None = None, context: ServiceContext | None 
         max_bytes=settings.max_upload_bytes + settings.max_manifest_bytes + 64 * 1024,
         routes={("POST", "/v1/cells"): (settings.max_cell_bytes, "body", "DISASM_MAX_CELL_BYTES")},
     )
+    app.add_middleware(SecurityHeaders)  # added last: outermost, so the 413s above get the headers too
     app.include_router(health.router)
     app.include_router(v1_router)
     return app

@@ -156,8 +156,43 @@ def install(app: FastAPI) -> None:
             request, ProblemError(422, "validation-error", "The request is not valid.", items)
         )
 
+    @app.exception_handler(RecursionError)
+    async def _too_deep(request: Request, exc: RecursionError) -> JSONResponse:
+        # json.loads of a body nested thousands deep (FastAPI parses before any handler runs)
+        return problem_response(
+            request,
+            ProblemError(
+                422,
+                "body-too-deep",
+                "The request body is nested too deeply to read.",
+                [ProblemItem(field="body", code="too-deep", message="nested too deeply")],
+            ),
+        )
+
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
+            # FastAPI's own JSON decoding failed (bad JSON, or nested too deep for the parser)
+            return problem_response(
+                request,
+                ProblemError(
+                    422,
+                    "invalid-body",
+                    "The request body could not be read as JSON (malformed, or nested too deeply).",
+                    [ProblemItem(field="body", code="invalid-body", message="not readable as JSON")],
+                ),
+            )
+        if exc.status_code == 400 and str(exc.detail).startswith("Part exceeded maximum size"):
+            # Starlette caps every non-file multipart field (1 MiB) before our own manifest check
+            return problem_response(
+                request,
+                ProblemError(
+                    413,
+                    "manifest-too-large",
+                    f"A form field (the manifest) is larger than the multipart limit: {exc.detail}",
+                    [ProblemItem(field="manifest", code="manifest-too-large", message=str(exc.detail))],
+                ),
+            )
         code = {404: "not-found", 405: "method-not-allowed", 401: "unauthorized"}.get(
             exc.status_code, "http-error"
         )

@@ -247,6 +247,17 @@ class ArmConfig(BaseModel):
     tool_station: ToolStationConfig
     dropoff: Pose
 
+    @field_validator("urdf")
+    @classmethod
+    def _known_builtin(cls, v: str) -> str:
+        # a typo in a built-in robot name is refused when the cell is stored, not when planning
+        from planning_core.cell.urdf_builtin import BUILTIN_ROBOTS
+
+        if v.startswith("builtin:") and v.removeprefix("builtin:") not in BUILTIN_ROBOTS:
+            known = ", ".join(f"builtin:{k}" for k in BUILTIN_ROBOTS)
+            raise ValueError(f"unknown built-in robot {v!r} (known: {known}, or a path to a URDF file)")
+        return v
+
 
 class RotaryStageConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)

@@ -92,9 +92,11 @@ def test_missing_urdf(tmp_path: Path) -> None:
 
 
 def test_unknown_builtin() -> None:
+    """Refused when the configuration is read (the schema), naming the field and the known robots."""
     d = _cfg()
     d["arms"][1]["urdf"] = "builtin:ur5"
-    _expect(d, "arms.1.urdf", "unknown-robot")
+    err = _expect(d, "arms.1.urdf")
+    assert "builtin:ur5" in err.message and "builtin:kuka_kr16" in err.message
 
 
 def test_unparsable_urdf(tmp_path: Path) -> None:

@@ -265,6 +265,36 @@ def test_open_jobs_per_tenant_are_limited(tmp_path: Path, real_assemblies: Path)
         assert c.post("/v1/jobs", json={"assembly_id": asm["id"]}).status_code == 202
 
 
+def test_deep_or_huge_bodies_are_problems_not_500(client: TestClient, ylimit_zip: bytes) -> None:
+    deep = '{"units": "mm", "x": ' + "[" * 10000 + "]" * 10000 + "}"
+    assert_problem(upload(client, ylimit_zip, "y.zip", deep), 422, field="manifest", code="too-deep")
+    job = '{"assembly_id": "asm_x", "options": ' + "[" * 10000 + "]" * 10000 + "}"
+    r = client.post("/v1/jobs", content=job, headers={"content-type": "application/json"})
+    assert_problem(r, 422, field="body", code="invalid-body")
+    # a manifest over the multipart field limit (1 MiB): 413 naming the manifest
+    huge = json.dumps({"units": "mm", "labels": {f"p{i}": {"kind": "regular"} for i in range(60000)}})
+    assert_problem(upload(client, ylimit_zip, "y.zip", huge), 413, field="manifest")
+
+
+def test_unknown_builtin_robot_is_refused_when_the_cell_is_stored(client: TestClient) -> None:
+    from planning_core.cell import default_cell
+
+    cell = default_cell().model_dump(mode="json")
+    cell["arms"][1]["urdf"] = "builtin:kuka_kr61"
+    body = assert_problem(client.post("/v1/cells", json=cell), 422, field="arms.1.urdf")
+    assert "builtin:kuka_kr16" in body["errors"][0]["message"]
+
+
+def test_security_headers_on_every_response(client: TestClient, ylimit: dict[str, Any]) -> None:
+    for r in (client.get("/v1/cells/default"), client.get("/v1/jobs/job_nope"), client.get("/healthz")):
+        assert r.headers["x-content-type-options"] == "nosniff"
+        assert "default-src 'none'" in r.headers["content-security-policy"]
+    r = client.post(
+        "/v1/cells", content=b"x" * (2 * 1024 * 1024), headers={"content-type": "application/json"}
+    )
+    assert r.status_code == 413 and r.headers["x-content-type-options"] == "nosniff"
+
+
 def test_job_body_validation(client: TestClient, ylimit: dict[str, Any]) -> None:
     bad_type = {"assembly_id": ylimit["id"], "options": {"sequence": {"population": "many"}}}
     assert_problem(client.post("/v1/jobs", json=bad_type), 422, field="options.sequence.population")

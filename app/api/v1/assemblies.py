@@ -36,6 +36,13 @@ def _parse_manifest(ctx: Ctx, text: str | None) -> dict[str, Any] | None:
         )
     try:
         data = json.loads(text)
+    except RecursionError:
+        raise ProblemError(
+            422,
+            "invalid-manifest",
+            "The manifest is nested too deeply to read.",
+            [ProblemItem(field="manifest", code="too-deep", message="nested too deeply")],
+        ) from None
     except json.JSONDecodeError as err:
         raise ProblemError(
             422,
