@@ -10,8 +10,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import secrets
-import threading
-import time
 from typing import Annotated
 
 from fastapi import Depends, Security
@@ -21,7 +19,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.context import ServiceContext, get_context
-from app.db.models import ApiKey, Tenant, new_id
+from app.db.models import ApiKey, AuditEntry, Tenant, new_id
 from app.problems import ProblemError, ProblemItem
 from app.settings import Settings
 
@@ -74,9 +72,22 @@ def ensure_first_tenant(sessions: sessionmaker[Session], settings: Settings) -> 
                 tenant = Tenant(id=new_id("ten"), name=DEFAULT_TENANT)
                 s.add(tenant)
                 s.flush()
+                s.add(
+                    AuditEntry(actor="startup", action="tenant.create", tenant_id=tenant.id, detail="default")
+                )
                 if settings.api_key is None:
                     generated = generate_key()
-                    add_key(s, tenant.id, generated)
+                    row = add_key(s, tenant.id, generated)
+                    s.flush()
+                    s.add(
+                        AuditEntry(
+                            actor="startup",
+                            action="key.create",
+                            tenant_id=tenant.id,
+                            key_id=row.id,
+                            detail=row.prefix,
+                        )
+                    )
             if settings.api_key is not None:
                 exists = s.scalars(
                     select(ApiKey).where(ApiKey.key_hash == hash_key(settings.api_key))
@@ -99,33 +110,6 @@ def _unauthorized(detail: str) -> ProblemError:
     )
 
 
-class _KeyCache:
-    """Recently seen key digests -> tenant, for ``ttl_s`` (saves a query per request).
-    A revoked key keeps working for at most ``ttl_s``."""
-
-    def __init__(self, ttl_s: float = 30.0, size: int = 1024) -> None:
-        self.ttl_s = ttl_s
-        self.size = size
-        self._lock = threading.Lock()
-        self._items: dict[str, tuple[str, float]] = {}
-
-    def get(self, digest: str) -> str | None:
-        with self._lock:
-            hit = self._items.get(digest)
-        if hit is None or time.monotonic() - hit[1] > self.ttl_s:
-            return None
-        return hit[0]
-
-    def put(self, digest: str, tenant_id: str) -> None:
-        with self._lock:
-            if len(self._items) >= self.size:
-                self._items.clear()
-            self._items[digest] = (tenant_id, time.monotonic())
-
-
-_key_cache = _KeyCache()
-
-
 def current_tenant(
     ctx: Annotated[ServiceContext, Depends(get_context)],
     api_key: Annotated[str | None, Security(api_key_header)] = None,
@@ -134,9 +118,7 @@ def current_tenant(
     if not ctx.settings.auth_disabled and not api_key:
         raise _unauthorized("An X-API-Key header is required.")
     digest = hash_key(api_key or "")
-    cached = _key_cache.get(f"{id(ctx)}:{digest}")
-    if cached is not None:
-        return cached
+    # no cache: one indexed lookup per request, so a revoked key is refused at once
     with ctx.sessions() as s:
         if ctx.settings.auth_disabled:
             tenant = _default_tenant(s)
@@ -146,7 +128,6 @@ def current_tenant(
         row = s.scalars(select(ApiKey).where(ApiKey.key_hash == digest, ApiKey.revoked_at.is_(None))).first()
         if row is None:
             raise _unauthorized("The API key is not valid.")
-        _key_cache.put(f"{id(ctx)}:{digest}", row.tenant_id)
         return row.tenant_id
 
 

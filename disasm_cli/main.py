@@ -244,6 +244,70 @@ def cmd_openapi(args: argparse.Namespace) -> int:
     return 0
 
 
+def _db_sessions() -> Any:
+    """Sessions on the configured database (``DISASM_DATABASE_URL``), migrated to the head."""
+    from app.db.migrate import upgrade
+    from app.db.session import make_engine, make_sessionmaker
+    from app.settings import Settings
+
+    settings = Settings()
+    settings.ensure_dirs()
+    url = settings.resolved_database_url
+    upgrade(url)
+    return make_sessionmaker(make_engine(url))
+
+
+def _when(t: Any) -> str:
+    return "-" if t is None else f"{t:%Y-%m-%d %H:%M:%S}"
+
+
+def cmd_tenants(args: argparse.Namespace) -> int:
+    from app import keys
+
+    sessions = _db_sessions()
+    if args.action == "create":
+        tenant_id, key_id, key = keys.create_tenant(sessions, args.name, keys.cli_actor())
+        sys.stdout.write(f"tenant {args.name} ({tenant_id}), key {key_id}:\n{key}\n")
+        sys.stderr.write("the key is shown once: store it now (the server keeps its SHA-256 only)\n")
+    else:
+        sys.stdout.write(f"{'id':<28}{'name':<32}active keys\n")
+        for tenant_id, name, n in keys.list_tenants(sessions):
+            sys.stdout.write(f"{tenant_id:<28}{name:<32}{n}\n")
+    return 0
+
+
+def _tenants_checked(args: argparse.Namespace) -> int:
+    if args.action == "create" and not args.name:
+        raise InputError("tenants create needs a NAME", code="missing-name", field="NAME")
+    return cmd_tenants(args)
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    from app import keys
+
+    sessions = _db_sessions()
+    if args.action == "create":
+        if not args.tenant:
+            raise InputError("keys create needs --tenant NAME", code="missing-tenant", field="--tenant")
+        key_id, key = keys.create_key(sessions, args.tenant, keys.cli_actor())
+        sys.stdout.write(f"key {key_id} for tenant {args.tenant}:\n{key}\n")
+        sys.stderr.write("the key is shown once: store it now (the server keeps its SHA-256 only)\n")
+    elif args.action == "revoke":
+        if not args.key_id:
+            raise InputError(
+                "keys revoke needs a KEY_ID (see `disasm keys list`)", code="missing-key", field="KEY_ID"
+            )
+        info = keys.revoke_key(sessions, args.key_id, keys.cli_actor())
+        sys.stdout.write(f"revoked key {info.id} ({info.prefix}...) of tenant {info.tenant}\n")
+    else:
+        sys.stdout.write(f"{'id':<28}{'tenant':<24}{'prefix':<14}{'created':<21}revoked\n")
+        for k in keys.list_keys(sessions, args.tenant):
+            sys.stdout.write(
+                f"{k.id:<28}{k.tenant:<24}{k.prefix:<14}{_when(k.created_at):<21}{_when(k.revoked_at)}\n"
+            )
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 def _flat(p: argparse.ArgumentParser) -> None:
     p.add_argument(
@@ -335,6 +399,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("worker", help="run a planning worker against the configured broker")
     p.add_argument("--concurrency", type=int, default=None)
     p.set_defaults(func=cmd_worker)
+
+    p = sub.add_parser("tenants", help="tenants of the configured database (DISASM_DATABASE_URL)")
+    p.add_argument("action", choices=["create", "list"])
+    p.add_argument("name", nargs="?", default=None, help="tenant name (create)")
+    p.set_defaults(func=_tenants_checked)
+
+    p = sub.add_parser("keys", help="API keys: create (shown once), list, revoke (takes effect at once)")
+    p.add_argument("action", choices=["create", "list", "revoke"])
+    p.add_argument("key_id", nargs="?", default=None, metavar="KEY_ID", help="key to revoke")
+    p.add_argument("--tenant", help="tenant name or id (create; list: only its keys)")
+    p.set_defaults(func=cmd_keys)
 
     p = sub.add_parser("openapi", help="export the OpenAPI document")
     p.add_argument("--out", default="openapi/openapi.json")

@@ -100,6 +100,20 @@ class ApiKey(Base):
     revoked_at: Mapped[datetime | None] = mapped_column(default=None)
 
 
+class AuditEntry(Base):
+    """Who did what to tenants and keys (``disasm tenants`` / ``disasm keys``, first start)."""
+
+    __tablename__ = "audit_log"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+    actor: Mapped[str] = mapped_column(String(200), doc="e.g. cli:root@host, startup")
+    action: Mapped[str] = mapped_column(String(40), doc="tenant.create | key.create | key.revoke")
+    tenant_id: Mapped[str | None] = mapped_column(String(40), index=True)
+    key_id: Mapped[str | None] = mapped_column(String(40))
+    detail: Mapped[str] = mapped_column(String(500), default="")
+
+
 class AssemblyRow(Base):
     """An uploaded assembly: the file in the content store, its manifest and the user's overrides."""
 
