@@ -23,7 +23,9 @@ class ServiceContext:
     sessions: sessionmaker[Session]
     store: FileStore
     celery: Celery
-    _pool: ProcessPoolExecutor | None = field(default=None, repr=False)
+    # two lanes of reader processes: uploads up to ``import_small_bytes`` never wait behind a
+    # large one (a 2000-part ZIP reads for tens of seconds)
+    _pools: dict[str, ProcessPoolExecutor] = field(default_factory=dict, repr=False)
     _pool_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @classmethod
@@ -40,23 +42,34 @@ class ServiceContext:
             celery=make_celery(settings),
         )
 
-    def import_pool(self) -> ProcessPoolExecutor:
-        """The process pool reading uploads (created on first use)."""
+    def import_pool(self, lane: str = "small") -> ProcessPoolExecutor:
+        """The process pool of ``lane`` ("small" or "large") reading uploads (made on first use)."""
         from app.importer import make_pool
 
         with self._pool_lock:
-            if self._pool is None:
-                self._pool = make_pool(self.settings.import_processes)
-            return self._pool
+            pool = self._pools.get(lane)
+            if pool is None:
+                pool = self._pools[lane] = make_pool(self.settings.import_processes)
+            return pool
 
-    def reset_import_pool(self) -> None:
+    def reset_import_pool(self, lane: str | None = None, kill: bool = False) -> None:
+        """Drop the pool of ``lane`` (None: every lane). ``kill``: end its reader processes now
+        (an import past its timeout must not go on using a core)."""
         with self._pool_lock:
-            if self._pool is not None:
-                self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = None
+            lanes = list(self._pools) if lane is None else [lane]
+            for name in lanes:
+                pool = self._pools.pop(name, None)
+                if pool is None:
+                    continue
+                if kill:
+                    # ProcessPoolExecutor cannot cancel a running call (Python 3.14 adds
+                    # terminate_workers); its processes are terminated directly
+                    for proc in list(getattr(pool, "_processes", {}).values()):
+                        proc.terminate()
+                pool.shutdown(wait=False, cancel_futures=True)
 
     def close(self) -> None:
-        self.reset_import_pool()
+        self.reset_import_pool(kill=True)
         self.engine.dispose()
 
 

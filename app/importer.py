@@ -98,7 +98,8 @@ def import_summary(
             assembly = load_for_planning(link, manifest, overrides, limits_from(*limits))
             return {"summary": summarise(assembly)}
         except InputError as err:
-            return {"error": err.to_dict()}
+            # the reader's temporary folder is not the user's business: name the file only
+            return {"error": err.without_prefix(str(tmp) + "/").to_dict()}
 
 
 def make_pool(processes: int) -> ProcessPoolExecutor:

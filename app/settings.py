@@ -56,7 +56,14 @@ class Settings(BaseSettings):
     import_processes: int = Field(
         1, ge=1, description="Processes the API uses to read uploaded CAD (kept out of its request threads)."
     )
-    import_timeout_s: float = Field(300.0, gt=0, description="Longest time reading one upload may take.")
+    import_timeout_s: float = Field(
+        300.0, gt=0, description="Longest time reading one upload may take; the reader process is then ended."
+    )
+    import_small_bytes: int = Field(
+        8 * MB,
+        gt=0,
+        description="Uploads up to this size are read in their own process lane, never behind a large one.",
+    )
     max_cell_bytes: int = Field(1 * MB, gt=0, description="Largest accepted cell configuration body.")
 
     # the cost of one job: caps on every option that scales work (checked when a job is posted;

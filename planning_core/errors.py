@@ -41,6 +41,16 @@ class InputError(DisasmError):
         )
         return f"{self.message} ({where})" if where else self.message
 
+    def without_prefix(self, prefix: str) -> InputError:
+        """The same error with ``prefix`` (a server's temporary folder) cut out of its texts:
+        a user is told the file name, never where the server unpacked it."""
+        from dataclasses import replace
+
+        def cut(text: str | None) -> str | None:
+            return None if text is None else text.replace(prefix, "")
+
+        return replace(self, message=cut(self.message) or "", file=cut(self.file))
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "code": self.code,

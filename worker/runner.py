@@ -216,9 +216,15 @@ class JobRunner:
         st = self.settings
         with tempfile.TemporaryDirectory(prefix="disasm-job-") as tmp:
             path = self.ctx.store.materialise(sha, file_name, Path(tmp))
-            assembly = load_for_planning(
-                path, manifest, overrides or {}, limits_from(st.max_parts, st.max_faces, st.max_upload_bytes)
-            )
+            try:
+                assembly = load_for_planning(
+                    path,
+                    manifest,
+                    overrides or {},
+                    limits_from(st.max_parts, st.max_faces, st.max_upload_bytes),
+                )
+            except InputError as err:  # the job's error names the file, not the server's folder
+                raise err.without_prefix(str(tmp) + "/") from None
         return assembly, load_cell(cell_config), PlanOptions.model_validate(options)
 
     def _run(self) -> str:

@@ -113,10 +113,15 @@ def run_import(
     st = ctx.settings
     limits = (st.max_parts, st.max_faces, st.max_upload_bytes)
     blob_path = str(blob if blob is not None else ctx.store.path(sha))
+    lane = "small" if Path(blob_path).stat().st_size <= st.import_small_bytes else "large"
     try:
-        future = ctx.import_pool().submit(import_summary, blob_path, file_name, manifest, overrides, limits)
+        future = ctx.import_pool(lane).submit(
+            import_summary, blob_path, file_name, manifest, overrides, limits
+        )
         result = future.result(timeout=st.import_timeout_s)
     except FutureTimeout:
+        ctx.reset_import_pool(lane, kill=True)  # the reader is ended, not left running
+        log.warning("import of %s (%s) passed %.0f s: reader ended", file_name, sha, st.import_timeout_s)
         raise ProblemError(
             422,
             "import-timeout",
@@ -125,7 +130,7 @@ def run_import(
         ) from None
     except BrokenProcessPool:
         # The reader process died (e.g. a native CAD library crashed on this file).
-        ctx.reset_import_pool()
+        ctx.reset_import_pool(lane)
         log.warning("import process died reading %s (%s)", file_name, sha)
         raise ProblemError(
             422,
