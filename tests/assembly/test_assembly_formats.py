@@ -174,3 +174,21 @@ def test_loading_is_deterministic(tmp_path: Path) -> None:
         np.array_equal(p.mesh.vertices, q.mesh.vertices) for p, q in zip(a.parts, b.parts, strict=True)
     )
     assert [p.label.to_dict() for p in a.parts] == [p.label.to_dict() for p in b.parts]
+
+
+def test_zip_member_with_a_nul_in_its_name_is_skipped_with_a_note(tmp_path: Path) -> None:
+    """zipfile cuts such a name at the NUL; the member is not read and the notes say so."""
+    import io
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for i in range(2):
+            box = trimesh.creation.box([0.01, 0.01, 0.01])
+            box.apply_translation([0.0, 0.0, 0.01 * i])
+            z.writestr(f"cube{i}.stl", box.export(file_type="stl"))
+        z.writestr("evilXname.stl", box.export(file_type="stl"))
+    path = tmp_path / "nul.zip"
+    path.write_bytes(buf.getvalue().replace(b"evilXname", b"evil\x00name"))  # same length: offsets hold
+    a = load_assembly(path)
+    assert sorted(p.name for p in a.parts) == ["cube0", "cube1"]
+    assert any("evil\\0name.stl" in n and "NUL" in n for n in a.notes), a.notes

@@ -56,6 +56,8 @@ def _member_path(zip_name: str, info: zipfile.ZipInfo) -> PurePosixPath | None:
         return None
     if parts[0] == "__MACOSX" or parts[-1].startswith("."):
         return None
+    if "\x00" in info.orig_filename:  # zipfile cuts the name at the NUL: not the user's name
+        return None
     return PurePosixPath(*parts)
 
 
@@ -148,6 +150,9 @@ def _skipped_members(zf: zipfile.ZipFile, members: list[tuple[zipfile.ZipInfo, P
             continue
         if info.filename.replace("\\", "/").split("/")[0] == "__MACOSX":
             mac += 1
+        elif "\x00" in info.orig_filename:
+            shown = info.orig_filename.replace("\x00", "\\0")
+            out.append(f"skipped '{shown}': a NUL character in the member name (not a valid file name)")
         else:
             out.append(f"skipped hidden file {info.filename!r}")
     if mac:
