@@ -2,11 +2,17 @@
 
 Clients that send ``Content-Length`` are refused before anything is read; chunked bodies are
 counted while they stream (Starlette spools multipart files to disk, never wholly to memory).
-Routes may have a cap of their own (``routes``: (method, path) -> (bytes, field, setting)), e.g.
-a cell configuration (``DISASM_MAX_CELL_BYTES``) far below the CAD upload cap.
+Routes may have a cap of their own (``routes``: (method, path) -> (bytes, field, setting)),
+e.g. a cell configuration (``DISASM_MAX_CELL_BYTES``) far below the CAD upload cap.
+
+A client that stops sending its body for ``idle_timeout_s`` (a slow-body client holding a
+connection) is answered 408. Slow *headers* never reach the application: bound them at the
+reverse proxy (nginx ``client_header_timeout``) in front of uvicorn.
 """
 
 from __future__ import annotations
+
+import asyncio
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -26,13 +32,27 @@ def _too_large(limit: int, field: str = "file", setting: str = "DISASM_MAX_UPLOA
     )
 
 
+def _stalled(timeout: float) -> ProblemError:
+    return ProblemError(
+        408,
+        "body-timeout",
+        f"The request body stalled: nothing arrived for {timeout:g} s (DISASM_REQUEST_BODY_TIMEOUT_S).",
+        [ProblemItem(field="body", code="body-timeout", message=f"no data for {timeout:g} s")],
+    )
+
+
 class BodySizeLimit:
     def __init__(
-        self, app: ASGIApp, max_bytes: int, routes: dict[tuple[str, str], RouteLimit] | None = None
+        self,
+        app: ASGIApp,
+        max_bytes: int,
+        routes: dict[tuple[str, str], RouteLimit] | None = None,
+        idle_timeout_s: float | None = None,
     ) -> None:
         self.app = app
         self.max_bytes = max_bytes
         self.routes = routes or {}
+        self.idle_timeout_s = idle_timeout_s
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -48,11 +68,16 @@ class BodySizeLimit:
             return
         seen = 0
         exceeded = False
+        stalled = False
         started = False
 
         async def limited_receive() -> Message:
-            nonlocal seen, exceeded
-            message = await receive()
+            nonlocal seen, exceeded, stalled
+            try:
+                message = await asyncio.wait_for(receive(), self.idle_timeout_s)
+            except TimeoutError:
+                stalled = True
+                return {"type": "http.disconnect"}
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > limit:
@@ -62,15 +87,18 @@ class BodySizeLimit:
                     return {"type": "http.disconnect"}
             return message
 
+        def refusal() -> ProblemError:
+            return _stalled(self.idle_timeout_s or 0.0) if stalled else _too_large(limit, field, setting)
+
         async def guarded_send(message: Message) -> None:
             nonlocal started
-            if exceeded:
+            if exceeded or stalled:
                 if not started and message["type"] == "http.response.start":
                     started = True
-                    await problem_response(None, _too_large(limit, field, setting))(scope, receive, send)
+                    await problem_response(None, refusal())(scope, receive, send)
                 return
             await send(message)
 
         await self.app(scope, limited_receive, guarded_send)
-        if exceeded and not started:
-            await problem_response(None, _too_large(limit, field, setting))(scope, receive, send)
+        if (exceeded or stalled) and not started:
+            await problem_response(None, refusal())(scope, receive, send)

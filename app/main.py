@@ -71,6 +71,7 @@ def create_app(settings: Settings | None = None, context: ServiceContext | None 
         BodySizeLimit,
         max_bytes=settings.max_upload_bytes + settings.max_manifest_bytes + 64 * 1024,
         routes={("POST", "/v1/cells"): (settings.max_cell_bytes, "body", "DISASM_MAX_CELL_BYTES")},
+        idle_timeout_s=settings.request_body_timeout_s,
     )
     app.add_middleware(SecurityHeaders)  # added last: outermost, so the 413s above get the headers too
     app.include_router(health.router)

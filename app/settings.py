@@ -44,6 +44,11 @@ class Settings(BaseSettings):
         description="API key of the first tenant; when unset and no tenant exists, one is generated "
         "and logged once at startup.",
     )
+    metrics_public: bool = Field(
+        False,
+        description="Serve /metrics without an API key (it shows every tenant's job counts: for a "
+        "scraper on a private network only).",
+    )
     auth_disabled: bool = Field(
         False, description="Development mode: no X-API-Key needed, every request acts as tenant 'default'."
     )
@@ -63,6 +68,9 @@ class Settings(BaseSettings):
         8 * MB,
         gt=0,
         description="Uploads up to this size are read in their own process lane, never behind a large one.",
+    )
+    request_body_timeout_s: float = Field(
+        30.0, gt=0, description="A request body that stalls this long (no byte arrives) is answered 408."
     )
     max_cell_bytes: int = Field(1 * MB, gt=0, description="Largest accepted cell configuration body.")
 

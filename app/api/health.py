@@ -6,15 +6,15 @@ from __future__ import annotations
 import logging
 import socket
 import time
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Request, Response, Security
 from fastapi.responses import JSONResponse
 from kombu import Connection
 from pydantic import BaseModel, Field
 from sqlalchemy import text
 
-from app.auth import Ctx
+from app.auth import Ctx, api_key_header, current_tenant
 from app.context import ServiceContext
 from app.liveness import WorkerSeen, external_worker_failure, workers_seen
 from app.problems import PROBLEM_JSON, TYPE_BASE, Problem, ProblemItem
@@ -156,6 +156,14 @@ def readyz(ctx: Ctx, request: Request) -> JSONResponse:
     return JSONResponse(body.model_dump(mode="json"), status_code=503, media_type=PROBLEM_JSON)
 
 
-@router.get("/metrics", summary="Prometheus metrics", response_class=Response)
-def metrics(request: Request) -> Response:
+@router.get(
+    "/metrics",
+    summary="Prometheus metrics (every tenant's job counts): needs an X-API-Key unless DISASM_METRICS_PUBLIC",
+    response_class=Response,
+)
+def metrics(
+    request: Request, ctx: Ctx, api_key: Annotated[str | None, Security(api_key_header)] = None
+) -> Response:
+    if not ctx.settings.metrics_public:
+        current_tenant(ctx, api_key)  # 401 problem without a valid key
     return request.app.state.metrics.render()  # type: ignore[no-any-return]

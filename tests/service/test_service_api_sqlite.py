@@ -91,6 +91,8 @@ def test_health_ready_and_metrics(client: TestClient) -> None:
     ]
     text = client.get("/metrics").text
     assert "disasm_http_requests_total" in text and 'disasm_jobs{status="queued"}' in text
+    # every tenant's job counts: not without a key (DISASM_METRICS_PUBLIC opens it)
+    assert_problem(client.get("/metrics", headers={"X-API-Key": ""}), 401, field="X-API-Key")
 
 
 def test_auth_required_and_wrong_key(client: TestClient) -> None:
@@ -283,6 +285,34 @@ def test_unknown_builtin_robot_is_refused_when_the_cell_is_stored(client: TestCl
     cell["arms"][1]["urdf"] = "builtin:kuka_kr61"
     body = assert_problem(client.post("/v1/cells", json=cell), 422, field="arms.1.urdf")
     assert "builtin:kuka_kr16" in body["errors"][0]["message"]
+
+
+def test_a_stalled_body_is_408(tmp_path: Path) -> None:
+    """A client that stops sending its body does not hold the request for ever."""
+    import asyncio
+
+    import httpx
+
+    settings = Settings(data_dir=tmp_path, api_key=KEY, request_body_timeout_s=0.5)
+    upgrade(settings.resolved_database_url)
+    app = create_app(settings)
+
+    async def stalling() -> Any:
+        yield b'{"assembly_id": '
+        await asyncio.sleep(3)
+        yield b'"asm_x"}'
+
+    async def go() -> httpx.Response:
+        transport = httpx.ASGITransport(app=app)
+        async with httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+            return await c.post(
+                "/v1/jobs", content=stalling(), headers={"X-API-Key": KEY, "content-type": "application/json"}
+            )
+
+    with TestClient(app):  # runs the lifespan (database, first tenant)
+        r = asyncio.run(go())
+    assert r.status_code == 408, r.text
+    assert r.json()["errors"][0]["field"] == "body"
 
 
 def test_security_headers_on_every_response(client: TestClient, ylimit: dict[str, Any]) -> None:

@@ -176,7 +176,8 @@ def test_e2e_two_real_assemblies(
             assert results_count(db, jid) == 1
         listed = client.get("/v1/jobs", params={"status": "succeeded"}).json()
         assert set(jobs) <= {j["id"] for j in listed["items"]}
-        metrics = httpx.get(service.base_url + "/metrics").text
+        assert httpx.get(service.base_url + "/metrics").status_code == 401  # every tenant's counts
+        metrics = client.get("/metrics").text
         assert 'disasm_jobs{status="succeeded"}' in metrics
     finally:
         service.stop_worker(worker)
