@@ -21,6 +21,7 @@ from app.context import ServiceContext
 from app.liveness import WorkerBeat
 from app.publish import TASK_NAME, make_celery, publish_job
 from app.settings import Settings
+from worker.fairness import fair_pick
 from worker.reconciler import Reconciler
 from worker.runner import JobRunner
 
@@ -86,9 +87,16 @@ def _is_transient(err: BaseException) -> bool:
 def run_job(self: Task, job_id: str) -> str:
     """Run job ``job_id`` if it still needs running; idempotent (returns the outcome)."""
     ctx = context()
-    runner = JobRunner(ctx, job_id)
     try:
-        if not runner.claim():
+        picked = fair_pick(ctx.sessions, job_id, ctx.settings.job_max_attempts)
+        if picked != job_id:
+            log.info("message of job %s runs job %s (fair ordering between tenants)", job_id, picked)
+        runner = JobRunner(ctx, picked)
+        claimed = runner.claim()
+        if not claimed and picked != job_id:  # taken meanwhile: fall back to the message's own job
+            runner = JobRunner(ctx, job_id)
+            claimed = runner.claim()
+        if not claimed:
             return "skipped"
     except Exception as err:
         if _is_transient(err):
