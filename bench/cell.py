@@ -14,7 +14,7 @@ import numpy as np
 from planning_core.cell import Cell, default_cell
 from planning_core.cell.kinematics import dls_ik
 from planning_core.cell.robot import _CACHE, load_robot
-from planning_core.cell.runtime import _fcl_transform
+from planning_core.collision import fcl_transform
 
 N_IK = 200
 
@@ -138,7 +138,7 @@ def bench_collision(cell: Cell) -> None:
     t0 = time.perf_counter()
     for q in Q:
         for o, T in zip(objs, arm.link_poses(q), strict=True):
-            o.setTransform(_fcl_transform(T))
+            o.setTransform(fcl_transform(T))
         for k, o in enumerate(objs):
             if k in arm.base_links:
                 continue
