@@ -553,8 +553,7 @@ def _phase_docs(plan: Plan) -> list[dict[str, Any]]:
     offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
     for ph in plan.phases:
         sub, m = ph.plan, ph.part_map
-        s, seq = sub.structure, sub.sequence
-        assert s is not None and seq is not None
+        s, seq = sub.structure_done, sub.sequence_done  # a phase is a planned pose
         sj = seq.to_json(s.part_names, s.directions)
         motions = []
         if sub.motion is not None:
@@ -745,8 +744,7 @@ def phases_text(plan: Plan) -> str:
     offset = len(plan.sequence.chosen.steps) if plan.sequence is not None else 0
     for ph in plan.phases:
         sub = ph.plan
-        m = sub.motion
-        assert m is not None
+        m = sub.motion_done
         planned = [t for t in m.tasks if t.planned]
         lines.append(
             f"re-fixture {ph.index} ({'robot flip' if ph.method == 'robot' else 'manual'}, "
@@ -766,8 +764,7 @@ def phases_text(plan: Plan) -> str:
                 )
             else:
                 lines.append(f"  {k:4d}. {t.name:<36} {arm:<10} NOT PLANNED: {t.reason}")
-        assert sub.sequence is not None
-        offset += len(sub.sequence.chosen.steps)
+        offset += len(sub.sequence_done.chosen.steps)
     for note in plan.fixture_notes:
         lines.append(f"fixture: {note}")
     if plan.motion is not None:

@@ -87,8 +87,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     from planning_core.sequence import SequenceOptions, plan_sequence
     from planning_core.task import make_allocation_evaluator
 
-    structure = plan.structure
-    assert structure is not None
+    structure = plan.structure_done
     cell = _cell_runtime(plan)
     reach = reachability(plan.assembly, structure, cell)
     plan.reachable = reach.matrix
@@ -123,7 +122,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         progress=progress,
         cancel=cancel,
     )
-    if not plan.sequence.chosen.steps:
+    if not plan.sequence_done.chosen.steps:
         raise LevelFailure("sequence", "no part can be removed: " + _left_reasons(plan))
 
 
@@ -151,18 +150,16 @@ def _initial_tools(plan: Plan) -> list[Any]:
 
 
 def _left_reasons(plan: Plan) -> str:
-    assert plan.sequence is not None and plan.structure is not None
-    names = plan.structure.part_names
-    return "; ".join(f"{names[p.part]}: {p.reason}" for p in plan.sequence.left_in_place[:5])
+    names = plan.structure_done.part_names
+    return "; ".join(f"{names[p.part]}: {p.reason}" for p in plan.sequence_done.left_in_place[:5])
 
 
 def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     from planning_core.task import TaskOptions, optimise_allocation
     from planning_core.task.objectives import TaskContext
 
-    assert plan.structure is not None and plan.sequence is not None
-    structure = plan.structure
-    order = plan.sequence.chosen.order
+    structure = plan.structure_done
+    order = plan.sequence_done.chosen.order
     ctx = TaskContext.build(
         order,
         structure.tools,
@@ -197,9 +194,8 @@ def _separate_supported(plan: Plan, ctx: Any) -> None:
     """
     from planning_core.task.objectives import allocation_from_arms
 
-    assert plan.sequence is not None and plan.allocation is not None
-    steps = plan.sequence.chosen.steps
-    arms = list(plan.allocation.arms)
+    steps = plan.sequence_done.chosen.steps
+    arms = list(plan.allocation_done.arms)
     n_arms = len(plan.cell.arms)
     moved = []
     for k, st in enumerate(steps[:-1]):
@@ -215,7 +211,7 @@ def _separate_supported(plan: Plan, ctx: Any) -> None:
             arms[k] = work[0]
         moved.append(k)
     if moved:
-        old = plan.allocation
+        old = plan.allocation_done
         new = allocation_from_arms(ctx, np.asarray(arms), old.tools, method=old.method)
         new.front, new.notes = (
             old.front,
@@ -231,13 +227,12 @@ def _separate_supported(plan: Plan, ctx: Any) -> None:
 def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     from planning_core.motion import MotionOptions, plan_motions
 
-    assert plan.structure is not None and plan.sequence is not None and plan.allocation is not None
     o = plan.options.motion
     plan.motion = plan_motions(
         plan.assembly,
-        plan.structure,
-        plan.sequence.chosen.steps,
-        plan.allocation,
+        plan.structure_done,
+        plan.sequence_done.chosen.steps,
+        plan.allocation_done,
         _cell_runtime(plan),
         MotionOptions(
             seed=plan.options.seed,
@@ -248,8 +243,8 @@ def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         progress=progress,
         cancel=cancel,
     )
-    if plan.motion.tasks and all(not t.planned for t in plan.motion.tasks):
-        first = plan.motion.tasks[0]
+    if plan.motion_done.tasks and all(not t.planned for t in plan.motion_done.tasks):
+        first = plan.motion_done.tasks[0]
         raise LevelFailure("motion", f"no removal could be planned; first: {first.name}: {first.reason}")
 
 
@@ -273,8 +268,7 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         problem.excluded += [(k + offset, why) for k, why in sub.excluded]
         problem.notes += sub.notes
         problem.n_arms = max(problem.n_arms, sub.n_arms)
-        assert phase.plan.sequence is not None
-        offset += len(phase.plan.sequence.chosen.steps)
+        offset += len(phase.plan.sequence_done.chosen.steps)
     plan.schedule_problem = problem
     progress(0.1, {"jobs": len(problem.jobs)})
     schedule = solve_phased(problem)
@@ -287,14 +281,12 @@ def _pose_problem(plan: Plan) -> Any:
     """Scheduling problem of one fixture pose's motion plan (its own step and part indices)."""
     from planning_core.schedule import problem_from_motion
 
-    assert plan.sequence is not None and plan.allocation is not None and plan.motion is not None
-    assert plan.structure is not None
     o = plan.options.schedule
     problem = problem_from_motion(
-        plan.sequence.chosen.steps,
-        plan.allocation,
-        plan.motion,
-        plan.structure.part_names,
+        plan.sequence_done.chosen.steps,
+        plan.allocation_done,
+        plan.motion_done,
+        plan.structure_done.part_names,
         allow_parallel_s3=o.allow_parallel_s3,
         independent=_independent_steps(plan) if o.allow_parallel_s3 else None,
         time_limit_s=o.time_limit_s,
@@ -306,9 +298,8 @@ def _pose_problem(plan: Plan) -> Any:
 
 def _independent_steps(plan: Plan) -> set[tuple[int, int]]:
     """Step pairs whose parts do not interact: no contact, connection or blocking between them."""
-    assert plan.structure is not None and plan.sequence is not None
-    s = plan.structure
+    s = plan.structure_done
     rel = s.contact | s.connection | s.connection.T | s.blocking.any(axis=0) | s.blocking.any(axis=0).T
-    o = np.asarray(plan.sequence.chosen.order)
+    o = np.asarray(plan.sequence_done.chosen.order)
     a, b = np.nonzero(np.triu(~rel[np.ix_(o, o)], k=1))
     return {(int(i), int(j)) for i, j in zip(a, b, strict=True)}

@@ -234,14 +234,12 @@ def _run_pose(
             rep.finish("structure")
     result.raw_structure = result.structure
     if result.options.fixture.fixture_below:
-        assert result.structure is not None
-        result.structure = with_fixture_below(result.structure)
+        result.structure = with_fixture_below(result.structure_done)
     if stop_after == "structure":
         return True
     upto = LEVELS.index(stop_after)
     names = [n for n in ("sequence", "task", "motion") if LEVELS.index(n) <= upto]
-    base = result.structure
-    assert base is not None
+    base = result.structure_done
     learned: list[LearnedPrecedence] = []
     best: tuple[tuple[int, float], _Snapshot, int] | None = None
     rounds = result.options.feedback.rounds if "motion" in names else 0
@@ -268,15 +266,14 @@ def _run_pose(
         key = (len(planned), -task_time)
         if ok and (best is None or key > best[0]):
             best = (key, _Snapshot.of(result), r)
-        assert result.sequence is not None and result.structure is not None
         known = {(c.first, c.then) for c in learned}
         new = [
             c
             for c in learn_precedences(
-                result.sequence.chosen.steps,
+                result.sequence_done.chosen.steps,
                 result.motion,
-                result.structure.part_names,
-                result.structure.base,
+                result.structure_done.part_names,
+                result.structure_done.base,
             )
             if (c.first, c.then) not in known
         ]
@@ -401,8 +398,7 @@ def _refixture_phases(result: Plan, unplaced: CellConfig, rep: _Reporter) -> Non
     from planning_core.sequence.state import SequenceModel
 
     product = result.assembly
-    full = result.structure
-    assert full is not None
+    full = result.structure_done
     # the analysis of the imported product before this plan's own additions (fixture, feedback)
     raw = result.raw_structure or full
     exempt = {raw.part_names[i] for i in unheld_parts(raw)}

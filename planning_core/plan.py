@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +30,12 @@ from planning_core.units import RemovalUnit
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
+
+T = TypeVar("T")
+
+
+class LevelNotRun(RuntimeError):
+    """A level's result was asked for before that level ran (a programming error)."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +134,29 @@ class Plan:
     units: list[RemovalUnit] = field(default_factory=list)
     imported: Assembly | None = None
     unit_members: list[list[int]] = field(default_factory=list)
+
+    # -- what each level has produced (typed: a level that needs an earlier one's result
+    # asks for it here and gets a clear error when that level has not run) ---------------
+    def _ran(self, level: str, value: T | None) -> T:
+        if value is None:
+            raise LevelNotRun(f"the {level} level has not produced its result in this plan")
+        return value
+
+    @property
+    def structure_done(self) -> StructureAnalysis:
+        return self._ran("structure", self.structure)
+
+    @property
+    def sequence_done(self) -> SequenceResult:
+        return self._ran("sequence", self.sequence)
+
+    @property
+    def allocation_done(self) -> Allocation:
+        return self._ran("task", self.allocation)
+
+    @property
+    def motion_done(self) -> MotionPlan:
+        return self._ran("motion", self.motion)
 
     # -- documents -------------------------------------------------------------------
     def schedule_json(self) -> dict[str, Any] | None:
