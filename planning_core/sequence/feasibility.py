@@ -263,6 +263,142 @@ def _dir_label(structure: StructureAnalysis, d: int) -> str:
     return "(" + ", ".join(f"{x:.2f}" for x in v) + ")"
 
 
+@dataclass
+class _Screened:
+    """An order's steps sorted out before judging: the valid non-base parts with their step
+    numbers, what was seen, where the base is (-1: not in the order) and the failures found."""
+
+    valid: list[int]
+    valid_steps: list[int]
+    seen: set[int]
+    base_step: int
+    failures: list[StepFailure]
+
+
+def _screen(model: SequenceModel, raw: list[int]) -> _Screened:
+    """Unknown parts, repeats and a base removed before other parts."""
+    s, n = model.structure, model.n
+    out = _Screened([], [], set(), -1, [])
+    for k, p in enumerate(raw):
+        if not 0 <= p < n:
+            out.failures.append(
+                StepFailure(k, p, "unknown-part", f"part index {p} is not in the assembly (0..{n - 1})")
+            )
+            continue
+        if p in out.seen:
+            out.failures.append(
+                StepFailure(k, p, "duplicate", f"{s.part_names[p]} is already removed at an earlier step")
+            )
+            continue
+        out.seen.add(p)
+        if p == model.base:
+            out.base_step = k
+            continue
+        out.valid.append(p)
+        out.valid_steps.append(k)
+    if out.base_step >= 0 and out.base_step != len(raw) - 1:
+        later = [p for p in raw[out.base_step + 1 :] if 0 <= p < n and p != model.base]
+        out.failures.append(
+            StepFailure(
+                out.base_step,
+                model.base,
+                "base-not-last",
+                f"the base {s.part_names[model.base]} is removed before {_names(s, later)}",
+            )
+        )
+    return out
+
+
+def _feasibility_failures(
+    model: SequenceModel, tr: OrderTrace, arr: npt.NDArray[np.int64], step_of: list[int]
+) -> list[StepFailure]:
+    """X^F: a fastener still attached, or no free direction (blockers named per direction)."""
+    s, D = model.structure, model.n_directions
+    out: list[StepFailure] = []
+    for k in range(tr.m):
+        p = int(arr[k])
+        if tr.fastener_bad[k]:
+            present = tr.removal_step > k
+            fs = np.flatnonzero(model.attach[p] & present)
+            out.append(
+                StepFailure(
+                    step_of[k],
+                    p,
+                    "fastener-attached",
+                    f"{s.part_names[p]} is still fixed by fastener(s) {_names(s, fs)}",
+                )
+            )
+        if D == 0 or tr.blocked[:, k].all():
+            present = tr.removal_step > k
+            present[p] = False
+            per_dir = []
+            for d in range(D):
+                bl = np.flatnonzero(model.block[d, p] & present)
+                per_dir.append(f"{_dir_label(s, d)} by {_names(s, bl, 3)}")
+            out.append(
+                StepFailure(
+                    step_of[k],
+                    p,
+                    "blocked",
+                    f"{s.part_names[p]} has no free direction: " + "; ".join(per_dir),
+                )
+            )
+    return out
+
+
+def _stability_failures(
+    model: SequenceModel, tr: OrderTrace, arr: npt.NDArray[np.int64], step_of: list[int]
+) -> list[StepFailure]:
+    """X^S: a part left without support against gravity, or floating (no path to the base)."""
+    s = model.structure
+    out: list[StepFailure] = []
+    for q in np.flatnonzero(tr.unsupported_at >= 0):
+        k = int(tr.unsupported_at[q])
+        p = int(arr[k])
+        out.append(
+            StepFailure(
+                step_of[k],
+                p,
+                "unstable-unsupported",
+                f"removing {s.part_names[p]} leaves {s.part_names[int(q)]} with nothing holding it against "
+                "gravity (no support below, no fastening)",
+            )
+        )
+    for q in np.flatnonzero(tr.floating_at >= 0):
+        k = int(tr.floating_at[q])
+        p = int(arr[k])
+        out.append(
+            StepFailure(
+                step_of[k],
+                p,
+                "unstable-floating",
+                f"removing {s.part_names[p]} leaves {s.part_names[int(q)]} floating (no contact/connection "
+                f"path to the base {s.part_names[model.base]})",
+            )
+        )
+    return out
+
+
+def _step_directions(
+    model: SequenceModel, tr: OrderTrace, step_of: list[int], prefix: int, n_steps: int, base_step: int
+) -> list[int]:
+    """Removal direction per step of the order as given (-1: none): the change-minimising
+    choice over the feasible prefix, each later feasible step its own preferred free one."""
+    directions = [-1] * n_steps
+    ok_steps = [k for k in range(tr.m) if step_of[k] < prefix]
+    masks = free_masks_of(tr.blocked, len(ok_steps))
+    dirs, _ = choose_directions(masks, model.dir_order)
+    for k, d in enumerate(dirs):
+        directions[step_of[k]] = d
+    for k in range(len(ok_steps), tr.m):
+        if model.n_directions and not tr.blocked[:, k].all():
+            fm = free_masks_of(tr.blocked[:, k : k + 1], 1)[0]
+            directions[step_of[k]] = next(d for d in model.dir_order if (fm >> d) & 1)
+    if base_step >= 0 and base_step == n_steps - 1:
+        directions[base_step] = model.dir_order[0]
+    return directions
+
+
 def check_order(
     structure: StructureAnalysis | SequenceModel,
     order: Sequence[int],
@@ -284,144 +420,44 @@ def check_order(
         if isinstance(structure, SequenceModel)
         else SequenceModel.build(structure, stability=stability)
     )
-    s = model.structure
-    n = model.n
     raw = [int(p) for p in order]
-    failures: list[StepFailure] = []
-    seen: set[int] = set()
-    valid: list[int] = []
-    valid_steps: list[int] = []
-    base_step = -1
-    for k, p in enumerate(raw):
-        if not 0 <= p < n:
-            failures.append(
-                StepFailure(k, p, "unknown-part", f"part index {p} is not in the assembly (0..{n - 1})")
-            )
-            continue
-        if p in seen:
-            failures.append(
-                StepFailure(k, p, "duplicate", f"{s.part_names[p]} is already removed at an earlier step")
-            )
-            continue
-        seen.add(p)
-        if p == model.base:
-            base_step = k
-            continue
-        valid.append(p)
-        valid_steps.append(k)
-    if base_step >= 0 and base_step != len(raw) - 1:
-        later = [p for p in raw[base_step + 1 :] if 0 <= p < n and p != model.base]
-        failures.append(
-            StepFailure(
-                base_step,
-                model.base,
-                "base-not-last",
-                f"the base {s.part_names[model.base]} is removed before {_names(s, later)}",
-            )
-        )
-
-    judged = len(valid)
-    removed_targets = all(t in seen for t in model.targets)
-    if targets_only and model.targets:
-        pos = [valid.index(t) for t in model.targets if t in valid]
+    sc = _screen(model, raw)
+    selective = targets_only and bool(model.targets)
+    judged = len(sc.valid)
+    removed_targets = all(t in sc.seen for t in model.targets)
+    if selective:
+        pos = [sc.valid.index(t) for t in model.targets if t in sc.valid]
         if removed_targets and pos:
             judged = max(pos) + 1
-    arr = np.asarray(valid[:judged], dtype=np.int64)
+    arr = np.asarray(sc.valid[:judged], dtype=np.int64)
     tr = trace_order(model, arr)
-    m = tr.m
-    step_of = valid_steps[:judged]
-    directions = [-1] * len(raw)
-
-    D = model.n_directions
-    for k in range(m):
-        p = int(arr[k])
-        if tr.fastener_bad[k]:
-            present = tr.removal_step > k
-            fs = np.flatnonzero(model.attach[p] & present)
-            failures.append(
-                StepFailure(
-                    step_of[k],
-                    p,
-                    "fastener-attached",
-                    f"{s.part_names[p]} is still fixed by fastener(s) {_names(s, fs)}",
-                )
-            )
-        if D == 0 or tr.blocked[:, k].all():
-            present = tr.removal_step > k
-            present[p] = False
-            per_dir = []
-            for d in range(D):
-                bl = np.flatnonzero(model.block[d, p] & present)
-                per_dir.append(f"{_dir_label(s, d)} by {_names(s, bl, 3)}")
-            failures.append(
-                StepFailure(
-                    step_of[k],
-                    p,
-                    "blocked",
-                    f"{s.part_names[p]} has no free direction: " + "; ".join(per_dir),
-                )
-            )
-    for q in np.flatnonzero(tr.unsupported_at >= 0):
-        k = int(tr.unsupported_at[q])
-        p = int(arr[k])
-        failures.append(
-            StepFailure(
-                step_of[k],
-                p,
-                "unstable-unsupported",
-                f"removing {s.part_names[p]} leaves {s.part_names[int(q)]} with nothing holding it against "
-                "gravity (no support below, no fastening)",
-            )
-        )
-    for q in np.flatnonzero(tr.floating_at >= 0):
-        k = int(tr.floating_at[q])
-        p = int(arr[k])
-        failures.append(
-            StepFailure(
-                step_of[k],
-                p,
-                "unstable-floating",
-                f"removing {s.part_names[p]} leaves {s.part_names[int(q)]} floating (no contact/connection "
-                f"path to the base {s.part_names[model.base]})",
-            )
-        )
-    if targets_only and model.targets and removed_targets:
+    step_of = sc.valid_steps[:judged]
+    failures = (
+        sc.failures
+        + _feasibility_failures(model, tr, arr, step_of)
+        + _stability_failures(model, tr, arr, step_of)
+    )
+    if selective and removed_targets:
         cutoff = step_of[judged - 1] if judged else -1
         failures = [f for f in failures if f.step <= cutoff]
     failures.sort(key=lambda f: (f.step, RULES.index(f.rule), f.part))
 
     # longest feasible+stable prefix, in steps of the order as given
-    first_bad = min((f.step for f in failures), default=len(raw))
-    if targets_only and model.targets and removed_targets and judged:
-        first_bad = min(first_bad, step_of[judged - 1] + 1)
-    prefix = first_bad
-    ok_steps = [k for k in range(m) if step_of[k] < prefix]
-    masks = free_masks_of(tr.blocked, len(ok_steps))
-    dirs, _ = choose_directions(masks, model.dir_order)
-    for k, d in enumerate(dirs):
-        directions[step_of[k]] = d
-    # feasible steps beyond the prefix still get a direction (their own preferred free one)
-    for k in range(len(ok_steps), m):
-        if D and not tr.blocked[:, k].all():
-            fm = free_masks_of(tr.blocked[:, k : k + 1], 1)[0]
-            directions[step_of[k]] = next(d for d in model.dir_order if (fm >> d) & 1)
-    if base_step >= 0 and base_step == len(raw) - 1:
-        directions[base_step] = model.dir_order[0]
-
-    feasible = not any(f.rule in FEASIBILITY_RULES for f in failures)
-    stable = not any(f.rule in STABILITY_RULES for f in failures)
+    prefix = min((f.step for f in failures), default=len(raw))
+    if selective and removed_targets and judged:
+        prefix = min(prefix, step_of[judged - 1] + 1)
     notes = list(model.notes)
-    if targets_only and model.targets and not removed_targets:
-        missing = [t for t in model.targets if t not in seen]
-        notes.append("targets not removed by this order: " + _names(s, missing))
+    if selective and not removed_targets:
+        missing = [t for t in model.targets if t not in sc.seen]
+        notes.append("targets not removed by this order: " + _names(model.structure, missing))
     return OrderCheck(
-        feasible=feasible,
-        stable=stable,
-        directions=directions,
+        feasible=not any(f.rule in FEASIBILITY_RULES for f in failures),
+        stable=not any(f.rule in STABILITY_RULES for f in failures),
+        directions=_step_directions(model, tr, step_of, prefix, len(raw), sc.base_step),
         failures=failures,
         prefix=prefix,
         removed_targets=removed_targets,
-        judged_steps=m,
+        judged_steps=tr.m,
         notes=notes,
     )
 
