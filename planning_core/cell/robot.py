@@ -31,6 +31,7 @@ import threading
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from typing import Any
 
 import fcl
 import numpy as np
@@ -308,11 +309,8 @@ def load_robot(
         return _CACHE[key]
 
 
-def _build_robot(
-    src: UrdfSource, base_link: str | None, tip_link: str | None, field: str | None
-) -> RobotModel:
-    t0 = time.perf_counter()
-    file = str(src.path)
+def _parse_urdf(src: UrdfSource, field: str | None) -> Any:
+    """The URDF's robot description (no meshes loaded: the chain's are read per link)."""
     try:
         urdf = yourdfpy.URDF.load(
             io.StringIO(src.xml),
@@ -323,8 +321,18 @@ def _build_robot(
             filename_handler=lambda fname: fname,
         )
     except Exception as exc:
-        raise InputError(f"cannot parse URDF: {exc}", code="bad-urdf", file=file, field=field) from exc
-    robot = urdf.robot
+        raise InputError(
+            f"cannot parse URDF: {exc}", code="bad-urdf", file=str(src.path), field=field
+        ) from exc
+    return urdf.robot
+
+
+def _chain_path(
+    robot: Any, src: UrdfSource, base_link: str | None, tip_link: str | None, field: str | None
+) -> tuple[str, str, list[Any], dict[str, Any]]:
+    """Base and tip links (given, or the URDF's root and the source's / deepest tip) and the
+    joints from base to tip."""
+    file = str(src.path)
     links = {lk.name: lk for lk in robot.links}
     child_joint = {j.child: j for j in robot.joints}
     roots = [name for name in links if name not in child_joint]
@@ -354,7 +362,7 @@ def _build_robot(
             )
         tip = _deepest_link(links, child_joint, base)
     # Walk tip -> base through parent joints.
-    path: list[yourdfpy.Joint] = []
+    path: list[Any] = []
     cur = tip
     while cur != base:
         j = child_joint.get(cur)
@@ -368,7 +376,39 @@ def _build_robot(
         path.append(j)
         cur = j.parent
     path.reverse()
+    return base, tip, path, links
 
+
+def _joint_limits(j: Any, kind: str, file: str, field: str | None) -> tuple[float, float, float]:
+    """(lower, upper, velocity) of an actuated joint, checked (radians or metres, per second)."""
+    lim = j.limit
+    if kind == "continuous":
+        lo, hi = -2 * np.pi, 2 * np.pi
+    else:
+        if lim is None or lim.lower is None or lim.upper is None:
+            raise InputError(
+                f"joint {j.name!r} has no position limits", code="joint-limits", file=file, field=field
+            )
+        lo, hi = float(lim.lower), float(lim.upper)
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
+        raise InputError(
+            f"joint {j.name!r} has inconsistent limits lower={lo} upper={hi}",
+            code="joint-limits",
+            file=file,
+            field=field,
+        )
+    v = float(lim.velocity) if lim is not None and lim.velocity else 0.0
+    if not np.isfinite(v) or v < 0:
+        raise InputError(
+            f"joint {j.name!r} has velocity limit {v}", code="joint-limits", file=file, field=field
+        )
+    return lo, hi, v
+
+
+def _chain_steps(
+    path: list[Any], file: str, field: str | None
+) -> tuple[list[ChainStep], list[str], list[float], list[float], list[float]]:
+    """The chain's steps and its actuated joints' names, lower / upper limits and speeds."""
     steps: list[ChainStep] = []
     names: list[str] = []
     lower: list[float] = []
@@ -389,34 +429,22 @@ def _build_robot(
         if kind != "fixed":
             qi = len(names)
             names.append(j.name)
-            lim = j.limit
-            if kind == "continuous":
-                lo, hi = -2 * np.pi, 2 * np.pi
-            else:
-                if lim is None or lim.lower is None or lim.upper is None:
-                    raise InputError(
-                        f"joint {j.name!r} has no position limits",
-                        code="joint-limits",
-                        file=file,
-                        field=field,
-                    )
-                lo, hi = float(lim.lower), float(lim.upper)
-            if not (np.isfinite(lo) and np.isfinite(hi)) or lo >= hi:
-                raise InputError(
-                    f"joint {j.name!r} has inconsistent limits lower={lo} upper={hi}",
-                    code="joint-limits",
-                    file=file,
-                    field=field,
-                )
-            v = float(lim.velocity) if lim is not None and lim.velocity else 0.0
-            if not np.isfinite(v) or v < 0:
-                raise InputError(
-                    f"joint {j.name!r} has velocity limit {v}", code="joint-limits", file=file, field=field
-                )
+            lo, hi, v = _joint_limits(j, kind, file, field)
             lower.append(lo)
             upper.append(hi)
             vel.append(v)
         steps.append(ChainStep(j.name, j.child, _origin_matrix(j.origin), axis, qi, kind))
+    return steps, names, lower, upper, vel
+
+
+def _build_robot(
+    src: UrdfSource, base_link: str | None, tip_link: str | None, field: str | None
+) -> RobotModel:
+    t0 = time.perf_counter()
+    file = str(src.path)
+    robot = _parse_urdf(src, field)
+    base, tip, path, links = _chain_path(robot, src, base_link, tip_link, field)
+    steps, names, lower, upper, vel = _chain_steps(path, file, field)
     if not names:
         raise InputError(
             f"no actuated joints between {base!r} and {tip!r}", code="bad-urdf", file=file, field=field
