@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planning_core.errors import LevelFailure
+from planning_core.options import level_options
 from planning_core.structure.options import DriverCorridor
 
 if TYPE_CHECKING:
@@ -94,7 +95,6 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     plan.reachability_reasons = {
         f"{structure.part_names[p]}@{plan.cell.arms[a].name}": why for (p, a), why in reach.reasons.items()
     }
-    o = plan.options.sequence
     evaluator = make_allocation_evaluator(
         part_tools=structure.tools,
         centroids=structure.centroids,
@@ -105,16 +105,13 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     )
     plan.sequence = plan_sequence(
         structure,
-        SequenceOptions(
-            init=o.init,
-            population=o.population,
-            generations=_generations(plan),
+        level_options(
+            plan.options.sequence,
+            SequenceOptions,
             seed=plan.options.seed,
-            time_budget_s=o.time_budget_s,
+            generations=_generations(plan),  # a re-plan may run fewer
             stagnation_generations=_stagnation(plan),
-            targets_only=o.targets_only,
-            stability=o.stability,
-            supported=o.supported_removal,
+            supported=plan.options.sequence.supported_removal,
         ),
         allocation=evaluator,
         reachable=reach.matrix,
@@ -168,16 +165,9 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         n_arms=len(plan.cell.arms),
         initial_tools=_initial_tools(plan),
     )
-    o = plan.options.task
     plan.allocation = optimise_allocation(
         ctx,
-        TaskOptions(
-            population=o.population,
-            generations=o.generations,
-            seed=plan.options.seed,
-            time_budget_s=o.time_budget_s,
-            choice=o.choice,
-        ),
+        level_options(plan.options.task, TaskOptions, seed=plan.options.seed),
         tools_by_step=[structure.tools[p] for p in order],
         progress=progress,
         cancel=cancel,
@@ -227,19 +217,13 @@ def _separate_supported(plan: Plan, ctx: Any) -> None:
 def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     from planning_core.motion import MotionOptions, plan_motions
 
-    o = plan.options.motion
     plan.motion = plan_motions(
         plan.assembly,
         plan.structure_done,
         plan.sequence_done.chosen.steps,
         plan.allocation_done,
         _cell_runtime(plan),
-        MotionOptions(
-            seed=plan.options.seed,
-            rrt_time_s=o.rrt_time_s,
-            offset_attempts=o.offset_attempts,
-            grasp_candidates=o.grasp_candidates,
-        ),
+        level_options(plan.options.motion, MotionOptions, seed=plan.options.seed),
         progress=progress,
         cancel=cancel,
     )

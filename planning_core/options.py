@@ -1,13 +1,14 @@
 """User-facing planning options (the ``options`` object of a job), as pydantic models.
 
 These are what the CLI flags and the REST API's ``POST /v1/jobs`` body map to. Each
-level translates its section into its own options dataclass inside
-:func:`planning_core.pipeline.plan`, so the levels stay independent of this schema.
+level's own options dataclass is built from its section by :func:`level_options` (fields
+shared by name), so the levels stay independent of this schema without copying it by hand.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+import dataclasses
+from typing import Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -144,3 +145,18 @@ class PlanOptions(_Section):
     task: TaskSection = Field(default_factory=lambda: TaskSection())
     motion: MotionSection = Field(default_factory=lambda: MotionSection())
     schedule: ScheduleSection = Field(default_factory=lambda: ScheduleSection())
+
+
+L = TypeVar("L")
+
+
+def level_options(section: BaseModel, cls: type[L], **overrides: Any) -> L:
+    """The level's own options (a dataclass ``cls``) from a job-options section: every field
+    the two share by name is taken from the section (one source of truth: a section field
+    reaches its level without a hand-written copy), ``overrides`` set the rest (the seed, a
+    re-plan's generation cap, a renamed field). Bounds are the section's (pydantic); the
+    level's own ``validate`` / ``__post_init__`` still guards callers that use the level
+    directly."""
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    shared = {k: getattr(section, k) for k in type(section).model_fields if k in names}
+    return cls(**{**shared, **overrides})

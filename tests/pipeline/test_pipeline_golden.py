@@ -75,3 +75,26 @@ def test_fig3_plan_is_reproduced() -> None:
 
 def test_step_as1_plan_is_reproduced(real_assemblies: Path) -> None:
     _check("step_as1", lambda: load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp"))
+
+
+def test_level_options_take_every_shared_field_from_the_section() -> None:
+    """One source of truth: each job-options section reaches its level without a hand copy."""
+    import dataclasses
+
+    from planning_core.motion import MotionOptions
+    from planning_core.options import MotionSection, SequenceSection, TaskSection, level_options
+    from planning_core.sequence import SequenceOptions
+    from planning_core.task import TaskOptions
+
+    cases = [
+        (SequenceSection(population=40, init="cc", stability=False, targets_only=True), SequenceOptions),
+        (TaskSection(population=24, generations=7, choice="fewest_changes"), TaskOptions),
+        (MotionSection(rrt_time_s=1.5, offset_attempts=2, grasp_candidates=9), MotionOptions),
+    ]
+    for section, cls in cases:
+        built = level_options(section, cls, seed=5)
+        shared = {f.name for f in dataclasses.fields(cls)} & set(type(section).model_fields)  # type: ignore[arg-type]
+        assert shared, cls
+        for name in shared:
+            assert getattr(built, name) == getattr(section, name), (cls.__name__, name)
+        assert built.seed == 5  # type: ignore[attr-defined]
