@@ -21,13 +21,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from planning_core.assembly.model import Assembly
+from planning_core.assembly.model import Assembly, Part
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.structure.access import driver_access_blocking
 from planning_core.structure.blocking import ray_blocking
-from planning_core.structure.connection import apply_axis_model, compute_connections
+from planning_core.structure.connection import ConnectionResult, apply_axis_model, compute_connections
 from planning_core.structure.constraints import constraint_edges, interlocked_units, stuck_parts
-from planning_core.structure.contact import compute_contacts
+from planning_core.structure.contact import ContactResult, compute_contacts
 from planning_core.structure.model import StructureAnalysis
 from planning_core.structure.options import (
     StructureOptions,
@@ -38,7 +38,7 @@ from planning_core.structure.options import (
     with_opposites,
 )
 from planning_core.structure.raycast import SceneSet
-from planning_core.structure.sampling import face_sample_count, sample_surface
+from planning_core.structure.sampling import SurfaceSamples, face_sample_count, sample_surface
 
 if TYPE_CHECKING:
     import trimesh
@@ -133,27 +133,9 @@ def analyze(
     t0 = time.perf_counter()
     base_dirs = resolve_directions(opts)
     tol = resolve_tolerances(opts, assembly.scale)
-    meshes = []
-    for part in parts:
-        # Rays rely on outward winding (entering vs leaving). CAD exports keep it even
-        # when open; a part whose signed volume is negative is inside out: flip a copy.
-        if float(part.mesh.volume) < 0:
-            flipped = part.mesh.copy()
-            flipped.invert()
-            meshes.append(flipped)
-            notes.append(f"part {part.name!r} has inward-facing triangles (negative volume): flipped")
-        else:
-            meshes.append(part.mesh)
+    meshes = _outward_meshes(parts, notes)
     bounds = np.array([p.bounds for p in parts], dtype=float)
-    samples = []
-    for i, m in enumerate(meshes):
-        count = face_sample_count(float(m.area), tol.spacing, opts.min_samples, opts.max_samples)
-        # Vertices in proportion to the surface budget: a finely tessellated screw needs a
-        # few hundred rays, not one per thread vertex.
-        n_vert = min(opts.max_vertex_samples, max(2 * count, 4 * opts.min_samples))
-        samples.append(sample_surface(m, count, n_vert, np.random.default_rng([opts.seed, i])))
-        if i % 16 == 0:
-            check_cancel()
+    samples = _ray_samples(meshes, opts, tol.spacing, check_cancel)
     scenes = SceneSet(meshes, bounds, margin=2.0 * tol.contact + tol.inward)
     timings["prepare"] = time.perf_counter() - t0
     report("prepare", 1.0, rays_per_direction=int(sum(len(s) for s in samples)))
@@ -192,7 +174,7 @@ def analyze(
         )
         if added:
             notes.append(f"{added} fastener removal axes added to the direction set (inclined fasteners)")
-    down = np.array([[0.0, 0.0, -1.0]])
+    down = np.array([[0.0, 0.0, -1.0]])  # gravity
     cast_dirs = with_opposites(dedupe_directions(np.concatenate([directions, down])))
     opposite = opposite_index(cast_dirs)
     gravity_index = int(np.argmax(cast_dirs @ down[0]))
@@ -214,38 +196,7 @@ def analyze(
         travel=travel,
         overlapping=np.asarray(contacts.overlap.any(axis=1), dtype=bool),
     )
-    skipped = apply_axis_model(
-        full,
-        cast_dirs,
-        opposite,
-        conn.connection,
-        contacts.contact if conn.hole is None else contacts.contact | conn.hole | conn.hole.T,
-        conn.geometry,
-        opts.fastener_axis_tol_deg,
-    )
-    for f, host in skipped:
-        notes.append(
-            f"fastener {parts[f].name!r} in {parts[host].name!r}: its axis is not in the direction set; "
-            "blocking left to geometry (enable add_fastener_axes)"
-        )
-    if opts.driver_corridor is not None and conn.geometry:
-        access = driver_access_blocking(
-            conn.geometry,
-            [p.label.fastener_type for p in parts],
-            conn.connection,
-            scenes,
-            directions,
-            opts.driver_corridor,
-            opts.fastener_axis_tol_deg,
-            opts.graze_cos,
-        )
-        for d, f, j in access:
-            full[d, f, j] = True
-        if access:
-            notes.append(
-                f"driver access: {len({(f, j) for _, f, j in access})} (fastener, part) pairs where the part "
-                "stands in the nut-runner's way until it is removed"
-            )
+    _fastener_rules(full, parts, contacts, conn, scenes, cast_dirs, opposite, directions, opts, notes)
     blocking = full[: len(directions)].copy()
     gravity = full[gravity_index].copy()
     timings["blocking"] = time.perf_counter() - t0
@@ -293,6 +244,86 @@ def analyze(
         grounded=_grounded(bounds, assembly.base, tol.contact),
         units=units,
     )
+
+
+def _outward_meshes(parts: list[Part], notes: list[str]) -> list[trimesh.Trimesh]:
+    """The parts' meshes, a copy flipped where a part is inside out (negative signed volume):
+    rays rely on outward winding (entering vs leaving); CAD exports keep it even when open."""
+    meshes = []
+    for part in parts:
+        if float(part.mesh.volume) < 0:
+            flipped = part.mesh.copy()
+            flipped.invert()
+            meshes.append(flipped)
+            notes.append(f"part {part.name!r} has inward-facing triangles (negative volume): flipped")
+        else:
+            meshes.append(part.mesh)
+    return meshes
+
+
+def _ray_samples(
+    meshes: list[trimesh.Trimesh], opts: StructureOptions, spacing: float, check_cancel: Callable[[], None]
+) -> list[SurfaceSamples]:
+    """Surface samples that emit the blocking rays, seeded per part (deterministic)."""
+    samples = []
+    for i, m in enumerate(meshes):
+        count = face_sample_count(float(m.area), spacing, opts.min_samples, opts.max_samples)
+        # Vertices in proportion to the surface budget: a finely tessellated screw needs a
+        # few hundred rays, not one per thread vertex.
+        n_vert = min(opts.max_vertex_samples, max(2 * count, 4 * opts.min_samples))
+        samples.append(sample_surface(m, count, n_vert, np.random.default_rng([opts.seed, i])))
+        if i % 16 == 0:
+            check_cancel()
+    return samples
+
+
+def _fastener_rules(
+    full: npt.NDArray[np.bool_],
+    parts: list[Part],
+    contacts: ContactResult,
+    conn: ConnectionResult,
+    scenes: SceneSet,
+    cast_dirs: npt.NDArray[np.float64],
+    opposite: npt.NDArray[np.int64],
+    directions: npt.NDArray[np.float64],
+    opts: StructureOptions,
+    notes: list[str],
+) -> None:
+    """In place on ``full``: the axis model of every fastener and what it fixes (the hole is
+    often not modelled), then the driver's access corridor in front of each head."""
+    skipped = apply_axis_model(
+        full,
+        cast_dirs,
+        opposite,
+        conn.connection,
+        contacts.contact if conn.hole is None else contacts.contact | conn.hole | conn.hole.T,
+        conn.geometry,
+        opts.fastener_axis_tol_deg,
+    )
+    for f, host in skipped:
+        notes.append(
+            f"fastener {parts[f].name!r} in {parts[host].name!r}: its axis is not in the direction set; "
+            "blocking left to geometry (enable add_fastener_axes)"
+        )
+    if opts.driver_corridor is None or not conn.geometry:
+        return
+    access = driver_access_blocking(
+        conn.geometry,
+        [p.label.fastener_type for p in parts],
+        conn.connection,
+        scenes,
+        directions,
+        opts.driver_corridor,
+        opts.fastener_axis_tol_deg,
+        opts.graze_cos,
+    )
+    for d, f, j in access:
+        full[d, f, j] = True
+    if access:
+        notes.append(
+            f"driver access: {len({(f, j) for _, f, j in access})} (fastener, part) pairs where the part "
+            "stands in the nut-runner's way until it is removed"
+        )
 
 
 def _travel_limits(
