@@ -336,6 +336,95 @@ def plan_flip(
     return FlipMotion(reason="; ".join(reasons[:4]), mass_kg=mass)
 
 
+def _product_path(
+    mesh: trimesh.Trimesh, axis: FloatArray, angle: float, c0: FloatArray, M: FloatArray
+) -> tuple[list[FloatArray], list[int], float]:
+    """The held product's placements (4x4, applied to the resting mesh), the index of the last
+    pose of each segment (lift, turn, move, lower) and the lift: high enough that the product,
+    turning about the grasp line, clears what it stood on."""
+    verts = np.asarray(mesh.vertices)
+    rel = verts - c0
+    r_perp = float(np.max(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
+    lift = max(CLEARANCE_M, float(verts[:, 2].min()) + CLEARANCE_M + r_perp - float(c0[2]))
+    c1 = c0 + np.array([0.0, 0.0, lift])
+    poses: list[FloatArray] = []
+    segs: list[int] = []
+    n_lift = max(2, int(np.ceil(lift / LIFT_STEP_M)))
+    poses += [_trans(np.array([0.0, 0.0, lift * i / n_lift])) for i in range(n_lift + 1)]
+    segs.append(len(poses) - 1)
+    n_turn = max(2, int(np.ceil(abs(angle) / TURN_STEP_RAD)))
+    up = poses[-1]
+    poses += [_rot(axis, angle * i / n_turn, c1) @ up for i in range(1, n_turn + 1)]
+    segs.append(len(poses) - 1)
+    delta = M[:3, 3] - poses[-1][:3, 3]  # same rotation: what is left is a translation
+    horiz = np.array([delta[0], delta[1], 0.0])
+    vert = np.array([0.0, 0.0, delta[2]])
+    for move in [vert, horiz] if delta[2] > 0 else [horiz, vert]:
+        n = max(1, int(np.ceil(np.linalg.norm(move) / LIFT_STEP_M)))
+        base = poses[-1]
+        poses += [_trans(move * i / n) @ base for i in range(1, n + 1)]
+        segs.append(len(poses) - 1)
+    poses[-1] = M  # exact final placement (float drift of the composed steps)
+    return poses, segs, lift
+
+
+def _straight(start: FloatArray, step: FloatArray, length: float) -> list[FloatArray]:
+    """Poses from ``start`` translated along unit ``step`` up to ``length`` metres, every LIFT_STEP_M."""
+    n = max(2, int(np.ceil(length / LIFT_STEP_M)))
+    return [_trans(step * length * i / n) @ start for i in range(n + 1)]
+
+
+def _arm_paths(
+    before: Cell, tools: list[str], grasps: list[FloatArray], poses: list[FloatArray], M: FloatArray
+) -> tuple[list[list[FloatArray]], list[list[FloatArray]], list[list[FloatArray]]] | str:
+    """Per arm: the approach (pre-grasp -> grasp), the held motion and the release (grasp ->
+    back along the turned approach axis), each an IK path continuing the previous one; or why not."""
+    approaches, held, backs = [], [], []
+    for k, G in enumerate(grasps):
+        arm = before.arms[k]
+        tcp_inv = np.linalg.inv(before.tool_tcp(tools[k]))
+        z = G[:3, 2]
+        pre = G.copy()
+        pre[:3, 3] -= z * APPROACH_M
+        q_pre = arm.ik(pre @ tcp_inv, seed=arm.home_q, rng=np.random.default_rng(0), attempts=8)
+        if q_pre is None:
+            return f"arm {arm.name}: no IK solution at the pre-grasp"
+        app, why = _ik_path(arm, [F @ tcp_inv for F in _straight(pre, z, APPROACH_M)], q_pre)
+        if app is None:
+            return f"approach: {why}"
+        hold, why = _ik_path(arm, [P @ G @ tcp_inv for P in poses], app[-1])
+        if hold is None:
+            return f"held motion: {why}"
+        Gf = M @ G
+        back, why = _ik_path(arm, [F @ tcp_inv for F in _straight(Gf, -Gf[:3, 2], APPROACH_M)], hold[-1])
+        if back is None:
+            return f"release: {why}"
+        approaches.append(app)
+        held.append(hold)
+        backs.append(back)
+    return approaches, held, backs
+
+
+def _padded(paths: list[list[FloatArray]]) -> list[list[FloatArray]]:
+    """Equal lengths (a shorter path waits at its end): both arms move on one clock."""
+    n = max(len(x) for x in paths)
+    return [x + [x[-1]] * (n - len(x)) for x in paths]
+
+
+def _gripper_mount_s(before: Cell, k: int, holding: str | None, gripper: str) -> float:
+    """Arm k's time to fetch its gripper first: station round trip from home + change (0 if held)."""
+    if holding == gripper:
+        return 0.0
+    arm = before.arms[k]
+    q_dock = arm.ik(before.tool_station_pose(k), seed=arm.home_q, rng=np.random.default_rng(0), attempts=8)
+    travel = (
+        0.0
+        if q_dock is None
+        else 2.0 * travel_time(arm.home_q, q_dock, arm.max_velocity, arm.max_acceleration)
+    )
+    return travel + before.config.arms[k].tool_station.change_time_s
+
+
 def _plan_at(
     before: Cell,
     after: Cell,
@@ -347,9 +436,9 @@ def _plan_at(
     tools: list[str],
     start_tools: list[str | None],
 ) -> FlipMotion:
+    """The flip for one pair of stage angles (``T0``: the product's placement, ``M``: its motion)."""
     mesh = product.copy()
     mesh.apply_transform(T0)
-    verts = np.asarray(mesh.vertices)
     line = _grasp_line(mesh, axis)
     if line is None:
         return FlipMotion(
@@ -357,125 +446,46 @@ def _plan_at(
             f"(within {np.degrees(PAD_ANGLE_RAD):.0f} deg of square to it) on both sides"
         )
     c0, grasp_pts = line
-    # lift so that the product, turning about the grasp line, clears what it stood on
-    rel = verts - c0
-    r_perp = float(np.max(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
-    z_low = float(verts[:, 2].min())
-    lift = max(CLEARANCE_M, z_low + CLEARANCE_M + r_perp - float(c0[2]))
-    c1 = c0 + np.array([0.0, 0.0, lift])
-    poses: list[FloatArray] = []  # product placements (applied to the posed mesh), in order
-    segs: list[int] = []  # index of the last pose of each held segment
-    n_lift = max(2, int(np.ceil(lift / LIFT_STEP_M)))
-    poses += [_trans(np.array([0.0, 0.0, lift * i / n_lift])) for i in range(n_lift + 1)]
-    segs.append(len(poses) - 1)
-    n_turn = max(2, int(np.ceil(abs(angle) / TURN_STEP_RAD)))
-    up = poses[-1]
-    poses += [_rot(axis, angle * i / n_turn, c1) @ up for i in range(1, n_turn + 1)]
-    segs.append(len(poses) - 1)
-    turned = poses[-1]
-    delta = M[:3, 3] - turned[:3, 3]  # same rotation: what is left is a translation
-    horiz = np.array([delta[0], delta[1], 0.0])
-    vert = np.array([0.0, 0.0, delta[2]])
-    order = [vert, horiz] if delta[2] > 0 else [horiz, vert]
-    for move in order:
-        n = max(1, int(np.ceil(np.linalg.norm(move) / LIFT_STEP_M)))
-        base = poses[-1]
-        poses += [_trans(move * i / n) @ base for i in range(1, n + 1)]
-        segs.append(len(poses) - 1)
-    poses[-1] = M  # exact final placement (float drift of the composed steps)
-    checker = _Checker(before, after, mesh, tools)
-    per_arm: list[list[FloatArray]] = []
-    grasp_poses: list[list[list[float]]] = []
-    approaches: list[list[FloatArray]] = []
+    poses, segs, lift = _product_path(mesh, axis, angle, c0, M)
+    # arm 0 presses from the -axis side, arm 1 from the +axis side; the TCP z points inwards
+    grasps = []
     for k, sign in enumerate((-1.0, 1.0)):
-        arm = before.arms[k]
-        z = sign * -axis  # approach pointing into the product
-        G = frame_from_z(z, np.array([0.0, 0.0, 1.0]), grasp_pts[k] - z * STANDOFF_M)
-        grasp_poses.append([[float(x) for x in row] for row in G])
-        tcp_inv = np.linalg.inv(before.tool_tcp(tools[k]))
-        pre = G.copy()
-        pre[:3, 3] -= z * APPROACH_M
-        q_pre = arm.ik(pre @ tcp_inv, seed=arm.home_q, rng=np.random.default_rng(0), attempts=8)
-        if q_pre is None:
-            return FlipMotion(reason=f"arm {arm.name}: no IK solution at the pre-grasp")
-        n_app = max(2, int(np.ceil(APPROACH_M / LIFT_STEP_M)))
-        app_flanges = [_trans(z * APPROACH_M * i / n_app) @ pre @ tcp_inv for i in range(n_app + 1)]
-        app, why = _ik_path(arm, app_flanges, q_pre)
-        if app is None:
-            return FlipMotion(reason=f"approach: {why}")
-        held, why = _ik_path(arm, [P @ G @ tcp_inv for P in poses], app[-1])
-        if held is None:
-            return FlipMotion(reason=f"held motion: {why}")
-        approaches.append(app)
-        per_arm.append(held)
-    # checks: home -> pre-grasp, approach (product resting), held motion, release, home
+        z = -sign * axis
+        grasps.append(frame_from_z(z, np.array([0.0, 0.0, 1.0]), grasp_pts[k] - z * STANDOFF_M))
+    paths = _arm_paths(before, tools, grasps, poses, M)
+    if isinstance(paths, str):
+        return FlipMotion(reason=paths)
+    approaches, held, backs = paths
     homes = [before.arms[k].home_q for k in range(2)]
-    to_pre = [_joint_line(homes[k], approaches[k][0]) for k in range(2)]
-    n = max(len(x) for x in to_pre)
-    to_pre = [x + [x[-1]] * (n - len(x)) for x in to_pre]
-    for i in range(n):
-        why = checker.check([to_pre[0][i], to_pre[1][i]], np.eye(4), False)
-        if why:
-            return FlipMotion(reason=f"from home to the pre-grasp: {why}")
-    n_app = len(approaches[0])
-    for i in range(n_app):
-        why = checker.check([approaches[0][i], approaches[1][i]], np.eye(4), False)
-        if why:
-            return FlipMotion(reason=f"approach: {why}")
-    for i, P in enumerate(poses):
-        off_fixture = 0 < i < len(poses) - 1
-        why = checker.check([per_arm[0][i], per_arm[1][i]], P, off_fixture)
-        if why:
-            return FlipMotion(reason=f"held motion (waypoint {i} of {len(poses)}): {why}")
-    # release: back along the approach from the final grasp, then home
-    backs: list[list[FloatArray]] = []
-    for k in range(2):
-        arm = before.arms[k]
-        tcp_inv = np.linalg.inv(before.tool_tcp(tools[k]))
-        Gf = M @ np.asarray(grasp_poses[k])
-        n_b = max(2, int(np.ceil(APPROACH_M / LIFT_STEP_M)))
-        z_f = Gf[:3, 2]  # the approach axis, turned with the product
-        flanges = [_trans(-z_f * APPROACH_M * i / n_b) @ Gf @ tcp_inv for i in range(n_b + 1)]
-        back, why = _ik_path(arm, flanges, per_arm[k][-1])
-        if back is None:
-            return FlipMotion(reason=f"release: {why}")
-        backs.append(back)
-    for i in range(len(backs[0])):
-        why = checker.check([backs[0][i], backs[1][i]], M, False)
-        if why:
-            return FlipMotion(reason=f"release: {why}")
-    home_back = [_joint_line(backs[k][-1], homes[k]) for k in range(2)]
-    n = max(len(x) for x in home_back)
-    home_back = [x + [x[-1]] * (n - len(x)) for x in home_back]
-    for i in range(n):
-        why = checker.check([home_back[0][i], home_back[1][i]], M, False)
-        if why:
-            return FlipMotion(reason=f"back to home: {why}")
+    to_pre = _padded([_joint_line(homes[k], approaches[k][0]) for k in range(2)])
+    home_back = _padded([_joint_line(backs[k][-1], homes[k]) for k in range(2)])
+    # every configuration, in order: (what, both arms' q, product placement, product off the fixture)
+    checker = _Checker(before, after, mesh, tools)
+    checks: list[tuple[str, list[list[FloatArray]], list[FloatArray], bool]] = [
+        ("from home to the pre-grasp", to_pre, [np.eye(4)] * len(to_pre[0]), False),
+        ("approach", approaches, [np.eye(4)] * len(approaches[0]), False),
+        ("held motion", held, poses, True),
+        ("release", backs, [M] * len(backs[0]), False),
+        ("back to home", home_back, [M] * len(home_back[0]), False),
+    ]
+    for what, qs, placements, held_phase in checks:
+        for i, P in enumerate(placements):
+            off_fixture = held_phase and 0 < i < len(placements) - 1
+            why = checker.check([qs[0][i], qs[1][i]], P, off_fixture)
+            if why:
+                where = f" (waypoint {i} of {len(placements)})" if held_phase else ""
+                return FlipMotion(reason=f"{what}{where}: {why}")
     segments: list[list[list[FloatArray]]] = [to_pre, approaches]
     start = 0
     for end in segs:
-        segments.append([per_arm[k][start : end + 1] for k in range(2)])
+        segments.append([held[k][start : end + 1] for k in range(2)])
         start = end
     segments += [backs, home_back]
     trajectories = _timed(before.arms, segments)
     first_held = len(to_pre[0]) - 1 + len(approaches[0]) - 1
     op = max(before.config.tool(t).operation_time_s for t in tools)
     motion_s = trajectories[0][-1][0] if trajectories[0] else 0.0
-    changes = []
-    for k in range(2):
-        if start_tools[k] == tools[k]:
-            changes.append(0.0)
-            continue
-        arm = before.arms[k]
-        q_dock = arm.ik(
-            before.tool_station_pose(k), seed=arm.home_q, rng=np.random.default_rng(0), attempts=8
-        )
-        travel = (
-            0.0
-            if q_dock is None
-            else 2.0 * travel_time(arm.home_q, q_dock, arm.max_velocity, arm.max_acceleration)
-        )
-        changes.append(travel + before.config.arms[k].tool_station.change_time_s)
+    changes = [_gripper_mount_s(before, k, start_tools[k], tools[k]) for k in range(2)]
     pose_adjust = before.config.stage.pose_adjust_time_s if before.stage_enabled else 0.0
     return FlipMotion(
         reason=None,
@@ -483,7 +493,7 @@ def _plan_at(
         angle_rad=float(angle),
         lift_m=float(lift),
         tools=tools,
-        grasp_poses=grasp_poses,
+        grasp_poses=[[[float(x) for x in row] for row in G] for G in grasps],
         trajectories=trajectories,
         tool_change_s=changes,
         duration_s=float(max(changes) + pose_adjust + motion_s + 2.0 * op),
