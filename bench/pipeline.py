@@ -80,7 +80,10 @@ def run_case(name: str, make: Callable[[], Assembly], opts: PlanOptions) -> list
             "stage": "with" if stage else "without",
             "parts": len(assembly.parts),
             "removed": len(p.sequence.chosen.steps) if p.sequence else 0,
-            "planned": sum(t.planned for t in p.motion.tasks) if p.motion else 0,
+            # over every fixture pose (the first pose alone undercounts a plan with re-fixtures)
+            "planned": len(set(p.planned_imported_parts())) if p.motion else 0,
+            "first_pose_planned": sum(t.planned for t in p.motion.tasks) if p.motion else 0,
+            "refixtures": len(p.phases),
             "makespan_s": sc.makespan_s if sc else float("nan"),
             "tool_changes": sc.tool_changes if sc else -1,
             "pose_adj": sc.pose_adjustments if sc else -1,
@@ -121,14 +124,14 @@ def main() -> None:
             continue
         rows += run_case(name, make, opts)
     head = (
-        f"{'case':<28}{'stage':>8}{'parts':>6}{'removed':>8}{'planned':>8}{'makespan':>10}"
+        f"{'case':<28}{'stage':>8}{'parts':>6}{'removed':>8}{'planned':>8}{'refix':>6}{'makespan':>10}"
         f"{'tool ch.':>9}{'pose adj':>9}{'CP':>9}{'CP s':>7}  per level [s]"
     )
     print(head)
     for r in rows:
         lv = " ".join(f"{k[:4]}={v:.1f}" for k, v in r["timings"].items())
         print(
-            f"{r['case']:<28}{r['stage']:>8}{r['parts']:>6}{r['removed']:>8}{r['planned']:>8}"
+            f"{r['case']:<28}{r['stage']:>8}{r['parts']:>6}{r['removed']:>8}{r['planned']:>8}{r['refixtures']:>6}"
             f"{r['makespan_s']:>10.1f}{r['tool_changes']:>9}{r['pose_adj']:>9}{r['cp_status']:>9}"
             f"{r['cp_s']:>7.2f}  {lv}"
         )
