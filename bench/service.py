@@ -99,6 +99,8 @@ class Stack:
             "DISASM_BROKER_URL": f"redis://127.0.0.1:{rport}/0",
             "DISASM_API_KEY": self.api_key,
             "DISASM_LOG_LEVEL": "WARNING",
+            # a load test of one tenant: lift the per-tenant quota of open jobs (default 20)
+            "DISASM_MAX_OPEN_JOBS_PER_TENANT": "100000",
         }
         self._spawn(
             [
