@@ -80,6 +80,8 @@ def service(
         "DISASM_WORKER_STALE_S": "5",  # a killed worker stops counting as alive within seconds
         "DISASM_JOB_SOFT_TIME_LIMIT_S": "300",
         "DISASM_JOB_HARD_TIME_LIMIT_S": "360",
+        # the fault tests need jobs that run long enough to be killed or cancelled midway
+        "DISASM_MAX_GENERATIONS": "20000",
     }
     svc = Service(env=env, workdir=workdir)
     try:

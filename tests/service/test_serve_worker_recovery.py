@@ -72,6 +72,7 @@ def test_kill_9_of_the_serve_worker_is_recovered_without_a_restart(tmp_path: Pat
         "DISASM_RECONCILE_INTERVAL_S": "1",
         "DISASM_WORKER_HEARTBEAT_INTERVAL_S": "1",
         "DISASM_WORKER_RESTART_INITIAL_S": str(RESTART_S),
+        "DISASM_MAX_GENERATIONS": "20000",  # a job long enough to be killed midway
     }
     log_path = tmp_path / "serve.log"
     log = log_path.open("wb")
