@@ -116,8 +116,8 @@ class ScheduleTaskDoc(_Doc):
     part: int
     name: str
     stage: Literal[0, 1, 2, 3, 4, 5] = Field(
-        description="0 manual re-fixture, 1 tool change, 2 pose adjustment, 3 disassembly, 4 hold (the "
-        "other arm holds a part during a supported removal), 5 the holding arm's tool change"
+        description="0 re-fixture (manual or robot flip), 1 tool change, 2 pose adjustment, 3 disassembly, "
+        "4 hold (the other arm holds a part during a supported removal), 5 the holding arm's tool change"
     )
     kind: Literal["tool_change", "pose_adjustment", "disassembly", "refixture", "hold"]
     resource: str = Field(
@@ -401,7 +401,7 @@ class PlanDocument(_Doc):
         default_factory=list, description="motion -> sequence feedback rounds of the first pose"
     )
     fixture_phases: list[FixturePhaseDoc] = Field(
-        default_factory=list, description="planning continued after each manual re-fixture"
+        default_factory=list, description="planning continued after each re-fixture (manual or robot flip)"
     )
     fixture_notes: list[str] = Field(default_factory=list)
     units: list[UnitDoc] = Field(

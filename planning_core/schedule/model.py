@@ -5,8 +5,9 @@ A *job* is one removal step. It has up to three stages: S1 tool change on its ar
 arm. Resources are named ``Arm{k}_S1``, ``ExternalAxis_S2``, ``Arm{k}_S3`` with
 ``k`` 1-based. Times are seconds in the API and integer milliseconds in the CP model.
 
-A job may also start with a manual **re-fixture** (stage 0, resource ``Operator``, ours): the
-product is turned onto another face; nothing else runs meanwhile. A plan with re-fixtures is
+A job may also start with a **re-fixture** (stage 0, ours): the product is turned onto another
+face, by the operator (resource ``Operator``, manual) or by both arms (a planned flip, resource
+``Arm1+Arm2``); nothing else runs meanwhile. A plan with re-fixtures is
 solved per fixture pose and the parts are concatenated (:mod:`planning_core.schedule.phased`):
 with such barriers that is exactly the minimum makespan.
 """
@@ -32,8 +33,8 @@ def refixture_resource(by: RefixtureBy) -> str:
 
 
 def resource_name(stage: int, arm: int | None) -> str:
-    """Resource of a stage: arm is 0-based; stages 0 (manual re-fixture) and 2 have no arm;
-    4 (hold) and 5 (the holding arm's tool change) use the holding arm's S3 / S1."""
+    """Resource of a stage: arm is 0-based; stages 0 (re-fixture, see refixture_resource) and 2
+    have no arm; 4 (hold) and 5 (the holding arm's tool change) use the holding arm's S3 / S1."""
     if stage == 0:
         return OPERATOR
     if stage == 2:
@@ -55,8 +56,8 @@ class Job:
     disassembly_s: float
     tool_change_s: float | None = None  # None: no tool change before this job
     pose_adjust_s: float | None = None  # None: stage angle unchanged
-    # (ours, issue 10) a manual re-fixture before this job: the operator turns what is left of
-    # the product onto another face. A barrier: every task of an earlier job ends before it
+    # (ours, issue 10) a re-fixture before this job (``refixture_by``): what is left of the
+    # product is turned onto another face. A barrier: every task of an earlier job ends before it
     # starts, every task of this and later jobs starts after it ends. None: no re-fixture.
     refixture_s: float | None = None
     # who re-fixtures: the operator (manual) or both arms (a planned flip, ours: issue 10)

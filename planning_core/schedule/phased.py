@@ -1,4 +1,5 @@
-"""Schedules of plans with manual re-fixtures: one CP-SAT solve per fixture pose, concatenated.
+"""Schedules of plans with re-fixtures (manual or robot flips): one CP-SAT solve per fixture
+pose, concatenated.
 
 A re-fixture (the operator turns what is left of the product onto another face) is a
 barrier: every task before it ends before it starts and every task after it starts after it

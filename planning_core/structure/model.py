@@ -82,8 +82,8 @@ class StructureAnalysis:
     # (n,) parts resting on the product's lowest plane (the stage top): held against gravity
     # by the fixture (stability), though not blocked by it. None: unknown (hand-made input).
     grounded: npt.NDArray[np.bool_] | None = None
-    # Interlocked groups among the stuck parts (see InterlockedUnit); the sequence level
-    # does not use them yet. No sub-assembly variant: the assembly model has no part grouping.
+    # Interlocked groups among the stuck parts (see InterlockedUnit); the pipeline removes
+    # those that can leave as one body as units (planning_core.units).
     units: list[InterlockedUnit] = field(default_factory=list)
 
     @property
