@@ -5,10 +5,14 @@ the worker that takes a message runs the queued job of the tenant with the fewes
 jobs (oldest first among equals), which is the message's own job unless another tenant waits.
 Every message still runs one queued job, so every job runs; one tenant's fifty queued jobs
 no longer make another tenant's single job wait behind all of them. A job that is not queued
-(a stale running job being taken over) is always run by its own message.
+(a stale running job being taken over) is always run by its own message; a message whose own
+job another message already ran (it was swapped) runs the fairest queued job instead
+(:func:`fairest_queued`), so no queued job waits for the reconciler to send it again.
 """
 
 from __future__ import annotations
+
+from datetime import datetime
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, sessionmaker
@@ -18,6 +22,32 @@ from app.db.models import JobRow
 CANDIDATES = 1000
 """Queued jobs looked at per pick (oldest first): bounds the query on a long queue."""
 
+FairKey = tuple[int, datetime, str]
+"""(running jobs of the tenant, created at, job id): the smallest runs first."""
+
+
+def _running_by_tenant(s: Session) -> dict[str, int]:
+    rows = s.execute(
+        select(JobRow.tenant_id, func.count()).where(JobRow.status == "running").group_by(JobRow.tenant_id)
+    ).all()
+    return {str(t): int(n) for t, n in rows}
+
+
+def _best_queued(s: Session, max_attempts: int) -> tuple[str, FairKey] | None:
+    """The fairest queued job and its key (None: nothing is queued)."""
+    running = _running_by_tenant(s)
+    queued = s.execute(
+        select(JobRow.id, JobRow.tenant_id, JobRow.created_at)
+        .where(JobRow.status == "queued", JobRow.cancel_requested.is_(False), JobRow.attempts < max_attempts)
+        .order_by(JobRow.created_at, JobRow.id)
+        .limit(CANDIDATES)
+    ).all()
+    if not queued:
+        return None
+    keyed = [((running.get(str(r.tenant_id), 0), r.created_at, str(r.id)), str(r.id)) for r in queued]
+    key, best = min(keyed)
+    return best, key
+
 
 def fair_pick(sessions: sessionmaker[Session], job_id: str, max_attempts: int) -> str:
     """The job to run for the message of ``job_id`` (see module docstring)."""
@@ -25,27 +55,16 @@ def fair_pick(sessions: sessionmaker[Session], job_id: str, max_attempts: int) -
         own = s.get(JobRow, job_id)
         if own is None or own.status != "queued":
             return job_id
-        running = dict(
-            s.execute(
-                select(JobRow.tenant_id, func.count())
-                .where(JobRow.status == "running")
-                .group_by(JobRow.tenant_id)
-            ).all()
-        )
-        queued = s.execute(
-            select(JobRow.id, JobRow.tenant_id, JobRow.created_at)
-            .where(
-                JobRow.status == "queued",
-                JobRow.cancel_requested.is_(False),
-                JobRow.attempts < max_attempts,
-            )
-            .order_by(JobRow.created_at, JobRow.id)
-            .limit(CANDIDATES)
-        ).all()
-        if not queued:
+        found = _best_queued(s, max_attempts)
+        if found is None:
             return job_id
-        best = min(queued, key=lambda r: (running.get(r.tenant_id, 0), r.created_at, r.id))
-        own_key = (running.get(own.tenant_id, 0), own.created_at, own.id)
-        return (
-            str(best.id) if (running.get(best.tenant_id, 0), best.created_at, best.id) < own_key else job_id
-        )
+        best, key = found
+        own_key: FairKey = (_running_by_tenant(s).get(own.tenant_id, 0), own.created_at, own.id)
+        return best if key < own_key else job_id
+
+
+def fairest_queued(sessions: sessionmaker[Session], max_attempts: int) -> str | None:
+    """The queued job a message runs when its own job needs no run any more (None: none waits)."""
+    with sessions() as s:
+        found = _best_queued(s, max_attempts)
+        return None if found is None else found[0]

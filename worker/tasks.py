@@ -21,7 +21,7 @@ from app.context import ServiceContext
 from app.liveness import WorkerBeat
 from app.publish import TASK_NAME, make_celery, publish_job
 from app.settings import Settings
-from worker.fairness import fair_pick
+from worker.fairness import fair_pick, fairest_queued
 from worker.reconciler import Reconciler
 from worker.runner import JobRunner
 
@@ -96,6 +96,14 @@ def run_job(self: Task, job_id: str) -> str:
         if not claimed and picked != job_id:  # taken meanwhile: fall back to the message's own job
             runner = JobRunner(ctx, job_id)
             claimed = runner.claim()
+        if not claimed:
+            # the own job was run by a swapped message (or ended): this message's capacity goes
+            # to the fairest queued job, so nothing waits for the reconciler's re-send
+            other = fairest_queued(ctx.sessions, ctx.settings.job_max_attempts)
+            if other is not None and other not in (picked, job_id):
+                log.info("message of job %s runs queued job %s (its own needs no run)", job_id, other)
+                runner = JobRunner(ctx, other)
+                claimed = runner.claim()
         if not claimed:
             return "skipped"
     except Exception as err:

@@ -15,7 +15,7 @@ from app.db.migrate import upgrade
 from app.db.models import JobRow
 from app.main import create_app
 from app.settings import Settings
-from worker.fairness import fair_pick
+from worker.fairness import fair_pick, fairest_queued
 
 KEY_A = "fairness-test-key-a"
 
@@ -49,3 +49,11 @@ def test_the_other_tenants_job_goes_first(tmp_path: Path, real_assemblies: Path)
         assert fair_pick(sessions, a_jobs[2], 3) == a_jobs[1]
         # a message whose job is not queued (a stale run being taken over) keeps it
         assert fair_pick(sessions, a_jobs[0], 3) == a_jobs[0]
+        # a message whose own job another message already ran still runs the fairest queued one
+        with sessions() as s, s.begin():
+            s.execute(update(JobRow).where(JobRow.id == a_jobs[1]).values(status="running"))
+        assert fair_pick(sessions, a_jobs[1], 3) == a_jobs[1]  # not queued: kept (claim will fail)
+        assert fairest_queued(sessions, 3) == a_jobs[2]
+        with sessions() as s, s.begin():
+            s.execute(update(JobRow).where(JobRow.id == a_jobs[2]).values(status="succeeded"))
+        assert fairest_queued(sessions, 3) is None
