@@ -1,10 +1,10 @@
 """Content-addressed file store on disk: ``<root>/<sha[:2]>/<sha256>``.
 
-Uploads are streamed to a temporary file while hashing, with a hard size cap, then moved
-into place atomically; the same content is stored once. Files are read-only once stored.
-An upload that must be validated first is *staged* (:meth:`FileStore.stage_fileobj`): it
-enters the store only when :meth:`FileStore.commit` is called, so a rejected upload leaves
-nothing behind (:meth:`FileStore.discard`).
+Uploads are *staged* (:meth:`FileStore.stage_fileobj`): streamed to a temporary file while
+hashing, with a hard size cap. An upload enters the store only when it validated and
+:meth:`FileStore.commit` moves it into place atomically (the same content is stored once;
+files are read-only once stored), so a rejected upload leaves nothing behind
+(:meth:`FileStore.discard`).
 """
 
 from __future__ import annotations
@@ -45,25 +45,6 @@ class FileStore:
 
     def exists(self, sha256: str) -> bool:
         return self.path(sha256).is_file()
-
-    def save_fileobj(self, src: BinaryIO, max_bytes: int) -> tuple[str, int]:
-        """Copy ``src`` in chunks into the store; returns (sha256, size). Raises :class:`TooLarge`."""
-        self._tmp.mkdir(parents=True, exist_ok=True)
-        digest = hashlib.sha256()
-        size = 0
-        fd, tmp_name = tempfile.mkstemp(dir=self._tmp, prefix="upload-")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                while chunk := src.read(CHUNK):
-                    size += len(chunk)
-                    if size > max_bytes:
-                        raise TooLarge(max_bytes)
-                    digest.update(chunk)
-                    fh.write(chunk)
-            return self._commit(Path(tmp_name), digest.hexdigest()), size
-        except BaseException:
-            Path(tmp_name).unlink(missing_ok=True)
-            raise
 
     def stage_fileobj(self, src: BinaryIO, max_bytes: int) -> Staged:
         """Copy ``src`` into a temporary file of the store (hashing, capped); not committed.
