@@ -35,10 +35,9 @@ import trimesh
 from planning_core.assembly.model import Tool
 from planning_core.cell.runtime import ArmModel, Cell
 from planning_core.collision import fcl_transform
-from planning_core.errors import InputError
 from planning_core.motion.grasps import frame_from_z
+from planning_core.motion.motions import tool_change_time
 from planning_core.motion.scene import mesh_bvh
-from planning_core.motion.timing import travel_time
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -416,16 +415,9 @@ def _gripper_mount_s(before: Cell, k: int, holding: str | None, gripper: str) ->
     """Arm k's time to fetch its gripper first: station round trip from home + change (0 if held)."""
     if holding == gripper:
         return 0.0
-    arm = before.arms[k]
-    q_dock = arm.ik(before.tool_station_pose(k), seed=arm.home_q, rng=np.random.default_rng(0), attempts=8)
-    if q_dock is None:  # validated cells have a reachable station; be explicit if not
-        raise InputError(
-            f"tool station of arm {arm.name!r} is not reachable",
-            code="unreachable-tool-station",
-            field=f"arms[{k}]",
-        )
-    travel = 2.0 * travel_time(arm.home_q, q_dock, arm.max_velocity, arm.max_acceleration)
-    return travel + before.config.arms[k].tool_station.change_time_s
+    return tool_change_time(
+        before, k, before.arms[k].home_q, before.config.arms[k].tool_station.change_time_s
+    )
 
 
 def _plan_at(

@@ -483,9 +483,14 @@ def _change_tool(
 
 
 def _tool_change_time(ctx: MotionContext, arm: int, q: FloatArray, station_change_s: float) -> float:
-    """Estimate: straight joint-space round trip to the docking configuration + change time."""
-    a = ctx.cell.arms[arm]
-    q_dock = a.ik(ctx.cell.tool_station_pose(arm), seed=q, rng=np.random.default_rng(0), attempts=8)
+    return tool_change_time(ctx.cell, arm, q, station_change_s)
+
+
+def tool_change_time(cell: Cell, arm: int, q: FloatArray, station_change_s: float) -> float:
+    """Estimate (s): straight joint-space round trip from ``q`` to arm ``arm``'s docking
+    configuration + the station's change time. Raises :class:`InputError` if unreachable."""
+    a = cell.arms[arm]
+    q_dock = a.ik(cell.tool_station_pose(arm), seed=q, rng=np.random.default_rng(0), attempts=8)
     if q_dock is None:  # validated cells have a reachable station; be explicit if not
         raise InputError(
             f"tool station of arm {a.name!r} is not reachable",
