@@ -33,9 +33,8 @@ def _running_by_tenant(s: Session) -> dict[str, int]:
     return {str(t): int(n) for t, n in rows}
 
 
-def _best_queued(s: Session, max_attempts: int) -> tuple[str, FairKey] | None:
+def _best_queued(s: Session, max_attempts: int, running: dict[str, int]) -> tuple[str, FairKey] | None:
     """The fairest queued job and its key (None: nothing is queued)."""
-    running = _running_by_tenant(s)
     queued = s.execute(
         select(JobRow.id, JobRow.tenant_id, JobRow.created_at)
         .where(JobRow.status == "queued", JobRow.cancel_requested.is_(False), JobRow.attempts < max_attempts)
@@ -55,16 +54,17 @@ def fair_pick(sessions: sessionmaker[Session], job_id: str, max_attempts: int) -
         own = s.get(JobRow, job_id)
         if own is None or own.status != "queued":
             return job_id
-        found = _best_queued(s, max_attempts)
+        running = _running_by_tenant(s)
+        found = _best_queued(s, max_attempts, running)
         if found is None:
             return job_id
         best, key = found
-        own_key: FairKey = (_running_by_tenant(s).get(own.tenant_id, 0), own.created_at, own.id)
+        own_key: FairKey = (running.get(own.tenant_id, 0), own.created_at, own.id)
         return best if key < own_key else job_id
 
 
 def fairest_queued(sessions: sessionmaker[Session], max_attempts: int) -> str | None:
     """The queued job a message runs when its own job needs no run any more (None: none waits)."""
     with sessions() as s:
-        found = _best_queued(s, max_attempts)
+        found = _best_queued(s, max_attempts, _running_by_tenant(s))
         return None if found is None else found[0]

@@ -18,84 +18,42 @@ from app.settings import Settings
 from planning_core.options import PlanOptions
 
 
-def _over(field: str, value: float, cap: float, setting: str) -> ProblemItem:
-    return ProblemItem(
-        field=field,
-        code="over-server-cap",
-        message=f"{value:g} is above this server's cap {cap:g} ({setting})",
-    )
+def _costs(o: PlanOptions) -> list[tuple[str, float | None, str]]:
+    """(option path, requested value, the setting that caps it) for every option that scales work."""
+    out: list[tuple[str, float | None, str]] = []
+    for name in ("sequence", "task"):
+        sec = getattr(o, name)
+        out += [
+            (f"options.{name}.population", sec.population, "max_population"),
+            (f"options.{name}.generations", sec.generations, "max_generations"),
+            (f"options.{name}.time_budget_s", sec.time_budget_s, "max_time_budget_s"),
+        ]
+    return [
+        *out,
+        ("options.motion.rrt_time_s", o.motion.rrt_time_s, "max_rrt_time_s"),
+        ("options.motion.grasp_candidates", o.motion.grasp_candidates, "max_grasp_candidates"),
+        # both CP-SAT passes together
+        (
+            "options.schedule.time_limit_s",
+            o.schedule.time_limit_s + o.schedule.second_pass_time_limit_s,
+            "max_schedule_time_s",
+        ),
+        ("options.feedback.rounds", o.feedback.rounds, "max_feedback_rounds"),
+    ]
 
 
 def check_job_cost(settings: Settings, options: PlanOptions) -> None:
     """Raise 422 when an option asks for more work than the server allows."""
-    o = options
-    items: list[ProblemItem] = []
-    for section in ("sequence", "task"):
-        sec = getattr(o, section)
-        if sec.population > settings.max_population:
-            items.append(
-                _over(
-                    f"options.{section}.population",
-                    sec.population,
-                    settings.max_population,
-                    "DISASM_MAX_POPULATION",
-                )
-            )
-        if sec.generations > settings.max_generations:
-            items.append(
-                _over(
-                    f"options.{section}.generations",
-                    sec.generations,
-                    settings.max_generations,
-                    "DISASM_MAX_GENERATIONS",
-                )
-            )
-        if sec.time_budget_s is not None and sec.time_budget_s > settings.max_time_budget_s:
-            items.append(
-                _over(
-                    f"options.{section}.time_budget_s",
-                    sec.time_budget_s,
-                    settings.max_time_budget_s,
-                    "DISASM_MAX_TIME_BUDGET_S",
-                )
-            )
-    if o.motion.rrt_time_s > settings.max_rrt_time_s:
-        items.append(
-            _over(
-                "options.motion.rrt_time_s",
-                o.motion.rrt_time_s,
-                settings.max_rrt_time_s,
-                "DISASM_MAX_RRT_TIME_S",
-            )
+    items = [
+        ProblemItem(
+            field=path,
+            code="over-server-cap",
+            message=f"{value:g} is above this server's cap {getattr(settings, cap):g} (DISASM_{cap.upper()})",
         )
-    if o.motion.grasp_candidates > settings.max_grasp_candidates:
-        items.append(
-            _over(
-                "options.motion.grasp_candidates",
-                o.motion.grasp_candidates,
-                settings.max_grasp_candidates,
-                "DISASM_MAX_GRASP_CANDIDATES",
-            )
-        )
-    cp = o.schedule.time_limit_s + o.schedule.second_pass_time_limit_s
-    if cp > settings.max_schedule_time_s:
-        items.append(
-            _over(
-                "options.schedule.time_limit_s",
-                cp,
-                settings.max_schedule_time_s,
-                "DISASM_MAX_SCHEDULE_TIME_S",
-            )
-        )
-    if o.feedback.rounds > settings.max_feedback_rounds:
-        items.append(
-            _over(
-                "options.feedback.rounds",
-                o.feedback.rounds,
-                settings.max_feedback_rounds,
-                "DISASM_MAX_FEEDBACK_ROUNDS",
-            )
-        )
+        for path, value, cap in _costs(options)
+        if value is not None
+        and value > getattr(settings, cap)  # None: no budget asked (generations bound it)
+    ]
     if items:
         raise ProblemError(
             422,
