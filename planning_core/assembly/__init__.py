@@ -5,8 +5,9 @@ Entry point: :func:`load_assembly` (see :mod:`planning_core.assembly.io.load`).
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from planning_core.lazy import lazy_names
 
 if TYPE_CHECKING:
     from planning_core.assembly.io import load_assembly, load_manifest
@@ -21,8 +22,7 @@ if TYPE_CHECKING:
     from planning_core.assembly.manifest import LabelOverride, Manifest
     from planning_core.assembly.model import Assembly, FastenerType, Label, Part, PartKind, SubAssembly, Tool
 
-# Each name is imported from its module on first use (PEP 562): importing one submodule
-# (the cell's pydantic config in the API, say) does not load the geometry stack.
+# Each name is imported from its module on first use (planning_core.lazy).
 _WHERE: dict[str, str] = {
     "load_assembly": "planning_core.assembly.io",
     "load_manifest": "planning_core.assembly.io",
@@ -44,14 +44,7 @@ _WHERE: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
+__getattr__ = lazy_names(__name__, _WHERE)
 
 __all__ = [
     "Assembly",

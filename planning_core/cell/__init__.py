@@ -17,8 +17,9 @@ Frames: cell frame origin on the rotary-stage axis at the stage top, +z up; metr
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from planning_core.lazy import lazy_names
 
 if TYPE_CHECKING:
     from planning_core.cell.config import CellConfig
@@ -28,8 +29,7 @@ if TYPE_CHECKING:
     from planning_core.cell.runtime import ArmModel, Cell
     from planning_core.cell.validate import validate_cell
 
-# Each name is imported from its module on first use (PEP 562): importing one submodule
-# (the cell's pydantic config in the API, say) does not load the geometry stack.
+# Each name is imported from its module on first use (planning_core.lazy).
 _WHERE: dict[str, str] = {
     "CellConfig": "planning_core.cell.config",
     "default_cell": "planning_core.cell.defaults",
@@ -42,14 +42,7 @@ _WHERE: dict[str, str] = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
+__getattr__ = lazy_names(__name__, _WHERE)
 
 __all__ = [
     "ArmModel",
