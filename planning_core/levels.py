@@ -43,44 +43,47 @@ def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     plan.structure = analyze(plan.assembly, opts, progress=progress, cancel=cancel)
 
 
-def driver_corridor_of(cell: CellConfig) -> DriverCorridor:
-    """The room every driver fitting of the cell needs in front of a head (a necessary
-    condition: a part in it stops every fitting), or the default corridor.
+def driver_corridor_of(cell: CellConfig) -> tuple[DriverCorridor, ...]:
+    """The room each driver of the cell needs in front of a head, one corridor per distinct
+    driver (the structure level counts a part as blocking only when it stands in every one:
+    a necessary condition, some driver may still fit), or the default corridor.
 
-    A plain driver (no tool library) is its own envelope: the largest one (longest, then
-    widest). With a tool library (ours, issue 10) the envelope common to all fittings is
-    the shortest bit / socket near the head (sized per head up to the largest socket),
-    then, up to the shortest fitting's body end, the slimmest of the extension bars and the
-    body; what only some fittings need (a wide body close to the head, a long bar) is left
-    to the motion level, which tries the fittings and feeds collisions back to the sequence
-    (planning_core.feedback).
+    A plain driver (no tool library) is its own envelope. With a tool library (ours, issue
+    10) the envelope common to all its fittings is the shortest bit / socket near the head
+    (sized per head up to the largest socket), then, up to the shortest fitting's body end,
+    the slimmest of the extension bars and the body; for an angle head, the head's housing
+    across the axis (as deep as its diameter, as wide as the narrower of its diameter and
+    length). What only some fittings need (a wide body close to the head, a long bar) is
+    left to the motion level, which tries the fittings and feeds collisions back to the
+    sequence (planning_core.feedback).
     """
     from planning_core.assembly.model import Tool
 
     drivers = [t for t in cell.tools if t.kind is Tool.DRIVER]
     if not drivers:
-        return DriverCorridor()
-    plain = [t.geometry for t in drivers if t.library is None]
-    libs = [(t.geometry, t.library) for t in drivers if t.library is not None]
-    if plain or not libs:
-        g = max(plain, key=lambda g: (g.length_m + g.tip_length_m, g.radius_m))
-        return DriverCorridor.of_tool(g.radius_m, g.length_m, g.tip_radius_m, g.tip_length_m)
-    corridors = []
-    for geometry, lib in libs:
-        tips = [b.length_m for b in lib.bits] + [s.length_m for s in lib.sockets]
-        widest = max([s.outer_radius_m for s in lib.sockets] + [b.tip_radius_m for b in lib.bits])
-        bars = [e.radius_m for e in lib.extensions if e.length_m > 0]
-        shortest = min([e.length_m for e in lib.extensions], default=0.0)
-        corridors.append(
-            DriverCorridor(
-                tip_length_m=min(tips),
-                max_tip_radius_m=widest,
-                body_radius_m=min([geometry.radius_m, *bars]),
-                body_length_m=shortest + geometry.length_m,
+        return (DriverCorridor(),)
+    corridors: list[DriverCorridor] = []
+    for t in drivers:
+        g, lib = t.geometry, t.library
+        if lib is None:
+            c = DriverCorridor.of_tool(g.radius_m, g.length_m, g.tip_radius_m, g.tip_length_m)
+        else:
+            tips = [b.length_m for b in lib.bits] + [s.length_m for s in lib.sockets]
+            widest = max([s.outer_radius_m for s in lib.sockets] + [b.tip_radius_m for b in lib.bits])
+            bars = [e.radius_m for e in lib.extensions if e.length_m > 0]
+            shortest = min([e.length_m for e in lib.extensions], default=0.0)
+            if g.angle_head is None:
+                body_r, body_len = min([g.radius_m, *bars]), shortest + g.length_m
+            else:
+                ah = g.angle_head
+                body_r = min([ah.radius_m, ah.length_m / 2, *bars]) if shortest == 0 else min(bars)
+                body_len = shortest + 2 * ah.radius_m
+            c = DriverCorridor(
+                tip_length_m=min(tips), max_tip_radius_m=widest, body_radius_m=body_r, body_length_m=body_len
             )
-        )
-    # several drivers: the least demanding one decides what is certainly blocked
-    return min(corridors, key=lambda c: (c.body_radius_m, c.body_length_m + c.tip_length_m))
+        if c not in corridors:
+            corridors.append(c)
+    return tuple(corridors)
 
 
 def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:

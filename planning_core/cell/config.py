@@ -52,6 +52,24 @@ class Pose(BaseModel):
         return T
 
 
+class AngleHeadConfig(BaseModel):
+    """The right-angle gear head of an angle nut-runner (ours, issue 10), metres.
+
+    The body runs along the flange's z axis (``ToolGeometry.length_m``); the head is a
+    cylinder of ``radius_m`` coaxial with it, ``length_m`` long, after the body's end. The
+    output spindle leaves the head halfway along it, across the body, in the direction of
+    the TCP z axis (the orientation of ``ToolConfig.tcp``, which must be perpendicular to the
+    flange's z axis); the bit / socket and extension of the library sit on the spindle, so
+    the TCP lies ``radius_m`` + extension + bit / socket length from the body's axis. Such a
+    driver reaches heads that face sideways inside an open box, where an inline driver's
+    body would have to pass through the wall the head faces.
+    """
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    radius_m: float = Field(0.0125, gt=0, description="radius of the head housing")
+    length_m: float = Field(0.035, gt=0, description="length of the head housing along the body")
+
+
 class ToolGeometry(BaseModel):
     """Collision geometry of a tool: a body cylinder along the TCP z axis from the flange,
     optionally followed by a slim tip (bit / socket) cylinder that ends at the TCP.
@@ -60,6 +78,8 @@ class ToolGeometry(BaseModel):
     its outer radius (for a driver: the largest socket of the set; the motion level fits a
     socket to each fastener head, never larger than this) and ``tip_length_m`` its length,
     measured back from the TCP. Without a tip (``tip_radius_m`` None) only the body exists.
+    With an ``angle_head`` the body runs along the flange's z axis instead and the bit leaves
+    the head across it (:class:`AngleHeadConfig`).
     """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -67,6 +87,11 @@ class ToolGeometry(BaseModel):
     length_m: float = Field(0.15, gt=0)
     tip_radius_m: float | None = Field(None, gt=0, description="bit / socket outer radius")
     tip_length_m: float = Field(0.0, ge=0, description="bit / socket length, ending at the TCP")
+    angle_head: AngleHeadConfig | None = Field(
+        None,
+        description="driver only: a right-angle head at the end of the body (an angle nut-runner); "
+        "the bit leaves it across the body, along the TCP z axis",
+    )
 
 
 DriveType = Literal["phillips", "pozidriv", "hex", "torx", "slot"]
@@ -218,6 +243,23 @@ class ToolConfig(BaseModel):
         if v is not None and kind is not None and kind is not Tool.DRIVER:
             raise ValueError(f"only a driver carries a bit / socket library (this tool is a {kind.value})")
         return v
+
+    @model_validator(mode="after")
+    def _angle_head(self) -> ToolConfig:
+        if self.geometry.angle_head is None:
+            return self
+        if self.kind is not Tool.DRIVER or self.library is None:
+            raise ValueError(
+                f"tool {self.name!r}: geometry.angle_head needs a driver with a library "
+                "(the bit / socket on the head comes from it)"
+            )
+        z = self.tcp.matrix()[:3, 2]
+        if abs(float(z[2])) > 1e-3:
+            raise ValueError(
+                f"tool {self.name!r}: with geometry.angle_head the TCP z axis (the spindle) must be "
+                f"perpendicular to the flange z axis (the body); tcp.rpy gives z = {np.round(z, 3).tolist()}"
+            )
+        return self
 
 
 class ToolStationConfig(BaseModel):

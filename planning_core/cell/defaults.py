@@ -11,9 +11,10 @@ Layout (cell frame: origin on the stage axis at the stage top, +z up, metres):
   the far side -- which is what the rotary stage is for. (An ABB IRB140, reach 0.81 m,
   could not reach the whole top of a 0.5 m cube from outside the stage, so the default uses
   two KR16s; ``builtin:abb_irb140`` remains available for user cells.)
-* Each arm has its own tool station (parallel gripper, suction cup, air driver: all three
-  kinds on both arms, one set per station) beside it on its -y/+y side and a drop-off bin on
-  the opposite side.
+* Each arm has its own tool station (parallel gripper, suction cup, and three drivers: an
+  inline nut-runner with a bit / socket / extension library, a compact screwdriver and an
+  angle nut-runner for heads facing sideways inside a housing; all kinds on both arms, one
+  set per station) beside it on its -y/+y side and a drop-off bin on the opposite side.
 * Cameras: one 1.4 m above the stage looking down, one at each of the -y and +y sides looking
   at the stage (heads facing up, -y or +y; the stage turns the others toward them).
 
@@ -28,6 +29,7 @@ import numpy as np
 
 from planning_core.assembly.model import Tool
 from planning_core.cell.config import (
+    AngleHeadConfig,
     ArmConfig,
     BitConfig,
     CameraConfig,
@@ -207,7 +209,33 @@ def _tools(prefix: str) -> list[ToolConfig]:
                 }
             ),
         ),
+        ToolConfig(
+            name=f"{prefix}_angle_driver",
+            kind=Tool.DRIVER,
+            # An angle nut-runner (an electric angle tool of the 2-10 N m class): body r 20 mm,
+            # 220 mm, then a right-angle head 25 mm across and 40 mm long whose spindle drives a
+            # 30 mm insert bit across the body. It reaches heads that face sideways inside an
+            # open housing (screws of boards and fans on a box's inner walls), which an inline
+            # driver could only reach through the wall. Slower (5 s), bits only.
+            tcp=Pose(xyz=[0.0125 + _ANGLE_BIT_M, 0.0, 0.22 + 0.02], rpy=[0.0, np.pi / 2, 0.0]),
+            geometry=ToolGeometry(radius_m=0.02, length_m=0.22, angle_head=AngleHeadConfig(radius_m=0.0125, length_m=0.04)),
+            operation_time_s=5.0,
+            max_opening_m=0.012,
+            min_opening_m=0.002,
+            payload_kg=0.5,
+            library=driver_library().model_copy(
+                update={
+                    "bits": [b.model_copy(update={"length_m": _ANGLE_BIT_M}) for b in driver_library().bits],
+                    "sockets": [],
+                    "extensions": [e for e in driver_library().extensions if e.length_m == 0],
+                }
+            ),
+        ),
     ]
+
+
+_ANGLE_BIT_M = 0.03
+"""Length of the insert bits an angle head drives (30 mm: a 1/4-inch insert bit in the spindle)."""
 
 
 def _arm(name: str, side: float, tools: list[ToolConfig]) -> ArmConfig:

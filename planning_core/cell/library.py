@@ -6,7 +6,10 @@ from the flange: the motor body (``geometry.radius_m``, ``geometry.length_m``), 
 extension bar (``ExtensionConfig.length_m``, ``radius_m``; none for length 0), then the bit or
 socket (``length_m``, ``tip_radius_m`` / ``outer_radius_m``) ending at the TCP. So the TCP lies
 at body + extension + bit / socket length from the flange: an extension moves the body away
-from the head. Metres throughout.
+from the head. A driver with an angle head (``geometry.angle_head``, an angle nut-runner) has
+its body along the flange's z axis and the head after it; the extension and the bit or socket
+then leave the head's housing across the body, along the TCP z axis, from the spindle halfway
+along the head. Metres throughout.
 
 Selection (:func:`fitting_candidates`): a fastener the name or the label shows to have an
 external hex (bolt, nut, washer, "hex head") takes a socket; other fasteners (screws: pan,
@@ -181,48 +184,75 @@ class Fitting:
 def fitting_tcp(tool: ToolConfig, f: Fitting) -> np.ndarray:
     """4x4 flange -> TCP of the driver with fitting ``f`` (see the module docstring)."""
     T = tool.tcp.matrix()
-    reach = tool.geometry.length_m + f.extension_m + f.piece.length_m
-    T[:3, 3] = T[:3, :3] @ np.array([0.0, 0.0, reach])
+    ah = tool.geometry.angle_head
+    if ah is None:
+        reach = tool.geometry.length_m + f.extension_m + f.piece.length_m
+        T[:3, 3] = T[:3, :3] @ np.array([0.0, 0.0, reach])
+        return T
+    # an angle head: from the spindle's exit on the head, across the body (TCP z)
+    spindle = np.array([0.0, 0.0, tool.geometry.length_m + ah.length_m / 2])
+    T[:3, 3] = spindle + T[:3, 2] * (ah.radius_m + f.extension_m + f.piece.length_m)
     return T
 
 
 def fitting_geometries(tool: ToolConfig, f: Fitting) -> list[tuple[fcl.CollisionGeometry, np.ndarray]]:
-    """Body, bit / socket, then the extension (when longer than 0): cylinders with their 4x4
-    poses in the flange frame (the order matters: the second piece is the one that may be a
-    deep socket's tube, see ``ToolSpec.of``)."""
+    """Body, bit / socket, then the extension (when longer than 0), the bit's point and an
+    angle head (when the tool has one): cylinders with their 4x4 poses in the flange frame
+    (the order matters: the second piece is the one that may be a deep socket's tube, see
+    ``ToolSpec.of``)."""
     R = tool.tcp.matrix()[:3, :3]
     z = R[:, 2]
+    ah = tool.geometry.angle_head
+    body = tool.geometry.length_m
+    # where the fitting starts and which way it points: the body's end on the TCP axis
+    # (inline), or the spindle's exit on an angle head's housing
+    origin = np.zeros(3) if ah is None else np.array([0.0, 0.0, body + ah.length_m / 2])
+    first = body if ah is None else ah.radius_m
 
     def cyl(radius: float, start: float, length: float) -> tuple[fcl.CollisionGeometry, np.ndarray]:
         P = np.eye(4)
         P[:3, :3] = R
-        P[:3, 3] = z * (start + length / 2)
+        P[:3, 3] = origin + z * (start + length / 2)
         return fcl.Cylinder(radius, length), P
 
-    body = tool.geometry.length_m
-    out = [cyl(tool.geometry.radius_m, 0.0, body)]
+    if ah is None:
+        out = [cyl(tool.geometry.radius_m, 0.0, body)]
+    else:  # the body along the flange z axis
+        B = np.eye(4)
+        B[:3, 3] = [0.0, 0.0, body / 2]
+        out = [(fcl.Cylinder(tool.geometry.radius_m, body), B)]
     p = f.piece
     point = p.point_length_m if isinstance(p, BitConfig) else 0.0
-    out.append(cyl(f.radius_m, body + f.extension_m, p.length_m - point))
+    out.append(cyl(f.radius_m, first + f.extension_m, p.length_m - point))
     if f.bar is not None and f.bar.length_m > 0:
-        out.append(cyl(f.bar.radius_m, body, f.bar.length_m))
+        out.append(cyl(f.bar.radius_m, first, f.bar.length_m))
     if isinstance(p, BitConfig) and point > 0:
         # the bit's drive profile: slimmer than its shank, it stands in the head's counterbore
         # the drive profile sits in the head's recess: about 60 % of the head across (a PH1 in a
         # 5.5 mm pan head, a 1.5 mm hex key in an M3 grub screw)
         r = p.point_radius if f.head_m is None else min(p.point_radius, 0.3 * f.head_m)
-        out.append(cyl(r, body + f.extension_m + p.length_m - point, point))
+        out.append(cyl(r, first + f.extension_m + p.length_m - point, point))
+    if ah is not None:
+        H = np.eye(4)
+        H[:3, 3] = [0.0, 0.0, body + ah.length_m / 2]
+        out.append((fcl.Cylinder(ah.radius_m, ah.length_m), H))
     return out
 
 
 def max_reach_m(tool: ToolConfig) -> float:
-    """Longest reach (m) of the driver from the flange over its library's fittings."""
+    """Longest reach (m) of the driver from the flange over its library's fittings (for an
+    angle head: to the farthest of the head's end and the longest fitting's tip)."""
     lib = tool.library
     if lib is None:
         return tool.geometry.length_m
     pieces = [p.length_m for p in lib.bits] + [s.length_m for s in lib.sockets]
     ext = max((e.length_m for e in lib.extensions), default=0.0)
-    return tool.geometry.length_m + ext + max(pieces, default=0.0)
+    ah = tool.geometry.angle_head
+    if ah is None:
+        return tool.geometry.length_m + ext + max(pieces, default=0.0)
+    across = ah.radius_m + ext + max(pieces, default=0.0)
+    along = tool.geometry.length_m + ah.length_m / 2
+    return max(tool.geometry.length_m + ah.length_m, float(np.hypot(along, across)))
 
 
 def _fits_bit(b: BitConfig, d: float) -> bool:

@@ -307,12 +307,17 @@ class AnalyticGraspSampler:
             return []
         axis = part.fastener_axis / np.linalg.norm(part.fastener_axis)
         phase = float(rng.random()) * np.pi
+        # an inline driver is symmetric about its axis up to the wrist: half a turn of
+        # candidates covers it; an angle head's body stands out to one side, so the full turn
+        # at the same spacing
+        n = self.rotations if cfg.geometry.angle_head is None else 2 * self.rotations
+        span = np.pi if cfg.geometry.angle_head is None else 2.0 * np.pi
         out = []
-        for j in range(self.rotations):
+        for j in range(n):
             x = _rotate(
                 frame_from_z(axis, np.array([1.0, 0.0, 0.0]), part.head_point)[:3, 0],
                 axis,
-                phase + j * np.pi / self.rotations,
+                phase + j * span / n,
             )
             out.append(
                 Grasp(

@@ -233,6 +233,8 @@ class ToolSpec:
                 labels.append("extension")
             if isinstance(fitting.piece, BitConfig) and fitting.piece.point_length_m > 0:
                 labels.append("bit point")
+            if cell.config.tool(name).geometry.angle_head is not None:
+                labels.append("angle head")
         else:
             labels = ["body", "tip"]
         return ToolSpec(

@@ -12,7 +12,8 @@ direction (head side): the tip, of the radius the driver set uses on that head
 1 and 0.6 of the tip's radius and 1, 0.7 and 0.4 of the body's: a part narrower than
 the gap between rings can slip through (about 3 x 7.5 mm on the default body with 48
 points per ring). A part a ray hits within the cylinder's length (entering it, or
-leaving it when the ring starts inside it) blocks the fastener along that direction,
+leaving it when the ring starts inside it) blocks the fastener along that direction, and so
+does a part a ring point lies inside (its first hit on the ray, however far, is an exit),
 except the fastener itself and, for the tip's rays only, the parts the fastener fixes (a
 counterbore in the clamped part is where the head sits; a wall of that part further up
 still stops the driver's body).
@@ -110,16 +111,28 @@ def driver_access_blocking(
             head_ray += [at_head] * len(ring)
     if not origins:
         return []
+    # unlimited rays: a ring point inside a part (a post beside the axis that runs past the
+    # corridor's end) is seen by that part's first hit being an exit, wherever it lies
     hits = scenes.cast(
-        np.concatenate(origins),
-        np.concatenate(dirs),
-        np.asarray(owner, dtype=np.int64),
-        graze_cos,
-        max_t=np.asarray(limit, dtype=float),
+        np.concatenate(origins), np.concatenate(dirs), np.asarray(owner, dtype=np.int64), graze_cos
     )
+    within = hits.t <= np.asarray(limit, dtype=float)[hits.ray]
+    # the first non-grazing hit of each (ray, part)
+    solid = np.flatnonzero(hits.sense != 0)
+    order = solid[np.lexsort((hits.t[solid], hits.part[solid], hits.ray[solid]))]
+    first = np.zeros(len(hits.ray), dtype=bool)
+    if len(order):
+        r_o, p_o = hits.ray[order], hits.part[order]
+        first[order] = np.r_[True, (r_o[1:] != r_o[:-1]) | (p_o[1:] != p_o[:-1])]
+    inside = first & (hits.sense < 0)
     own = np.asarray(owner, dtype=np.int64)[hits.ray]
     d_of = np.asarray(where, dtype=np.int64)[hits.ray]
     near_head = np.asarray(head_ray, dtype=bool)[hits.ray]
-    keep = ~(connection[own, hits.part] & near_head) & (own != hits.part) & (hits.sense != 0)
+    keep = (
+        ~(connection[own, hits.part] & near_head)
+        & (own != hits.part)
+        & (hits.sense != 0)
+        & (within | inside)
+    )
     out = {(int(d), int(f), int(j)) for d, f, j in zip(d_of[keep], own[keep], hits.part[keep], strict=True)}
     return sorted(out)

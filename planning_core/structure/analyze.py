@@ -30,6 +30,7 @@ from planning_core.structure.constraints import constraint_edges, interlocked_un
 from planning_core.structure.contact import ContactResult, compute_contacts
 from planning_core.structure.model import StructureAnalysis
 from planning_core.structure.options import (
+    DriverCorridor,
     StructureOptions,
     dedupe_directions,
     opposite_index,
@@ -307,22 +308,32 @@ def _fastener_rules(
         )
     if opts.driver_corridor is None or not conn.geometry:
         return
-    access = driver_access_blocking(
-        conn.geometry,
-        [p.label.fastener_type for p in parts],
-        conn.connection,
-        scenes,
-        directions,
-        opts.driver_corridor,
-        opts.fastener_axis_tol_deg,
-        opts.graze_cos,
-    )
-    for d, f, j in access:
+    corridors = opts.driver_corridor
+    if isinstance(corridors, DriverCorridor):
+        corridors = (corridors,)
+    # a part blocks a fastener's driver when it stands in every driver's corridor
+    access: set[tuple[int, int, int]] | None = None
+    for corridor in corridors:
+        found = set(
+            driver_access_blocking(
+                conn.geometry,
+                [p.label.fastener_type for p in parts],
+                conn.connection,
+                scenes,
+                directions,
+                corridor,
+                opts.fastener_axis_tol_deg,
+                opts.graze_cos,
+            )
+        )
+        access = found if access is None else access & found
+    access = access or set()
+    for d, f, j in sorted(access):
         full[d, f, j] = True
     if access:
         notes.append(
             f"driver access: {len({(f, j) for _, f, j in access})} (fastener, part) pairs where the part "
-            "stands in the nut-runner's way until it is removed"
+            "stands in every driver's way until it is removed"
         )
 
 

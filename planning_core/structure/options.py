@@ -91,6 +91,8 @@ class StructureOptions:
     ``driver_corridor``: the nut-runner's envelope in front of each fastener head
     (:mod:`planning_core.structure.access`, **ours**): parts in it block the fastener
     along its axis, so the sequence waits for them (or reports the fastener stuck).
+    Several corridors (one per driver of the cell): a part blocks only when it stands in
+    every one (some driver may fit where another does not).
     None (the default of a bare ``analyze()``): geometry only. ``plan()`` switches it on
     with the cell's own driver (``PlanOptions.structure.driver_access``, default true):
     measured 2026-12-16 on the generated condenser 61 -> 70 of 73 removals planned (its
@@ -113,7 +115,7 @@ class StructureOptions:
     max_ray_hits: int = 200
     escape_factor: float | None = None
     fastener_approach_m: float | None = 0.15
-    driver_corridor: DriverCorridor | None = None
+    driver_corridor: DriverCorridor | tuple[DriverCorridor, ...] | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:

@@ -60,8 +60,9 @@ def test_both_arms_have_every_tool_kind(cell: Cell) -> None:
     for arm in range(2):
         for kind in Tool:
             names = cell.tools_for(arm, kind)
-            # one of each, and a compact driver beside the nut-runner
-            assert len(names) == (2 if kind is Tool.DRIVER else 1)
+            # one of each, and a compact screwdriver and an angle nut-runner beside the
+            # inline nut-runner (tried in that order)
+            assert len(names) == (3 if kind is Tool.DRIVER else 1)
             assert all(cell.config.tool(n).kind is kind for n in names)
             assert all(n in cell.config.arms[arm].tools for n in names)
     assert cell.tools_for(0, Tool.GRIPPER) != cell.tools_for(1, Tool.GRIPPER)

@@ -39,10 +39,12 @@ def _field_of(d: dict[str, Any]) -> str:
 def test_default_drivers_carry_a_library() -> None:
     cfg = default_cell()
     drivers = [t for t in cfg.tools if t.kind is Tool.DRIVER]
-    # a nut-runner and a compact screwdriver per arm, both with a library
-    assert len(drivers) == 4 and all(t.library is not None for t in drivers)
+    # a nut-runner, a compact screwdriver and an angle nut-runner per arm, all with a library
+    assert len(drivers) == 6 and all(t.library is not None for t in drivers)
     compact = [t for t in drivers if "compact" in t.name]
     assert len(compact) == 2 and all(not t.library.sockets for t in compact if t.library)
+    angle = [t for t in drivers if t.geometry.angle_head is not None]
+    assert [t.name for t in angle] == ["a_angle_driver", "b_angle_driver"]
     lib = drivers[0].library
     assert lib is not None
     assert {b.drive for b in lib.bits} == {"phillips", "hex", "torx"}
@@ -88,6 +90,10 @@ def test_library_on_a_gripper_is_refused() -> None:
 
 def test_driver_without_library_is_accepted_and_unchanged() -> None:
     d = _cfg()
+    # a cell written before the library: no angle nut-runner either (its head takes the bits)
+    d["tools"] = [t for t in d["tools"] if t["geometry"]["angle_head"] is None]
+    for arm in d["arms"]:
+        arm["tools"] = [n for n in arm["tools"] if "angle" not in n]
     for t in d["tools"]:
         t.pop("library", None)
     cfg = load_cell(d)
@@ -162,3 +168,49 @@ def test_head_style_from_names() -> None:
     assert head_style("M30_Plastic_nut001") == ["socket"]
     assert head_style("part_12") == []
     assert np.isclose(driver_library().change_time_s, 3.0)
+
+
+def _angle_driver() -> ToolConfig:
+    return default_cell().tool("a_angle_driver")
+
+
+def test_angle_head_bit_leaves_across_the_body() -> None:
+    """Body along the flange z axis, the head after it, the bit from the head's housing along
+    the TCP z axis (perpendicular), ending at the TCP."""
+    t = _angle_driver()
+    ah = t.geometry.angle_head
+    assert ah is not None
+    f = fitting_candidates(t, "M3X4_Pan_Head_Screw", FastenerType.SCREW, 0.0055).fittings[0]
+    tcp = fitting_tcp(t, f)
+    spindle_z = t.geometry.length_m + ah.length_m / 2
+    assert abs(tcp[:3, 2] @ [0.0, 0.0, 1.0]) < 1e-9  # the drive axis is across the body
+    assert tcp[2, 3] == pytest.approx(spindle_z)
+    assert np.linalg.norm(tcp[:2, 3]) == pytest.approx(ah.radius_m + f.piece.length_m)
+    body, bit, point, head = fitting_geometries(t, f)
+    assert body[0].radius == t.geometry.radius_m and body[0].lz == t.geometry.length_m
+    assert np.allclose(body[1][:3, 3], [0.0, 0.0, t.geometry.length_m / 2])
+    assert np.allclose(body[1][:3, 2], [0.0, 0.0, 1.0])  # the body cylinder along flange z
+    assert head[0].radius == ah.radius_m and head[0].lz == ah.length_m
+    assert head[1][2, 3] == pytest.approx(spindle_z)
+    # the shank starts on the housing's surface, the point ends at the TCP, both on TCP z
+    u = tcp[:3, 2]
+    assert (bit[1][:3, 3] - bit[0].lz / 2 * u) @ u == pytest.approx(ah.radius_m)
+    assert np.allclose(point[1][:3, 3] + point[0].lz / 2 * u, tcp[:3, 3])
+    assert np.allclose(bit[1][:3, 2], u) and np.allclose(point[1][:3, 2], u)
+    assert max_reach_m(t) == pytest.approx(t.geometry.length_m + ah.length_m)
+
+
+def test_angle_head_config_errors_name_the_tool() -> None:
+    d = _cfg()
+    k = next(i for i, t in enumerate(d["tools"]) if t["name"] == "a_angle_driver")
+    d["tools"][k]["tcp"]["rpy"] = [0.0, 0.0, 0.0]  # spindle along the body: not an angle head
+    with pytest.raises(InputError, match="a_angle_driver.*perpendicular"):
+        load_cell(d)
+    d = _cfg()
+    d["tools"][k]["library"] = None
+    with pytest.raises(InputError, match="a_angle_driver.*library"):
+        load_cell(d)
+    d = _cfg()
+    d["tools"][0]["geometry"]["angle_head"] = {"radius_m": 0.01, "length_m": 0.03}  # a gripper
+    with pytest.raises(InputError, match="a_gripper.*angle_head"):
+        load_cell(d)

@@ -34,7 +34,11 @@ OPTIONS = MotionOptions(seed=3)
 
 
 def _without_library(cfg: CellConfig) -> CellConfig:
+    """The cell as before the library (and the angle nut-runner, whose head takes its bits)."""
     out = cfg.model_copy(deep=True)
+    out.tools = [t for t in out.tools if t.geometry.angle_head is None]
+    for arm in out.arms:
+        arm.tools = [n for n in arm.tools if any(t.name == n for t in out.tools)]
     for t in out.tools:
         t.library = None
     return out

@@ -73,13 +73,17 @@ def test_corridor_is_off_for_the_bare_analysis_and_sized_per_head() -> None:
 
 def test_plans_use_it_by_default_with_the_cells_driver() -> None:
     plain = default_cell()
+    plain.tools = [t for t in plain.tools if t.name not in {f"{a}_{k}_driver" for a in "ab" for k in ("compact", "angle")}]
     for t in plain.tools:
         t.library = None
-    assert driver_corridor_of(plain) == DriverCorridor()  # the default nut-runner, no library
-    # with the tool library: what every fitting needs (the shortest bit / socket, then the
-    # slimmest bar up to the shortest fitting's body end)
-    lib = driver_corridor_of(default_cell())
-    assert lib.tip_length_m == 0.05 and lib.body_radius_m == 0.005 and lib.max_tip_radius_m > 0.02
+    assert driver_corridor_of(plain) == (DriverCorridor(),)  # the default nut-runner, no library
+    # with the tool library: what every fitting of each driver needs (the shortest bit /
+    # socket, then the slimmest bar up to the shortest fitting's body end; an angle head's
+    # housing across the axis), one corridor per distinct driver
+    inline, compact, angle = driver_corridor_of(default_cell())
+    assert inline.tip_length_m == 0.05 and inline.body_radius_m == 0.005 and inline.max_tip_radius_m > 0.02
+    assert (compact.body_radius_m, compact.body_length_m) == (0.02, 0.09)
+    assert angle.tip_length_m == 0.03 and (angle.body_radius_m, angle.body_length_m) == (0.0125, 0.025)
     # a post 4 mm beside the screw's axis, above the head, is in every fitting's way; one 10 mm
     # away only in the wide nut-runner body's (the motion level tries the fittings for that)
     on = plan(_assembly(0.004, 0.15), default_cell(), stop_after="structure").structure  # default: on

@@ -14,7 +14,7 @@ arms:
   base_pose:
     xyz: [-0.95, 0.0, -0.75]
     rpy: [0.0, 0.0, 0.0]
-  tools: [a_gripper, a_suction, a_driver, a_compact_driver]
+  tools: [a_gripper, a_suction, a_driver, a_compact_driver, a_angle_driver]
   initial_tool: a_gripper
   home_q: [0.0, -2.4, 2.3, 0.0, 1.65, 0.0]
   joint_speed_rad_s: null
@@ -35,7 +35,7 @@ arms:
   base_pose:
     xyz: [0.95, 0.0, -0.75]
     rpy: [0.0, 0.0, 3.141592653589793]
-  tools: [b_gripper, b_suction, b_driver, b_compact_driver]
+  tools: [b_gripper, b_suction, b_driver, b_compact_driver, b_angle_driver]
   initial_tool: b_gripper
   home_q: [0.0, -2.4, 2.3, 0.0, 1.65, 0.0]
   joint_speed_rad_s: null
@@ -55,7 +55,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.18]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.045, length_m: 0.14, tip_radius_m: null, tip_length_m: 0.0}
+  geometry: {radius_m: 0.045, length_m: 0.14, tip_radius_m: null, tip_length_m: 0.0, angle_head: null}
   operation_time_s: 1.5
   max_opening_m: 0.085
   min_opening_m: 0.002
@@ -66,7 +66,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.16]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: null, tip_length_m: 0.0}
+  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: null, tip_length_m: 0.0, angle_head: null}
   operation_time_s: 1.0
   max_opening_m: 0.04
   min_opening_m: 0.0
@@ -77,7 +77,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.22]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.025, length_m: 0.14, tip_radius_m: 0.0175, tip_length_m: 0.08}
+  geometry: {radius_m: 0.025, length_m: 0.14, tip_radius_m: 0.0175, tip_length_m: 0.08, angle_head: null}
   operation_time_s: 4.0
   max_opening_m: 0.03
   min_opening_m: 0.002
@@ -140,7 +140,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.14]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.02, length_m: 0.09, tip_radius_m: null, tip_length_m: 0.0}
+  geometry: {radius_m: 0.02, length_m: 0.09, tip_radius_m: null, tip_length_m: 0.0, angle_head: null}
   operation_time_s: 5.0
   max_opening_m: 0.012
   min_opening_m: 0.002
@@ -181,12 +181,63 @@ tools:
     extensions:
     - {name: no extension, length_m: 0.0, radius_m: 0.005, extra_time_s: 0.0}
     change_time_s: 3.0
+- name: a_angle_driver
+  kind: driver
+  tcp:
+    xyz: [0.042499999999999996, 0.0, 0.24]
+    rpy: [0.0, 1.5707963267948966, 0.0]
+  geometry:
+    radius_m: 0.02
+    length_m: 0.22
+    tip_radius_m: null
+    tip_length_m: 0.0
+    angle_head: {radius_m: 0.0125, length_m: 0.04}
+  operation_time_s: 5.0
+  max_opening_m: 0.012
+  min_opening_m: 0.002
+  payload_kg: 0.5
+  library:
+    bits:
+    - {name: PH1, drive: phillips, head_min_m: 0.0025, head_max_m: 0.006, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: PH2, drive: phillips, head_min_m: 0.006, head_max_m: 0.0105, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: PH3, drive: phillips, head_min_m: 0.0105, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H1.5, drive: hex, head_min_m: 0.0025, head_max_m: 0.0042, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H2, drive: hex, head_min_m: 0.0042, head_max_m: 0.005, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H2.5, drive: hex, head_min_m: 0.005, head_max_m: 0.0062, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H3, drive: hex, head_min_m: 0.0062, head_max_m: 0.008, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H4, drive: hex, head_min_m: 0.008, head_max_m: 0.0098, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H5, drive: hex, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H6, drive: hex, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T10, drive: torx, head_min_m: 0.0025, head_max_m: 0.0062, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T20, drive: torx, head_min_m: 0.0062, head_max_m: 0.008, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T25, drive: torx, head_min_m: 0.008, head_max_m: 0.0098, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T30, drive: torx, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T40, drive: torx, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    sockets: []
+    extensions:
+    - {name: no extension, length_m: 0.0, radius_m: 0.005, extra_time_s: 0.0}
+    change_time_s: 3.0
 - name: b_gripper
   kind: gripper
   tcp:
     xyz: [0.0, 0.0, 0.18]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.045, length_m: 0.14, tip_radius_m: null, tip_length_m: 0.0}
+  geometry: {radius_m: 0.045, length_m: 0.14, tip_radius_m: null, tip_length_m: 0.0, angle_head: null}
   operation_time_s: 1.5
   max_opening_m: 0.085
   min_opening_m: 0.002
@@ -197,7 +248,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.16]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: null, tip_length_m: 0.0}
+  geometry: {radius_m: 0.03, length_m: 0.15, tip_radius_m: null, tip_length_m: 0.0, angle_head: null}
   operation_time_s: 1.0
   max_opening_m: 0.04
   min_opening_m: 0.0
@@ -208,7 +259,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.22]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.025, length_m: 0.14, tip_radius_m: 0.0175, tip_length_m: 0.08}
+  geometry: {radius_m: 0.025, length_m: 0.14, tip_radius_m: 0.0175, tip_length_m: 0.08, angle_head: null}
   operation_time_s: 4.0
   max_opening_m: 0.03
   min_opening_m: 0.002
@@ -271,7 +322,7 @@ tools:
   tcp:
     xyz: [0.0, 0.0, 0.14]
     rpy: [0.0, 0.0, 0.0]
-  geometry: {radius_m: 0.02, length_m: 0.09, tip_radius_m: null, tip_length_m: 0.0}
+  geometry: {radius_m: 0.02, length_m: 0.09, tip_radius_m: null, tip_length_m: 0.0, angle_head: null}
   operation_time_s: 5.0
   max_opening_m: 0.012
   min_opening_m: 0.002
@@ -307,6 +358,57 @@ tools:
     - {name: T30, drive: torx, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.05,
       point_length_m: 0.008, point_radius_m: null}
     - {name: T40, drive: torx, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.05,
+      point_length_m: 0.008, point_radius_m: null}
+    sockets: []
+    extensions:
+    - {name: no extension, length_m: 0.0, radius_m: 0.005, extra_time_s: 0.0}
+    change_time_s: 3.0
+- name: b_angle_driver
+  kind: driver
+  tcp:
+    xyz: [0.042499999999999996, 0.0, 0.24]
+    rpy: [0.0, 1.5707963267948966, 0.0]
+  geometry:
+    radius_m: 0.02
+    length_m: 0.22
+    tip_radius_m: null
+    tip_length_m: 0.0
+    angle_head: {radius_m: 0.0125, length_m: 0.04}
+  operation_time_s: 5.0
+  max_opening_m: 0.012
+  min_opening_m: 0.002
+  payload_kg: 0.5
+  library:
+    bits:
+    - {name: PH1, drive: phillips, head_min_m: 0.0025, head_max_m: 0.006, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: PH2, drive: phillips, head_min_m: 0.006, head_max_m: 0.0105, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: PH3, drive: phillips, head_min_m: 0.0105, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H1.5, drive: hex, head_min_m: 0.0025, head_max_m: 0.0042, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H2, drive: hex, head_min_m: 0.0042, head_max_m: 0.005, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H2.5, drive: hex, head_min_m: 0.005, head_max_m: 0.0062, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H3, drive: hex, head_min_m: 0.0062, head_max_m: 0.008, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H4, drive: hex, head_min_m: 0.008, head_max_m: 0.0098, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H5, drive: hex, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: H6, drive: hex, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T10, drive: torx, head_min_m: 0.0025, head_max_m: 0.0062, tip_radius_m: 0.0025, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T20, drive: torx, head_min_m: 0.0062, head_max_m: 0.008, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T25, drive: torx, head_min_m: 0.008, head_max_m: 0.0098, tip_radius_m: 0.003, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T30, drive: torx, head_min_m: 0.0098, head_max_m: 0.012, tip_radius_m: 0.004, length_m: 0.03,
+      point_length_m: 0.008, point_radius_m: null}
+    - {name: T40, drive: torx, head_min_m: 0.012, head_max_m: 0.02, tip_radius_m: 0.004, length_m: 0.03,
       point_length_m: 0.008, point_radius_m: null}
     sockets: []
     extensions:
