@@ -108,6 +108,11 @@ class MotionDoc(_Doc):
         description="a driver with a bit / socket library: the fitting used, e.g. "
         "'a_driver + PH2 bit + 75 mm extension' (null: the tool as configured)",
     )
+    tool_name: str | None = Field(
+        None,
+        description="the cell's tool that did the step, e.g. 'a_angle_driver' (an arm may carry several "
+        "tools of one kind and try them in turn); null when not planned",
+    )
 
 
 class ScheduleTaskDoc(_Doc):

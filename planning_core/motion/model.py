@@ -48,6 +48,9 @@ class TaskMotion:
     # "a_driver + PH2 bit + 75 mm extension" (None: the tool as configured)
     tool_detail: str | None = None
     fitting: Fitting | None = field(default=None, repr=False)
+    # the cell's tool that did the step (e.g. "a_angle_driver"; None when not planned): an arm
+    # may carry several tools of one kind and try them in turn
+    tool_name: str | None = None
     # supported removal (ours): ``supported_by`` is the arm holding another part during this
     # step; on the carry-off step, ``holds_during`` is the supported step during which this part
     # was grasped and held, and ``held_s`` the time of this task spent before it (approach,
@@ -81,6 +84,7 @@ class TaskMotion:
             "reason": self.reason,
             "planning_time_s": self.planning_time_s,
             "tool_detail": self.tool_detail,
+            "tool_name": self.tool_name,
         }
 
 

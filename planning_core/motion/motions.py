@@ -623,6 +623,7 @@ def plan_motions(
                 task.reason = why
         if cand is not None and task.reason is None:
             assert cfg_tool is not None
+            task.tool_name = cfg_tool.name
             model = cell.arms[arm]
             op = cfg_tool.operation_time_s
             if cand.fitting is not None:

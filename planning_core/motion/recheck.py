@@ -60,7 +60,9 @@ def recheck_plan(
                     + ", ".join(assembly.parts[f].name for f in fast)
                 )
         names = cell.tools_for(task.arm, task.tool)
-        if names:
+        if task.planned and task.tool_name is not None:
+            arm_tool[task.arm] = task.tool_name  # the tool the step used (of several of a kind)
+        elif names:
             arm_tool[task.arm] = arm_tool[task.arm] if arm_tool[task.arm] in names else names[0]
         if task.planned:
             tool = arm_tool[task.arm]

@@ -104,6 +104,90 @@ def test_controller_box_m30_nut_gets_a_40mm_socket(real_assemblies: Path) -> Non
     assert any(_grasps(ctx, nut, remaining, a, g) > 0 for a in cell.allowed_angles for g in choice.fittings)
 
 
+def _tool_grasps(ctx: MotionContext, tool: str, part: int, remaining: list[int], angle: float) -> int:
+    """Collision-free coaxial grasps of ``tool`` over its fittings for ``part``."""
+    choice = ctx.fittings(tool, part)
+    assert choice is not None
+    s, cell = ctx.structure, ctx.cell
+    d = int(np.argmax(s.directions @ -s.fastener_axes[part]))
+    T = cell.product_transform(angle)
+    world = ctx.worlds(remaining, T, 0, None).world
+    n = 0
+    for f in choice.fittings:
+        spec = (ctx.grasp_config(tool, f), ctx.tool(tool, part, f))
+        rng = np.random.default_rng(0)
+        n += len(ctx.sampler.sample(ctx.target(part, d, T), ctx.part_mesh(part, T), [world], spec, rng, 4))
+    return n
+
+
+def test_controller_box_board_screw_inside_the_casing_takes_the_angle_driver(real_assemblies: Path) -> None:
+    """The hot-bed board's screw faces sideways inside the casing, 6 mm from the wall it
+    faces away from and 10 mm below the open bottom: an inline driver would have to pass
+    through the opposite wall (or every part between), the angle nut-runner's body leaves
+    through the opening while its bit drives the head."""
+    asm, s, cell, ctx = _real(real_assemblies / "cr10" / "Controller_Box")
+    screw = asm.index_of("M3X4_Pan_Head_Screw008")
+    # what the sequence removes first: the bottom cover and what stands on the screw's axis
+    gone = {asm.index_of(n) for n in ("Bottom_cover", "Power_Supply", "Power_supply_socket", "Switch")}
+    remaining = [j for j in range(len(asm.parts)) if j != screw and j not in gone]
+    angles = cell.allowed_angles
+    for inline in ("a_driver", "a_compact_driver"):
+        assert all(_tool_grasps(ctx, inline, screw, remaining, a) == 0 for a in angles), inline
+    assert any(_tool_grasps(ctx, "a_angle_driver", screw, remaining, a) > 0 for a in angles)
+
+
+def _open_box() -> tuple[Any, Any]:
+    """An open-top box (200 mm, walls 120 mm high) with a board against its -x wall, held by a
+    screw whose head faces +x, 22 mm below the rim: sideways, inside the box."""
+    w, h, t = 0.1, 0.12, 0.005
+    box = [
+        ((-w, -w, 0.0), (w, w, t)),
+        ((-w, -w, t), (-w + t, w, h)),
+        ((w - t, -w, t), (w, w, h)),
+        ((-w + t, -w, t), (w - t, -w + t, h)),
+        ((-w + t, w - t, t), (w - t, w, h)),
+    ]
+    x0, x1 = -w + t, -w + t + 0.004  # the board, 4 mm thick, with a 3.4 mm hole for the screw
+    board = [
+        ((x0, -0.04, 0.03), (x1, 0.04, 0.0933)),
+        ((x0, -0.04, 0.0967), (x1, 0.04, 0.11)),
+        ((x0, -0.04, 0.0933), (x1, -0.0017, 0.0967)),
+        ((x0, 0.0017, 0.0933), (x1, 0.04, 0.0967)),
+    ]
+    head = ((x1, -0.003, 0.092), (x1 + 0.003, 0.003, 0.098))
+    shank = ((x0 + 0.0005, -0.0015, 0.0935), (x1, 0.0015, 0.0965))
+    specs = [
+        Spec("box", box, PartKind.BASE, Tool.GRIPPER),
+        Spec("board", board, PartKind.REGULAR, Tool.GRIPPER),
+        Spec("screw", [head, shank], PartKind.FASTENER, Tool.DRIVER, FastenerType.SCREW, (-1.0, 0.0, 0.0)),
+    ]
+    return build(specs, "open-box")
+
+
+def test_sideways_screw_inside_an_open_box_is_driven_by_the_angle_head() -> None:
+    """The inline drivers' bodies would pass through the opposite wall; the arm changes to the
+    angle nut-runner, whose body leaves through the open top. The plan names the tool, and the
+    independent re-check of the trajectory (with that tool's geometry) finds nothing."""
+    asm, s = _open_box()
+    cell = Cell.build(on_stage_top())
+    screw = asm.index_of("screw")
+    steps = [RemovalStep(screw, 0)]  # +x, out of the head
+    alloc = Allocation(arms=[0], tools=[Tool.DRIVER], objectives=TaskObjectives(0, 0, 0), tool_changes=0)
+    mp = plan_motions(asm, s, steps, alloc, cell, OPTIONS)
+    task = mp.tasks[0]
+    assert task.planned, task.reason
+    assert task.tool_name == "a_angle_driver" and task.tool_detail == "a_angle_driver + PH2 bit"
+    assert task.to_dict()["tool_name"] == "a_angle_driver"
+    assert recheck_plan(asm, s, steps, mp, cell, OPTIONS) == []
+    # without the angle head the step is not planned, and the reason names the inline tools' hits
+    inline = on_stage_top()
+    inline.tools = [t for t in inline.tools if t.geometry.angle_head is None]
+    for arm in inline.arms:
+        arm.tools = [n for n in arm.tools if "angle" not in n]
+    alone = plan_motions(asm, s, steps, alloc, Cell.build(inline), OPTIONS).tasks[0]
+    assert not alone.planned and "collides" in (alone.reason or "")
+
+
 # ---- a box product: two screws of different heads on one plate -------------------------
 def _two_screws(r_small: float = 0.0028) -> tuple[Any, Any]:
     t = 0.02
