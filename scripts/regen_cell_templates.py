@@ -1,28 +1,70 @@
-import sys, yaml
+"""Regenerate the shipped cell templates (``planning_core/cell/data/default_cell*.yaml``) from
+``planning_core.cell.defaults`` after changing the default cell; their comment header is kept.
+
+Run: ``python scripts/regen_cell_templates.py`` (``--check`` only reports whether they agree;
+``tests/cell/test_cell_defaults.py`` checks the same)."""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+from pathlib import Path
+from typing import Any
+
+import yaml
+
 from planning_core.cell import default_cell
-class D(yaml.SafeDumper): pass
-def rep_list(d, v):
-    flow = all(not isinstance(x,(dict,list)) for x in v)
-    return d.represent_sequence('tag:yaml.org,2002:seq', v, flow_style=flow)
-D.add_representer(list, rep_list)
-def rep_dict(d, v):
-    flow = all(not isinstance(x,(dict,list)) for x in v.values())
-    return d.represent_mapping('tag:yaml.org,2002:map', v.items(), flow_style=flow)
-D.add_representer(dict, rep_dict)
-def gen(stage):
-    d = default_cell(stage).model_dump(mode="json")
-    out = yaml.dump(d, Dumper=D, sort_keys=False, width=100)
-    return out.replace("  robot: false\n", "  robot: false  # true: the two arms flip the product with their grippers when the flip plans\n")
-for stage, name in [(True,"default_cell.yaml"),(False,"default_cell_no_stage.yaml")]:
-    path=f"planning_core/cell/data/{name}"
-    old=open(path).read()
-    lines=old.splitlines(keepends=True)
-    i=next(k for k,l in enumerate(lines) if l.startswith("schema_version"))
-    header="".join(lines[:i])
-    body=gen(stage)
-    if sys.argv[1]=="check":
-        print(name, body==old[len(header):])
-        if body!=old[len(header):]:
-            import difflib; print("".join(list(difflib.unified_diff(old[len(header):].splitlines(1), body.splitlines(1)))[:60]))
-    else:
-        open(path,"w").write(header+body)
+
+DATA = Path(__file__).resolve().parents[1] / "planning_core" / "cell" / "data"
+TEMPLATES = {"default_cell.yaml": True, "default_cell_no_stage.yaml": False}
+ROBOT_COMMENT = "  # true: the two arms flip the product with their grippers when the flip plans"
+
+
+class _Dumper(yaml.SafeDumper):
+    """Flow style for lists and mappings of scalars (a pose's xyz, a bit), block otherwise."""
+
+
+def _flat(values: Any) -> bool:
+    return all(not isinstance(x, dict | list) for x in values)
+
+
+_Dumper.add_representer(
+    list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=_flat(v))
+)
+_Dumper.add_representer(
+    dict, lambda d, v: d.represent_mapping("tag:yaml.org,2002:map", v.items(), flow_style=_flat(v.values()))
+)
+
+
+def render(rotary_stage: bool) -> str:
+    text = yaml.dump(
+        default_cell(rotary_stage).model_dump(mode="json"), Dumper=_Dumper, sort_keys=False, width=100
+    )
+    return text.replace("  robot: false\n", f"  robot: false{ROBOT_COMMENT}\n")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--check", action="store_true", help="report differences, write nothing")
+    args = ap.parse_args()
+    stale = 0
+    for name, stage in TEMPLATES.items():
+        path = DATA / name
+        old = path.read_text()
+        lines = old.splitlines(keepends=True)
+        start = next(k for k, line in enumerate(lines) if line.startswith("schema_version"))
+        header, body = "".join(lines[:start]), render(stage)
+        if body == "".join(lines[start:]):
+            continue
+        stale += 1
+        if args.check:
+            diff = difflib.unified_diff(lines[start:], body.splitlines(keepends=True), name, "defaults.py")
+            print("".join(diff))
+        else:
+            path.write_text(header + body)
+            print(f"wrote {path}")
+    return 1 if stale and args.check else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

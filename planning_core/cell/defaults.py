@@ -218,7 +218,9 @@ def _tools(prefix: str) -> list[ToolConfig]:
             # open housing (screws of boards and fans on a box's inner walls), which an inline
             # driver could only reach through the wall. Slower (5 s), bits only.
             tcp=Pose(xyz=[0.0125 + _ANGLE_BIT_M, 0.0, 0.22 + 0.02], rpy=[0.0, np.pi / 2, 0.0]),
-            geometry=ToolGeometry(radius_m=0.02, length_m=0.22, angle_head=AngleHeadConfig(radius_m=0.0125, length_m=0.04)),
+            geometry=ToolGeometry(
+                radius_m=0.02, length_m=0.22, angle_head=AngleHeadConfig(radius_m=0.0125, length_m=0.04)
+            ),
             operation_time_s=5.0,
             max_opening_m=0.012,
             min_opening_m=0.002,

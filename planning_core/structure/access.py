@@ -129,10 +129,7 @@ def driver_access_blocking(
     d_of = np.asarray(where, dtype=np.int64)[hits.ray]
     near_head = np.asarray(head_ray, dtype=bool)[hits.ray]
     keep = (
-        ~(connection[own, hits.part] & near_head)
-        & (own != hits.part)
-        & (hits.sense != 0)
-        & (within | inside)
+        ~(connection[own, hits.part] & near_head) & (own != hits.part) & (hits.sense != 0) & (within | inside)
     )
     out = {(int(d), int(f), int(j)) for d, f, j in zip(d_of[keep], own[keep], hits.part[keep], strict=True)}
     return sorted(out)

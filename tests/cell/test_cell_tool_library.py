@@ -204,13 +204,13 @@ def test_angle_head_config_errors_name_the_tool() -> None:
     d = _cfg()
     k = next(i for i, t in enumerate(d["tools"]) if t["name"] == "a_angle_driver")
     d["tools"][k]["tcp"]["rpy"] = [0.0, 0.0, 0.0]  # spindle along the body: not an angle head
-    with pytest.raises(InputError, match="a_angle_driver.*perpendicular"):
+    with pytest.raises(InputError, match=r"a_angle_driver.*perpendicular"):
         load_cell(d)
     d = _cfg()
     d["tools"][k]["library"] = None
-    with pytest.raises(InputError, match="a_angle_driver.*library"):
+    with pytest.raises(InputError, match=r"a_angle_driver.*library"):
         load_cell(d)
     d = _cfg()
     d["tools"][0]["geometry"]["angle_head"] = {"radius_m": 0.01, "length_m": 0.03}  # a gripper
-    with pytest.raises(InputError, match="a_gripper.*angle_head"):
+    with pytest.raises(InputError, match=r"a_gripper.*angle_head"):
         load_cell(d)

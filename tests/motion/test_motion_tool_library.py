@@ -125,7 +125,7 @@ def test_controller_box_board_screw_inside_the_casing_takes_the_angle_driver(rea
     faces away from and 10 mm below the open bottom: an inline driver would have to pass
     through the opposite wall (or every part between), the angle nut-runner's body leaves
     through the opening while its bit drives the head."""
-    asm, s, cell, ctx = _real(real_assemblies / "cr10" / "Controller_Box")
+    asm, _, cell, ctx = _real(real_assemblies / "cr10" / "Controller_Box")
     screw = asm.index_of("M3X4_Pan_Head_Screw008")
     # what the sequence removes first: the bottom cover and what stands on the screw's axis
     gone = {asm.index_of(n) for n in ("Bottom_cover", "Power_Supply", "Power_supply_socket", "Switch")}

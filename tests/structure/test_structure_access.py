@@ -73,7 +73,8 @@ def test_corridor_is_off_for_the_bare_analysis_and_sized_per_head() -> None:
 
 def test_plans_use_it_by_default_with_the_cells_driver() -> None:
     plain = default_cell()
-    plain.tools = [t for t in plain.tools if t.name not in {f"{a}_{k}_driver" for a in "ab" for k in ("compact", "angle")}]
+    others = {f"{a}_{k}_driver" for a in "ab" for k in ("compact", "angle")}
+    plain.tools = [t for t in plain.tools if t.name not in others]
     for t in plain.tools:
         t.library = None
     assert driver_corridor_of(plain) == (DriverCorridor(),)  # the default nut-runner, no library

@@ -1,7 +1,7 @@
 # The built-in default cell (planning_core.cell.default_cell(True)), as an editable template.
 # Cell frame: origin on the rotary-stage axis at the stage top, +z up. Metres, radians, seconds.
 # Poses: xyz + rpy (fixed-axis roll-pitch-yaw). Load with planning_core.cell.load_cell(path).
-# Regenerate after changing defaults.py (a test checks they agree).
+# Regenerate after changing defaults.py: python scripts/regen_cell_templates.py (a test checks they agree).
 # null: the planner centres each product on the stage axis, lowest point on the stage top;
 # give a pose (assembly frame -> stage top) to place it yourself
 schema_version: 1
