@@ -11,6 +11,13 @@ Only collisions the grasp sampler names are used ("... the tool collides with bo
 tip: B, C (best candidate)"): they name what the tool hits with the product as it is at
 that step. Failures of IK, paths or the camera rule say nothing about which part to take
 out first and teach nothing; nor does a hit on the base or the cell.
+
+A failure reason lists one such collision per alternative tried (stage angle, tool, bit /
+socket and extension). One alternative freed is enough, so the precedences learned are
+those of the alternative whose hits are fewest to clear (ties: the first tried), not the
+union over all of them: the union would order every part any tool touched before the step
+(an inline driver's long body touches much that an angle head does not), and often closes
+a cycle in the sequence that no plan can satisfy.
 """
 
 from __future__ import annotations
@@ -35,14 +42,26 @@ class LearnedPrecedence:
 
 def hit_names(reason: str) -> set[str]:
     """Names the grasp sampler reported hit in a failure ``reason`` (any piece, any candidate)."""
-    out: set[str] = set()
+    return {name for hits, _ in alternative_hits(reason) for name in hits}
+
+
+def alternative_hits(reason: str) -> list[tuple[set[str], int]]:
+    """Per alternative reported in a failure ``reason`` (in order): the names its tool hit and
+    how many more it hit without naming them (a long list ends in "+3")."""
+    out: list[tuple[set[str], int]] = []
     for m in _HIT.finditer(reason):
+        hits: set[str] = set()
+        more = 0
         for piece in m.group(1).split(" / "):
             _, _, names = piece.partition(": ")
             for name in names.split(", "):
+                extra = re.search(r" \+(\d+)$", name.strip())
+                if extra:
+                    more += int(extra.group(1))
                 name = re.sub(r" \+\d+$", "", name.strip())
                 if name:
-                    out.add(name)
+                    hits.add(name)
+        out.append((hits, more))
     return out
 
 
@@ -59,9 +78,20 @@ def learn_precedences(
     for task, step in zip(motion.tasks, steps, strict=True):
         if task.planned or task.reason is None:
             continue
-        for name in sorted(hit_names(task.reason)):
-            j = index.get(name)
-            if j is None or j == base or j == step.part or (j, step.part) in seen:
+        # the alternative cheapest to free: every part it hits can be removed first (a hit on
+        # the base, the cell or an unknown name cannot), fewest parts
+        # (those it hits without naming them are counted: clearing the named ones is then a
+        # first step, the next round learns the rest)
+        options = [
+            (len(hits) + more, sorted(index[n] for n in hits))
+            for hits, more in alternative_hits(task.reason)
+            if hits and all(n in index and index[n] not in (base, step.part) for n in hits)
+        ]
+        if not options:
+            continue
+        for j in min(options, key=lambda o: o[0])[1]:
+            name = names[j]
+            if (j, step.part) in seen:
                 continue
             seen.add((j, step.part))
             out.append(

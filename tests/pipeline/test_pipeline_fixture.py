@@ -203,3 +203,26 @@ def test_a_tool_collision_becomes_a_precedence_the_sequence_obeys(as1, as1_struc
     assert not model.removable(a, every)[0]
     without = every & ~(1 << b) & ~(1 << as1.index_of("nut_3_7"))
     assert model.removable(a, without)[0]
+
+
+def test_the_alternative_cheapest_to_free_is_learned_not_the_union(as1, as1_structure) -> None:
+    """One freed alternative is enough: the inline driver's body hits three nuts, the other
+    tool only one (and an alternative hitting the base can never be freed)."""
+    s = as1_structure
+    a = as1.index_of("nut_3_6")
+    reason = (
+        "angle 0 deg: grasp: all 7 driver grasp candidates: the tool collides with body: nut_3_7, "
+        "nut_3_8, nut_3_5 (best candidate); angle 90 deg: grasp: the tool collides with body: "
+        f"{s.part_names[s.base]} (best candidate); with b_angle_driver instead: angle 0 deg: grasp: "
+        "the tool collides with body: nut_3_8 (best candidate)"
+    )
+    task = TaskMotion(a, a, "nut_3_6", 0, s.tools[a], 0.0, (0.0, 0.0, 0.0), None, [], 0.0, 0.0, reason=reason)
+    motion = MotionPlan(tasks=[task], tool_changes=[], pose_adjustments=[])
+    learned = learn_precedences([RemovalStep(a, 0)], motion, s.part_names, s.base)
+    assert [(c.first, c.then) for c in learned] == [(as1.index_of("nut_3_8"), a)]
+    # a list cut short ("+2") counts its unnamed hits: two named + 2 > three named
+    cut = reason.replace("nut_3_8 (best candidate)", "nut_3_8, nut_3_5 +2 (best candidate)")
+    task.reason = cut
+    learned = learn_precedences([RemovalStep(a, 0)], motion, s.part_names, s.base)
+    three = sorted(as1.index_of(n) for n in ("nut_3_7", "nut_3_8", "nut_3_5"))
+    assert sorted(c.first for c in learned) == three
