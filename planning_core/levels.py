@@ -39,15 +39,7 @@ def run_structure(plan: Plan, progress: Progress, cancel: Cancel) -> None:
 
     opts = StructureOptions()
     if plan.options.structure.driver_access:
-        corridors = driver_corridor_of(plan.cell)
-        # a fastener needs the straight approach of the cell's least demanding driver on its
-        # axis (an angle head's bit and housing, not an inline body), never more than the
-        # default; each driver's own room in front of the head is its corridor
-        approach = min(c.tip_length_m + c.body_length_m for c in corridors)
-        assert opts.fastener_approach_m is not None
-        opts = StructureOptions(
-            driver_corridor=corridors, fastener_approach_m=min(opts.fastener_approach_m, approach)
-        )
+        opts = StructureOptions(driver_corridor=driver_corridor_of(plan.cell))
     plan.structure = analyze(plan.assembly, opts, progress=progress, cancel=cancel)
 
 

@@ -87,10 +87,10 @@ class StructureOptions:
     the driver and the motion level plans how the tool gets there and back (or reports
     the part). A screw under a cover nearer than that waits for the cover; an internal
     screw of a closed box whose axis points at a far wall (more than the approach away)
-    does not. None: fasteners too must travel straight out of the bounding box. ``plan()``
-    lowers it to the axial room of the cell's least demanding driver (its corridor's tip +
-    body length: 55 mm for the default cell's angle nut-runner), never above the default;
-    what each driver needs beyond that is its corridor and the motion level's check.
+    does not. None: fasteners too must travel straight out of the bounding box. (Lowering it
+    to an angle head's 55 mm was measured on 2026-12-18: Controller_Box +1 part, the generated
+    condenser 73 -> 43 of 73, its screws ordered before the covers an inline driver needs
+    gone; it stays the inline nut-runner's.)
     ``driver_corridor``: the nut-runner's envelope in front of each fastener head
     (:mod:`planning_core.structure.access`, **ours**): parts in it block the fastener
     along its axis, so the sequence waits for them (or reports the fastener stuck).
