@@ -148,6 +148,18 @@ def driver_library() -> ToolLibrary:
     )
 
 
+def bits_only_library(bit_length_m: float | None = None) -> ToolLibrary:
+    """The default library's bits (``bit_length_m`` long, when given) and no sockets or
+    extension bars: what a screwdriver without a socket drive carries."""
+    lib = driver_library()
+    bits = lib.bits
+    if bit_length_m is not None:
+        bits = [b.model_copy(update={"length_m": bit_length_m}) for b in bits]
+    return lib.model_copy(
+        update={"bits": bits, "sockets": [], "extensions": [e for e in lib.extensions if e.length_m == 0]}
+    )
+
+
 def _tools(prefix: str) -> list[ToolConfig]:
     """One gripper, suction cup and air driver for the station of arm ``prefix``."""
     return [
@@ -202,12 +214,7 @@ def _tools(prefix: str) -> list[ToolConfig]:
             max_opening_m=0.012,
             min_opening_m=0.002,
             payload_kg=0.5,
-            library=driver_library().model_copy(
-                update={
-                    "sockets": [],
-                    "extensions": [e for e in driver_library().extensions if e.length_m == 0],
-                }
-            ),
+            library=bits_only_library(),
         ),
         ToolConfig(
             name=f"{prefix}_angle_driver",
@@ -225,13 +232,7 @@ def _tools(prefix: str) -> list[ToolConfig]:
             max_opening_m=0.012,
             min_opening_m=0.002,
             payload_kg=0.5,
-            library=driver_library().model_copy(
-                update={
-                    "bits": [b.model_copy(update={"length_m": _ANGLE_BIT_M}) for b in driver_library().bits],
-                    "sockets": [],
-                    "extensions": [e for e in driver_library().extensions if e.length_m == 0],
-                }
-            ),
+            library=bits_only_library(bit_length_m=_ANGLE_BIT_M),
         ),
     ]
 

@@ -181,17 +181,22 @@ class Fitting:
         return f"{self.tool} + {self.label}"
 
 
+def _fitting_start(tool: ToolConfig) -> tuple[np.ndarray, float]:
+    """Where a fitting starts, in the flange frame: an origin and a distance along the TCP z
+    axis from it. Inline: the flange origin and the body's length (the body's end on the TCP
+    axis); an angle head: the spindle's axis halfway along the head, and the housing's radius
+    (the spindle's exit on the housing)."""
+    ah = tool.geometry.angle_head
+    if ah is None:
+        return np.zeros(3), tool.geometry.length_m
+    return np.array([0.0, 0.0, tool.geometry.length_m + ah.length_m / 2]), ah.radius_m
+
+
 def fitting_tcp(tool: ToolConfig, f: Fitting) -> np.ndarray:
     """4x4 flange -> TCP of the driver with fitting ``f`` (see the module docstring)."""
     T = tool.tcp.matrix()
-    ah = tool.geometry.angle_head
-    if ah is None:
-        reach = tool.geometry.length_m + f.extension_m + f.piece.length_m
-        T[:3, 3] = T[:3, :3] @ np.array([0.0, 0.0, reach])
-        return T
-    # an angle head: from the spindle's exit on the head, across the body (TCP z)
-    spindle = np.array([0.0, 0.0, tool.geometry.length_m + ah.length_m / 2])
-    T[:3, 3] = spindle + T[:3, 2] * (ah.radius_m + f.extension_m + f.piece.length_m)
+    origin, first = _fitting_start(tool)
+    T[:3, 3] = origin + T[:3, 2] * (first + f.extension_m + f.piece.length_m)
     return T
 
 
@@ -201,26 +206,21 @@ def fitting_geometries(tool: ToolConfig, f: Fitting) -> list[tuple[fcl.Collision
     (the order matters: the second piece is the one that may be a deep socket's tube, see
     ``ToolSpec.of``)."""
     R = tool.tcp.matrix()[:3, :3]
-    z = R[:, 2]
     ah = tool.geometry.angle_head
     body = tool.geometry.length_m
-    # where the fitting starts and which way it points: the body's end on the TCP axis
-    # (inline), or the spindle's exit on an angle head's housing
-    origin = np.zeros(3) if ah is None else np.array([0.0, 0.0, body + ah.length_m / 2])
-    first = body if ah is None else ah.radius_m
+    origin, first = _fitting_start(tool)
 
-    def cyl(radius: float, start: float, length: float) -> tuple[fcl.CollisionGeometry, np.ndarray]:
+    def cyl(
+        radius: float, start: float, length: float, axis: np.ndarray = R, at: np.ndarray = origin
+    ) -> tuple[fcl.CollisionGeometry, np.ndarray]:
+        """A cylinder along ``axis[:, 2]`` from ``start`` to ``start + length`` past ``at``."""
         P = np.eye(4)
-        P[:3, :3] = R
-        P[:3, 3] = origin + z * (start + length / 2)
+        P[:3, :3] = axis
+        P[:3, 3] = at + axis[:, 2] * (start + length / 2)
         return fcl.Cylinder(radius, length), P
 
-    if ah is None:
-        out = [cyl(tool.geometry.radius_m, 0.0, body)]
-    else:  # the body along the flange z axis
-        B = np.eye(4)
-        B[:3, 3] = [0.0, 0.0, body / 2]
-        out = [(fcl.Cylinder(tool.geometry.radius_m, body), B)]
+    # the body: along the TCP axis (inline) or the flange's z axis (an angle head)
+    out = [cyl(tool.geometry.radius_m, 0.0, body, axis=R if ah is None else np.eye(3), at=np.zeros(3))]
     p = f.piece
     point = p.point_length_m if isinstance(p, BitConfig) else 0.0
     out.append(cyl(f.radius_m, first + f.extension_m, p.length_m - point))
@@ -232,10 +232,8 @@ def fitting_geometries(tool: ToolConfig, f: Fitting) -> list[tuple[fcl.Collision
         # 5.5 mm pan head, a 1.5 mm hex key in an M3 grub screw)
         r = p.point_radius if f.head_m is None else min(p.point_radius, 0.3 * f.head_m)
         out.append(cyl(r, first + f.extension_m + p.length_m - point, point))
-    if ah is not None:
-        H = np.eye(4)
-        H[:3, 3] = [0.0, 0.0, body + ah.length_m / 2]
-        out.append((fcl.Cylinder(ah.radius_m, ah.length_m), H))
+    if ah is not None:  # the head's housing, after the body
+        out.append(cyl(ah.radius_m, body, ah.length_m, axis=np.eye(3), at=np.zeros(3)))
     return out
 
 

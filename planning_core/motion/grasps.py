@@ -310,8 +310,8 @@ class AnalyticGraspSampler:
         # an inline driver is symmetric about its axis up to the wrist: half a turn of
         # candidates covers it; an angle head's body stands out to one side, so the full turn
         # at the same spacing
-        n = self.rotations if cfg.geometry.angle_head is None else 2 * self.rotations
-        span = np.pi if cfg.geometry.angle_head is None else 2.0 * np.pi
+        turns = 1 if cfg.geometry.angle_head is None else 2
+        n, span = turns * self.rotations, turns * np.pi
         out = []
         for j in range(n):
             x = _rotate(

@@ -312,12 +312,12 @@ def _fastener_rules(
     if isinstance(corridors, DriverCorridor):
         corridors = (corridors,)
     # a part blocks a fastener's driver when it stands in every driver's corridor
-    access: set[tuple[int, int, int]] | None = None
-    for corridor in corridors:
-        found = set(
+    types = [p.label.fastener_type for p in parts]
+    found = [
+        set(
             driver_access_blocking(
                 conn.geometry,
-                [p.label.fastener_type for p in parts],
+                types,
                 conn.connection,
                 scenes,
                 directions,
@@ -326,8 +326,9 @@ def _fastener_rules(
                 opts.graze_cos,
             )
         )
-        access = found if access is None else access & found
-    access = access or set()
+        for corridor in corridors
+    ]
+    access: set[tuple[int, int, int]] = set.intersection(*found) if found else set()
     for d, f, j in sorted(access):
         full[d, f, j] = True
     if access:
