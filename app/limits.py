@@ -22,12 +22,14 @@ RouteLimit = tuple[int, str, str]
 """(bytes, field named in the error, setting that sets it)."""
 
 
-def _too_large(limit: int, field: str = "file", setting: str = "DISASM_MAX_UPLOAD_BYTES") -> ProblemError:
+def too_large(limit: int, field: str = "file", setting: str = "DISASM_MAX_UPLOAD_BYTES") -> ProblemError:
+    """413: an upload (``field`` "file") or another request body over its limit."""
     code = "upload-too-large" if field == "file" else "body-too-large"
+    what = "upload" if field == "file" else "request body"
     return ProblemError(
         413,
         code,
-        f"The request body is larger than the limit of {limit} bytes ({setting}).",
+        f"The {what} is larger than the limit of {limit} bytes ({setting}).",
         [ProblemItem(field=field, code=code, message=f"more than {limit} bytes")],
     )
 
@@ -64,7 +66,7 @@ class BodySizeLimit:
         )
         length = dict(scope.get("headers") or []).get(b"content-length")
         if length is not None and length.isdigit() and int(length) > limit:
-            await problem_response(None, _too_large(limit, field, setting))(scope, receive, send)
+            await problem_response(None, too_large(limit, field, setting))(scope, receive, send)
             return
         seen = 0
         exceeded = False
@@ -88,7 +90,7 @@ class BodySizeLimit:
             return message
 
         def refusal() -> ProblemError:
-            return _stalled(self.idle_timeout_s or 0.0) if stalled else _too_large(limit, field, setting)
+            return _stalled(self.idle_timeout_s or 0.0) if stalled else too_large(limit, field, setting)
 
         async def guarded_send(message: Message) -> None:
             nonlocal started

@@ -27,15 +27,6 @@ def safe_file_name(name: str | None) -> str:
     return base[:300] or "upload.bin"
 
 
-def upload_too_large(limit: int) -> ProblemError:
-    return ProblemError(
-        413,
-        "upload-too-large",
-        f"The upload is larger than the limit of {limit} bytes.",
-        [ProblemItem(field="file", code="upload-too-large", message=f"more than {limit} bytes")],
-    )
-
-
 def get_owned(s: Session, tenant_id: str, assembly_id: str, field: str | None = None) -> AssemblyRow:
     """The tenant's assembly; 404 for unknown ids and for other tenants' ids alike."""
     row = s.get(AssemblyRow, assembly_id)

@@ -13,6 +13,7 @@ from app import idempotency
 from app.api.v1.common import problems
 from app.auth import Ctx, TenantId
 from app.db.models import AssemblyRow, new_id, utcnow
+from app.limits import too_large
 from app.problems import ProblemError, ProblemItem, from_validation_error
 from app.schemas.assemblies import AssemblyOut, AssemblyPatch
 from app.services import assemblies as service
@@ -93,7 +94,7 @@ def create_assembly(
     try:
         staged = ctx.store.stage_fileobj(file.file, ctx.settings.max_upload_bytes)
     except TooLarge:
-        raise service.upload_too_large(ctx.settings.max_upload_bytes) from None
+        raise too_large(ctx.settings.max_upload_bytes) from None
     try:
         return _create_from_staged(ctx, tenant, response, staged, file_name, manifest_data, name, flat, key)
     finally:
