@@ -18,14 +18,13 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.context import ServiceContext, get_context
+from app.context import DEFAULT_TENANT, ServiceContext, get_context
 from app.db.models import ApiKey, AuditEntry, Tenant, new_id
 from app.problems import ProblemError, ProblemItem
 from app.settings import Settings
 
 log = logging.getLogger(__name__)
 
-DEFAULT_TENANT = "default"
 api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False, description="API key of your tenant")
 
 
@@ -100,7 +99,7 @@ def ensure_first_tenant(sessions: sessionmaker[Session], settings: Settings) -> 
     return generated
 
 
-def _unauthorized(detail: str) -> ProblemError:
+def unauthorized(detail: str) -> ProblemError:
     return ProblemError(
         401,
         "unauthorized",
@@ -110,26 +109,41 @@ def _unauthorized(detail: str) -> ProblemError:
     )
 
 
+INVALID_KEY = "The API key is not valid."
+
+
+def not_initialised() -> ProblemError:
+    return ProblemError(503, "not-initialised", "The default tenant does not exist yet.")
+
+
+def key_digest(settings: Settings, api_key: str | None) -> str | None:
+    """SHA-256 of the request's key (None when authentication is disabled); 401 when it is missing."""
+    if settings.auth_disabled:
+        return None
+    if not api_key:
+        raise unauthorized("An X-API-Key header is required.")
+    return hash_key(api_key)
+
+
 def current_tenant(
     ctx: Annotated[ServiceContext, Depends(get_context)],
     api_key: Annotated[str | None, Security(api_key_header)] = None,
 ) -> str:
     """Tenant id of the request; 401 problem when the key is missing or unknown."""
-    if not ctx.settings.auth_disabled and not api_key:
-        raise _unauthorized("An X-API-Key header is required.")
-    digest = hash_key(api_key or "")
+    digest = key_digest(ctx.settings, api_key)
     # no cache: one indexed lookup per request, so a revoked key is refused at once
     with ctx.sessions() as s:
         if ctx.settings.auth_disabled:
             tenant = _default_tenant(s)
             if tenant is None:
-                raise ProblemError(503, "not-initialised", "The default tenant does not exist yet.")
+                raise not_initialised()
             return tenant.id
         row = s.scalars(select(ApiKey).where(ApiKey.key_hash == digest, ApiKey.revoked_at.is_(None))).first()
         if row is None:
-            raise _unauthorized("The API key is not valid.")
+            raise unauthorized(INVALID_KEY)
         return row.tenant_id
 
 
 TenantId = Annotated[str, Depends(current_tenant)]
+ApiKeyHeader = Annotated[str | None, Security(api_key_header)]  # for handlers that check the key themselves
 Ctx = Annotated[ServiceContext, Depends(get_context)]

@@ -11,9 +11,12 @@ from fastapi import Request
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.db.session import make_engine, make_sessionmaker
+from app.db.session import make_engine, make_read_engine, make_sessionmaker
+from app.services.status_reads import JobStatusReader
 from app.settings import Settings
 from app.storage import FileStore
+
+DEFAULT_TENANT = "default"  # the tenant of a key-less request when authentication is disabled
 
 
 @dataclass
@@ -27,6 +30,7 @@ class ServiceContext:
     # large one (a 2000-part ZIP reads for tens of seconds)
     _pools: dict[str, ProcessPoolExecutor] = field(default_factory=dict, repr=False)
     _pool_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    _status_reader: JobStatusReader | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, settings: Settings) -> ServiceContext:
@@ -41,6 +45,14 @@ class ServiceContext:
             store=FileStore(settings.resolved_storage_dir),
             celery=make_celery(settings),
         )
+
+    @property
+    def status_reader(self) -> JobStatusReader:
+        """Coalesces the concurrent ``GET /v1/jobs/{id}`` reads (made on first use)."""
+        if self._status_reader is None:
+            read_engine = make_read_engine(self.settings.resolved_database_url)
+            self._status_reader = JobStatusReader(read_engine, DEFAULT_TENANT)
+        return self._status_reader
 
     def import_pool(self, lane: str = "small") -> ProcessPoolExecutor:
         """The process pool of ``lane`` ("small" or "large") reading uploads (made on first use)."""
@@ -71,8 +83,11 @@ class ServiceContext:
     def close(self) -> None:
         self.reset_import_pool(kill=True)
         self.engine.dispose()
+        if self._status_reader is not None:
+            self._status_reader.close()
 
 
-def get_context(request: Request) -> ServiceContext:
+async def get_context(request: Request) -> ServiceContext:
+    # async: FastAPI would run a plain function in its thread pool, a hop per request
     ctx: ServiceContext = request.app.state.ctx
     return ctx

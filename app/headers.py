@@ -21,6 +21,15 @@ DOCS_CSP = (
 DOCS_PATHS = ("/docs", "/redoc")
 
 
+def security_headers(csp: bytes = STRICT_CSP) -> list[tuple[bytes, bytes]]:
+    """The headers every response carries (one list for the middleware and the status fast path)."""
+    return [
+        (b"x-content-type-options", b"nosniff"),
+        (b"content-security-policy", csp),
+        (b"referrer-policy", b"no-referrer"),
+    ]
+
+
 class SecurityHeaders:
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
@@ -36,11 +45,7 @@ class SecurityHeaders:
                 headers = [
                     (k, v) for k, v in message.get("headers", []) if k.lower() != b"content-security-policy"
                 ]
-                headers += [
-                    (b"x-content-type-options", b"nosniff"),
-                    (b"content-security-policy", csp),
-                    (b"referrer-policy", b"no-referrer"),
-                ]
+                headers += security_headers(csp)
                 message = {**message, "headers": headers}
             await send(message)
 

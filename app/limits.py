@@ -60,11 +60,15 @@ class BodySizeLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
+        headers = dict(scope.get("headers") or [])
+        length = headers.get(b"content-length")
+        if length is None and b"transfer-encoding" not in headers:
+            await self.app(scope, receive, send)  # no body announced (a GET poll): nothing to bound
+            return
         route = self.routes.get((scope.get("method", ""), scope.get("path", "").rstrip("/")))
         limit, field, setting = (
             route if route is not None else (self.max_bytes, "file", "DISASM_MAX_UPLOAD_BYTES")
         )
-        length = dict(scope.get("headers") or []).get(b"content-length")
         if length is not None and length.isdigit() and int(length) > limit:
             await problem_response(None, too_large(limit, field, setting))(scope, receive, send)
             return

@@ -6,6 +6,7 @@ Celery workers (``worker``). Every error is an RFC 9457 problem (``app.problems`
 
 from __future__ import annotations
 
+import gc
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -21,6 +22,7 @@ from app.context import ServiceContext
 from app.headers import SecurityHeaders
 from app.limits import BodySizeLimit
 from app.settings import Settings
+from app.status_fastpath import ServiceApp, StatusFastPath
 from planning_core import __version__
 
 log = logging.getLogger(__name__)
@@ -44,6 +46,22 @@ def bootstrap(ctx: ServiceContext) -> None:
         log.warning("generated the API key of tenant 'default' (shown once, store it): %s", key)
 
 
+_heap_frozen = False
+
+
+def freeze_startup_heap() -> None:
+    """Move what is alive after start-up (modules, the app, SQLAlchemy's and pydantic's tables)
+    out of the cyclic collector's reach, once per process. Measured: a full collection of
+    that heap took 90 ms and stalled every request in flight (200 status polls: p99 160 ms
+    in the round it hit, 60 ms in the others); afterwards collections scan only what the
+    requests allocate."""
+    global _heap_frozen
+    if not _heap_frozen:
+        _heap_frozen = True
+        gc.collect()
+        gc.freeze()
+
+
 def create_app(settings: Settings | None = None, context: ServiceContext | None = None) -> FastAPI:
     """Build the API. ``context`` lets tests share one; otherwise it is built from ``settings``."""
     settings = settings or Settings()
@@ -52,18 +70,27 @@ def create_app(settings: Settings | None = None, context: ServiceContext | None 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         bootstrap(ctx)
+        freeze_startup_heap()
         yield
         if context is None:
             ctx.close()
 
-    app = FastAPI(
+    app = ServiceApp(
         title="disasm planning service",
         version=__version__,
         description=DESCRIPTION,
         lifespan=lifespan,
+        # FastAPI's OpenTelemetry bridge asks the global providers (and the environment) on
+        # every request whether anyone listens: 15 % of a status poll. The service exports
+        # Prometheus metrics at /metrics instead.
+        telemetry={"tracing": False, "metrics": False, "logs": False},
     )
+    import sys
+
+    sys.setswitchinterval(0.0005)
     app.state.ctx = ctx
     app.state.metrics = metrics_mod.Metrics(ctx.sessions)
+    app.status_path = StatusFastPath(ctx, app.state.metrics)
     problems.install(app)
     metrics_mod.install(app, app.state.metrics)
     # multipart overhead on top of the file cap (manifest, boundaries)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Iterable
+from typing import Any
 
 from fastapi import FastAPI, Response
 from prometheus_client import CollectorRegistry, Counter, Histogram, generate_latest
@@ -21,6 +22,9 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from app.db.models import JOB_STATUSES, JobRow
 
 log = logging.getLogger(__name__)
+
+
+HTTP_METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
 
 
 class JobsCollector(Collector):
@@ -58,6 +62,23 @@ class Metrics:
             registry=self.registry,
         )
         self.registry.register(JobsCollector(sessions))
+        # labelled children by label values: ``labels()`` validates and locks on every call
+        self._counted: dict[tuple[str, str, str], Any] = {}
+        self._timed: dict[tuple[str, str], Any] = {}
+
+    def observe(self, method: str, route: str, status: int, seconds: float) -> None:
+        """Count one request and record its duration."""
+        if method not in HTTP_METHODS:  # a client's invented method must not add series
+            method = "OTHER"
+        key = (method, route, str(status))
+        counter = self._counted.get(key)
+        if counter is None:
+            counter = self._counted[key] = self.requests.labels(*key)
+        counter.inc()
+        timer = self._timed.get(key[:2])
+        if timer is None:
+            timer = self._timed[key[:2]] = self.latency.labels(method, route)
+        timer.observe(seconds)
 
     def render(self) -> Response:
         return Response(generate_latest(self.registry), media_type=CONTENT_TYPE_LATEST)
@@ -89,8 +110,7 @@ class MetricsMiddleware:
         finally:
             route = scope.get("route")
             template = str(getattr(route, "path", "unmatched"))
-            self.metrics.requests.labels(scope["method"], template, str(status)).inc()
-            self.metrics.latency.labels(scope["method"], template).observe(time.perf_counter() - t0)
+            self.metrics.observe(scope["method"], template, status, time.perf_counter() - t0)
 
 
 def install(app: FastAPI, metrics: Metrics) -> None:

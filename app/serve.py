@@ -97,7 +97,9 @@ def run_server(host: str = "127.0.0.1", port: int = 8000, with_worker: bool = Tr
             supervisor.start()
         reconciler.start()
         log.info("reconciler started in the server process (every %.1f s)", settings.reconcile_interval_s)
-        uvicorn.run(app, host=host, port=port, log_level=settings.log_level.lower())
+        uvicorn.run(
+            app, host=host, port=port, log_level=settings.log_level.lower(), access_log=settings.access_log
+        )
     finally:
         reconciler.stop()
         if supervisor is not None:

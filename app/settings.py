@@ -168,6 +168,12 @@ class Settings(BaseSettings):
     # service
     page_size_max: int = Field(200, ge=1, description="Largest page of GET /v1/jobs.")
     log_level: str = Field("INFO", description="Log level of the API and the workers.")
+    access_log: bool = Field(
+        False,
+        description="`disasm serve`: one log line per HTTP request (uvicorn's access log). Off: an MES "
+        "polling a few hundred jobs writes hundreds of lines a second, and /metrics counts requests "
+        "by route and status.",
+    )
 
     @model_validator(mode="after")
     def _limits_order(self) -> Settings:

@@ -9,6 +9,13 @@ with two workers (loopback only, bounded in count and time).
 Prints p50/p99 latency of submit and status calls, jobs per minute, and the integrity
 checks: no failed request, no lost job (every submission ends succeeded), no duplicate
 (distinct ids; with the self-started stack, one result row and one claim per job).
+Then, with the service idle, the status target: 200 ``GET /v1/jobs/{id}`` in flight at
+once (200 keep-alive connections, all sent together, 10 rounds), p50 / p99 from send to
+the whole answer read. That client writes HTTP/1.1 on raw asyncio streams: httpx spends
+about 1 ms of CPU a request, more than the server, and would measure itself.
+
+    python bench/service.py --status-only     # that burst alone (200 queued jobs, no workers)
+    python bench/service.py --api-processes 2 # uvicorn --workers 2
 Needs PostgreSQL (``DISASM_TEST_DATABASE_URL``, default postgres@127.0.0.1:5432) and
 redis-server on PATH when it starts the stack itself.
 """
@@ -67,7 +74,7 @@ def wait_http(url: str, timeout: float = 90) -> None:
 class Stack:
     """redis-server + fresh PostgreSQL database + API + two workers, all on loopback."""
 
-    def __init__(self, workdir: Path, workers: int) -> None:
+    def __init__(self, workdir: Path, workers: int, api_processes: int = 1) -> None:
         self.workdir = workdir
         self.procs: list[subprocess.Popen[bytes]] = []
         base = make_url(
@@ -115,6 +122,9 @@ class Stack:
                 str(port),
                 "--log-level",
                 "warning",
+                "--no-access-log",  # as docker-compose runs it
+                "--workers",
+                str(api_processes),
             ],
             "api",
         )
@@ -259,6 +269,50 @@ async def run(url: str, key: str, assembly_id: str, n_jobs: int, timeout_s: floa
     }
 
 
+async def status_burst(url: str, key: str, job_ids: list[str], rounds: int = 10) -> dict[str, Any]:
+    """``len(job_ids)`` status requests in flight at once, ``rounds`` times (see the module doc)."""
+    host, port = url.split("//", 1)[1].rsplit(":", 1)
+    conns = [await asyncio.open_connection(host, int(port)) for _ in job_ids]
+    lat: list[float] = []
+    errors: list[str] = []
+
+    async def one(i: int, t0: float) -> None:
+        reader, writer = conns[i]
+        request = f"GET /v1/jobs/{job_ids[i]} HTTP/1.1\r\nHost: {host}\r\nX-API-Key: {key}\r\n\r\n"
+        writer.write(request.encode())
+        head = await reader.readuntil(b"\r\n\r\n")
+        length = 0
+        for line in head.split(b"\r\n")[1:]:
+            name, _, value = line.partition(b":")
+            if name.strip().lower() == b"content-length":
+                length = int(value)
+        await reader.readexactly(length)
+        lat.append(time.perf_counter() - t0)
+        status = int(head.split(b" ", 2)[1])
+        if status != 200:
+            errors.append(f"burst status {job_ids[i]}: HTTP {status}")
+
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        await asyncio.gather(*(one(i, t0) for i in range(len(job_ids))))
+        await asyncio.sleep(0.2)
+    for _, writer in conns:
+        writer.close()
+    return {"lat": lat, "errors": errors}
+
+
+def submit_queued(url: str, key: str, assembly_id: str, n: int) -> list[str]:
+    """``n`` jobs left queued (no worker runs): the status burst's subjects."""
+    ids = []
+    with httpx.Client(base_url=url, headers={"X-API-Key": key}, timeout=60) as client:
+        for i in range(n):
+            body = {"assembly_id": assembly_id, "cell_id": "default", "options": {**OPTIONS, "seed": i}}
+            r = client.post("/v1/jobs", json=body)
+            r.raise_for_status()
+            ids.append(str(r.json()["id"]))
+    return ids
+
+
 def pct(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values) * 1000.0, q)) if values else float("nan")
 
@@ -270,20 +324,48 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=900.0, help="give up polling after this many seconds")
     ap.add_argument("--url", help="use this running server instead of starting one")
     ap.add_argument("--api-key", help="API key for --url")
+    ap.add_argument("--api-processes", type=int, default=1, help="uvicorn --workers of the started API")
+    ap.add_argument("--burst", type=int, default=200, help="status requests in flight at once")
+    ap.add_argument("--status-only", action="store_true", help="only the idle status burst")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="disasm-bench-") as tmp:
         workdir = Path(tmp)
-        stack = None if args.url else Stack(workdir, args.workers)
+        workers = 0 if args.status_only else args.workers
+        stack = None if args.url else Stack(workdir, workers, args.api_processes)
         try:
             url = args.url or stack.url  # type: ignore[union-attr]
             key = args.api_key or stack.api_key  # type: ignore[union-attr]
             assembly_id = upload_fig3(url, key, workdir)
-            res = asyncio.run(run(url, key, assembly_id, args.jobs, args.timeout))
-            integrity = stack.integrity(res["job_ids"]) if stack else {}
+            if args.status_only:
+                burst_ids = submit_queued(url, key, assembly_id, args.burst)
+                res = None
+            else:
+                res = asyncio.run(run(url, key, assembly_id, args.jobs, args.timeout))
+                burst_ids = (res["job_ids"] * args.burst)[: args.burst]
+            burst = asyncio.run(status_burst(url, key, burst_ids))
+            integrity = stack.integrity(res["job_ids"]) if stack and res else {}
         finally:
             if stack is not None:
                 stack.close()
+
+    load = os.getloadavg()
+    burst_rows = [
+        (f"idle: {args.burst} status requests at once, x10", len(burst["lat"])),
+        ("idle burst: failed requests", len(burst["errors"])),
+        ("idle burst: status p50 ms", round(pct(burst["lat"], 50), 1)),
+        ("idle burst: status p99 ms", round(pct(burst["lat"], 99), 1)),
+        ("api processes", args.api_processes),
+        ("load average (1, 5 min)", f"{load[0]:.2f}, {load[1]:.2f}"),
+    ]
+    if res is None:
+        print(f"disasm service benchmark, status burst only ({os.cpu_count()} cores)")
+        width = max(len(k) for k, _ in burst_rows)
+        for k, v in burst_rows:
+            print(f"  {k:<{width}}  {v}")
+        if burst["errors"]:
+            print("errors:", json.dumps(burst["errors"][:10]))
+        return
 
     succeeded = sum(1 for s in res["final"].values() if s == "succeeded")
     rows = [
@@ -304,13 +386,14 @@ def main() -> None:
         ("first submit -> last job done s", round(res["total_s"], 1)),
         ("jobs per minute", round(60.0 * succeeded / res["total_s"], 1) if res["total_s"] else 0),
         *integrity.items(),
+        *burst_rows,
     ]
     width = max(len(k) for k, _ in rows)
     print(f"disasm service benchmark ({args.workers} workers, {os.cpu_count()} cores)")
     for k, v in rows:
         print(f"  {k:<{width}}  {v}")
-    if res["errors"]:
-        print("errors:", json.dumps(res["errors"][:10]))
+    if res["errors"] or burst["errors"]:
+        print("errors:", json.dumps((res["errors"] + burst["errors"])[:10]))
 
 
 if __name__ == "__main__":

@@ -7,11 +7,13 @@ import logging
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
+from app.auth import INVALID_KEY, key_digest, not_initialised, unauthorized
 from app.context import ServiceContext
 from app.db.models import JobEvent, JobRow, ResultRow, new_id, utcnow
 from app.problems import ProblemError, ProblemItem, not_found
 from app.schemas.jobs import JobCreate, JobLinks, JobOut
 from app.services import assemblies, cells
+from app.services.status_reads import status_document
 
 log = logging.getLogger(__name__)
 
@@ -21,6 +23,19 @@ def get_owned(s: Session, tenant_id: str, job_id: str) -> JobRow:
     if row is None or row.tenant_id != tenant_id:
         raise not_found("job", job_id)
     return row
+
+
+async def status_body(ctx: ServiceContext, api_key: str | None, job_id: str) -> bytes:
+    """The JSON of ``GET /v1/jobs/{id}`` for the request's key (401 / 404 / 503 problems as
+    everywhere), read together with the other polls in flight (``JobStatusReader``).
+    The FastAPI route and :class:`app.status_fastpath.StatusFastPath` both answer with this."""
+    digest = key_digest(ctx.settings, api_key)
+    answer = await ctx.status_reader.read(digest, job_id)
+    if answer.tenant_id is None:
+        raise unauthorized(INVALID_KEY) if digest is not None else not_initialised()
+    if answer.job is None:
+        raise not_found("job", job_id)
+    return status_document(answer.job)
 
 
 def to_out(row: JobRow) -> JobOut:

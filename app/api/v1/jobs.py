@@ -10,7 +10,7 @@ from sqlalchemy.exc import IntegrityError
 
 from app import idempotency
 from app.api.v1.common import document_response, problems
-from app.auth import Ctx, TenantId
+from app.auth import ApiKeyHeader, Ctx, TenantId
 from app.db.models import JobEvent
 from app.problems import ProblemError, ProblemItem
 from app.schemas.jobs import JobCreate, JobEventOut, JobEvents, JobOut, JobPage, JobStatus
@@ -95,9 +95,11 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobOut, responses=problems(404))
-def get_job(ctx: Ctx, tenant: TenantId, job_id: str) -> JobOut:
-    with ctx.sessions() as s:
-        return service.to_out(service.get_owned(s, tenant, job_id))
+async def get_job(ctx: Ctx, job_id: str, api_key: ApiKeyHeader = None) -> Response:
+    # The MES's polling path: async, the key and the job read in one query shared with the
+    # other polls in flight, serialised once. In the served app app.status_fastpath answers
+    # this path before the router, with the same function.
+    return Response(await service.status_body(ctx, api_key, job_id), media_type=JSON)
 
 
 @router.delete(
