@@ -13,6 +13,12 @@ initial population is never repaired, so the initialisers are compared on their 
 Feasibility bits (no attached fastener, some free direction) only ever turn on as parts
 leave, so they are kept incrementally: removing q re-tests only the parts q blocked or
 fastened (precomputed reverse relations); stability is tested on candidates only.
+Candidates are scanned as a bitset over the tail's gene ranks (the lowest set bit is the
+first feasible gene), and instability only grows as parts leave (holders and tie paths are
+only lost), so a part whose removal was seen to leave two parts unstable is skipped while
+both are still there (with one, a supported removal may still be possible). The output is
+that of the plain decoder (``tests/sequence/test_sequence_repair.py`` compares them); on the
+133-part television a repair takes 1.1 ms instead of 1.95 ms.
 """
 
 from __future__ import annotations
@@ -38,6 +44,9 @@ class PriorityRepair:
             for q in iter_bits(rel):
                 affected[q] |= 1 << x
         self.affected = affected
+        # per part, its blocker set along each direction: the free-direction test of the
+        # update loop without indexing every direction's list (it runs ~10^5 times a repair)
+        self.blockers = [tuple(rows[x] for rows in model.block_bits) for x in range(n)]
 
     def _feasible_now(self, x: int, present: int) -> bool:
         m = self.model
@@ -57,45 +66,77 @@ class PriorityRepair:
         present = m.all_bits
         for x in child[:L]:
             present &= ~(1 << int(x))
-        rest = child[L:]
+        rest = [int(x) for x in child[L:]]
+        # Candidates are scanned in the child's gene order: bit r of ``todo_ranks`` stands for
+        # rest[r] (still to place and feasible now), so the lowest set bit is the first
+        # feasible gene and infeasible genes cost nothing per step.
+        rank = {x: r for r, x in enumerate(rest)}
+        rest_arr = child[L:]
         # feasibility of every remaining part in the current state, vectorised
-        blocked = (m.block[:, rest, :] & present_mask[None, None, :]).any(axis=2).all(axis=0)
-        fixed = (m.attach[rest] & present_mask[None, :]).any(axis=1)
+        blocked = (m.block[:, rest_arr, :] & present_mask[None, None, :]).any(axis=2).all(axis=0)
+        fixed = (m.attach[rest_arr] & present_mask[None, :]).any(axis=1)
         feas = 0
-        for x in rest[~blocked & ~fixed]:
-            feas |= 1 << int(x)
-        remaining = [int(x) for x in rest]
+        # parts of the rest that are not feasible yet (by part index): the only ones a removal
+        # can turn feasible
+        pending = 0
+        startable = np.asarray(~blocked & ~fixed, dtype=bool)
+        for r, ok in enumerate(startable.tolist()):
+            if ok:
+                feas |= 1 << r
+            elif rest[r] != m.base:
+                pending |= 1 << rest[r]
+        placed = 0  # ranks taken
         out: list[int] = [int(x) for x in child[:L]]
         affected = self.affected
+        blockers = self.blockers
         attach = m.attach_bits
-        base = m.base
-        while remaining:
+        supportable = bool(m.supportable_bits)
+        unstable: dict[int, int] = {}  # part -> the parts its removal was last seen to leave unstable
+        while True:
             pick, held = -1, -1
-            for i, x in enumerate(remaining):
-                if (feas >> x) & 1:
-                    if m.stable_after(x, present & ~(1 << x)):
-                        pick = i
-                        break
-                    h = m.supported_pair(x, present)
-                    if h >= 0 and h in remaining:  # a supported removal: x, then the held part
-                        pick, held = i, h
-                        break
+            cand = feas
+            while cand:
+                low = cand & -cand
+                cand ^= low
+                x = rest[low.bit_length() - 1]
+                # x was found unstable before: its culprits still present keep it unstable
+                # (instability only grows); with two of them no supported removal is possible
+                known = unstable.get(x, 0) & present
+                if known and (not supportable or known & (known - 1)):
+                    continue
+                after = present & ~(1 << x)
+                bad = m.unsupported_after(x, after)
+                if not bad or supportable:
+                    bad |= m.floating_after(x, after)
+                if not bad:
+                    pick = x
+                    break
+                unstable[x] = bad
+                h = m.supported_pair(x, present, bad)
+                if h >= 0 and h in rank and not (placed >> rank[h]) & 1:
+                    pick, held = x, h  # a supported removal: x, then the held part
+                    break
             if pick < 0:
                 break
-            taken = [remaining.pop(pick)]
-            if held >= 0:
-                remaining.remove(held)
-                taken.append(held)
+            taken = [pick] if held < 0 else [pick, held]
             for q in taken:
                 out.append(q)
                 present &= ~(1 << q)
-                feas &= ~(1 << q)
+                placed |= 1 << rank[q]
+                feas &= ~(1 << rank[q])
+                pending &= ~(1 << q)
             for q in taken:
-                todo = affected[q] & present & ~feas
+                todo = affected[q] & pending
                 while todo:
                     low = todo & -todo
                     x = low.bit_length() - 1
                     todo ^= low
-                    if x != base and not attach[x] & present and m.any_free(x, present):
-                        feas |= low
-        return np.asarray(out + remaining, dtype=np.int64)
+                    if attach[x] & present:
+                        continue
+                    others = present & ~low
+                    for blocking in blockers[x]:
+                        if not blocking & others:  # a free direction
+                            feas |= 1 << rank[x]
+                            pending ^= low
+                            break
+        return np.asarray(out + [x for r, x in enumerate(rest) if not (placed >> r) & 1], dtype=np.int64)

@@ -322,17 +322,25 @@ class SequenceModel:
         """X^S after removing p, assuming the state before was stable."""
         return not self.unsupported_after(p, present_after) and not self.floating_after(p, present_after)
 
-    def supported_pair(self, p: int, present: int) -> int:
+    def instability_after(self, p: int, present_after: int) -> int:
+        """The guarded parts removing p leaves unsupported or floating (0: stable), assuming
+        the state before was stable. Only grows as more parts leave (holders and tie paths
+        are only ever lost), which the repair operator relies on."""
+        return self.unsupported_after(p, present_after) | self.floating_after(p, present_after)
+
+    def supported_pair(self, p: int, present: int, bad: int | None = None) -> int:
         """The part the other arm holds while p leaves (and carries off next), or -1.
 
         A supported removal: removing p (feasible) leaves exactly one guarded part q without
         a holder (or floating), q may be held (``supportable``), and q can leave right after p
         (no fastener left on it, a free direction, nothing left unstable by its removal).
+        ``bad``: :meth:`instability_after` of p, when the caller has it.
         """
         if not self.supportable_bits:
             return -1
         after = present & ~(1 << p)
-        bad = self.unsupported_after(p, after) | self.floating_after(p, after)
+        if bad is None:
+            bad = self.instability_after(p, after)
         if not bad or bad & (bad - 1):
             return -1
         q = bad.bit_length() - 1
