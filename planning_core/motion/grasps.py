@@ -29,7 +29,7 @@ remaining parts and the cell's static objects).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -98,6 +98,49 @@ def _rotate(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
     return v * c + np.cross(axis, v) * s + axis * (axis @ v) * (1 - c)
 
 
+# Batched forms of the two functions above, over the rows of (N, 3) arrays: one numpy call per
+# candidate set instead of several per candidate. Each row is bit-identical to the 1-D
+# function (tests/motion/test_motion_grasp_batches.py): np.vecdot runs, per row, the same dot
+# kernel as 1-D ``a @ b`` and ``np.linalg.norm`` (einsum or ``(a * b).sum(1)`` may sum in
+# another order and differ in the last bit); the rest is element-wise.
+
+
+def _dots(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise ``a[i] @ b[i]`` (either may be a single 3-vector)."""
+    return np.asarray(np.vecdot(a, b), dtype=float)
+
+
+def _norms(v: FloatArray) -> FloatArray:
+    """Row-wise ``np.linalg.norm(v[i])`` (which is sqrt(v . v) for a vector)."""
+    return np.sqrt(_dots(v, v))
+
+
+def frames_from_z(z: FloatArray, x_hint: FloatArray, origin: FloatArray) -> FloatArray:
+    """(N, 4, 4) poses, pose i equal to ``frame_from_z(z[i], x_hint[i], origin[i])``
+    (``x_hint`` and ``origin`` may be single 3-vectors)."""
+    z = z / _norms(z)[:, None]
+    x = x_hint - _dots(x_hint, z)[:, None] * z
+    # x_hint along z: frame_from_z's fallbacks, on those rows only
+    bad = np.flatnonzero(_norms(x) < 1e-6)
+    if len(bad):
+        xb = np.cross(z[bad], [1.0, 0.0, 0.0])
+        again = _norms(xb) < 1e-6
+        xb[again] = np.cross(z[bad][again], [0.0, 1.0, 0.0])
+        x[bad] = xb
+    x = x / _norms(x)[:, None]
+    T = np.zeros((len(z), 4, 4))
+    T[:, :3, 0], T[:, :3, 1], T[:, :3, 2], T[:, :3, 3] = x, np.cross(z, x), z, origin
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def _rotate_rows(v: FloatArray, axis: FloatArray, angle: float) -> FloatArray:
+    """``_rotate(v[i], axis[i], angle)`` for every row, one angle for all (``axis`` may be a
+    single 3-vector)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return v * c + np.cross(axis, v) * s + axis * _dots(axis, v)[:, None] * (1 - c)
+
+
 def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
     """``n`` area-weighted surface points and their face normals (seeded)."""
     areas = np.asarray(mesh.area_faces, dtype=float)
@@ -132,6 +175,23 @@ def _what_is_hit(tcp: FloatArray, spec: ToolSpec, obstacles: list[CollisionWorld
             label = spec.labels[k] if k < len(spec.labels) else ("body" if k == 0 else "tip")
             out.append(f"{label}: {shown}")
     return (" / ".join(out) if out else "the product or the cell") + " (best candidate)"
+
+
+def _nearest_hits(
+    ray_idx: npt.NDArray[np.int64], d: FloatArray, ok: npt.NDArray[np.bool_]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """(rays, hits): per ray with an ``ok`` hit, its hit of least ``d`` (ties: the first),
+    rays in the order of their first ``ok`` hit."""
+    hits = np.flatnonzero(ok)
+    rays = ray_idx[hits]
+    order = np.lexsort((hits, d[hits], rays))  # by ray, then d, then hit index
+    hits, rays = hits[order], rays[order]
+    first = np.ones(len(rays), dtype=bool)
+    first[1:] = rays[1:] != rays[:-1]
+    hits, rays = hits[first], rays[first]
+    _, first_ok = np.unique(ray_idx[ok], return_index=True)  # same ray order as ``rays``
+    seen = np.argsort(first_ok, kind="stable")
+    return rays[seen], hits[seen]
 
 
 class AnalyticGraspSampler:
@@ -178,7 +238,9 @@ class AnalyticGraspSampler:
         out: list[Grasp] = []
         for g in cands:
             if _collision_free(g.tcp, spec, obstacles):
-                out.append(g)
+                # a pose of its own: the candidates' poses are views of one (N, 4, 4) batch,
+                # which a kept grasp would otherwise hold on to
+                out.append(replace(g, tcp=g.tcp.copy()))
                 if len(out) >= k:
                     break
         if not cands:
@@ -237,34 +299,37 @@ class AnalyticGraspSampler:
             return []
         # keep, per ray, the first hit beyond a minimal thickness
         d = np.einsum("ij,ij->i", loc - pts[ray_idx], -nrm[ray_idx])
-        ok = d > max(cfg.min_opening_m, 1e-4)
-        best: dict[int, int] = {}
-        for hit in np.flatnonzero(ok).tolist():
-            ray = int(ray_idx[hit])
-            if ray not in best or d[hit] < d[best[ray]]:
-                best[ray] = int(hit)
+        rays, hits = _nearest_hits(ray_idx, d, d > max(cfg.min_opening_m, 1e-4))
         cos_cone = np.cos(self.cone)
         removal = part.removal_dir / np.linalg.norm(part.removal_dir)
-        out: list[Grasp] = []
-        for r, h in best.items():
-            width = float(d[h])
-            n_q = np.asarray(mesh.face_normals[tri_idx[h]])
-            if width > cfg.max_opening_m or float(nrm[r] @ n_q) > -cos_cone:
-                continue
-            x = -nrm[r]  # closing axis p -> q
-            centre = 0.5 * (pts[r] + loc[h])
-            base = -removal - (-removal @ x) * x  # approach from the removal side
-            if np.linalg.norm(base) < 1e-3:
-                base = np.cross(x, [0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.cross(x, [1.0, 0.0, 0.0])
-            base = base / np.linalg.norm(base)
-            for j in range(self.rotations):
-                ang = (j + 1) // 2 * (np.pi / 6) * (1 if j % 2 else -1)  # 0, +30, -30, +60 ...
-                z = _rotate(base, x, float(ang))
-                align = float(-z @ removal)
-                score = align + 0.2 * (1.0 - width / cfg.max_opening_m)
-                T = frame_from_z(z, x, centre)
-                out.append(Grasp(T, Tool.GRIPPER, width, score))
-        return out
+        # every candidate pair at once, rows in ray order (rays[i] with its hit hits[i])
+        n_q = np.asarray(mesh.face_normals)[tri_idx[hits]]
+        keep = ~((d[hits] > cfg.max_opening_m) | (_dots(nrm[rays], n_q) > -cos_cone))
+        rays, hits = rays[keep], hits[keep]
+        width = d[hits]
+        x = -nrm[rays]  # closing axis p -> q
+        centre = 0.5 * (pts[rays] + loc[hits])
+        base = -removal - _dots(-removal, x)[:, None] * x  # approach from the removal side
+        flat = _norms(base) < 1e-3
+        if flat.any():
+            xf = x[flat]
+            base[flat] = np.where(
+                np.abs(xf[:, 2:]) < 0.9, np.cross(xf, [0.0, 0.0, 1.0]), np.cross(xf, [1.0, 0.0, 0.0])
+            )
+        base = base / _norms(base)[:, None]
+        rot = max(self.rotations, 0)
+        z = np.empty((len(rays), rot, 3))  # [pair, rotation]: the output order
+        score = np.empty((len(rays), rot))
+        for j in range(rot):
+            ang = (j + 1) // 2 * (np.pi / 6) * (1 if j % 2 else -1)  # 0, +30, -30, +60 ...
+            z[:, j] = _rotate_rows(base, x, float(ang))
+            align = _dots(-z[:, j], removal)
+            score[:, j] = align + 0.2 * (1.0 - width / cfg.max_opening_m)
+        T = frames_from_z(z.reshape(-1, 3), np.repeat(x, rot, axis=0), np.repeat(centre, rot, axis=0))
+        widths = np.repeat(width, rot).tolist()
+        return [
+            Grasp(Tk, Tool.GRIPPER, w, s) for Tk, w, s in zip(T, widths, score.ravel().tolist(), strict=True)
+        ]
 
     # -- suction ---------------------------------------------------------------------------
     def _suction(
@@ -280,10 +345,13 @@ class AnalyticGraspSampler:
         radius = 0.5 * cfg.max_opening_m
         m = 8
         ring_ang = np.linspace(0, 2 * np.pi, m, endpoint=False)
-        out: list[Grasp] = []
+        frames = frames_from_z(-nrm, np.array([1.0, 0.0, 0.0]), pts)
+        sealed: list[int] = []
         lift = 0.01
-        for p, n, f in zip(pts, nrm, facing, strict=True):
-            T = frame_from_z(-n, np.array([1.0, 0.0, 0.0]), p)
+        # the ring casts stay one call per point: trimesh refines hit locations with a
+        # matrix-vector product (util.diagonal_dot), which need not round a row the same way
+        # within a larger batch
+        for i, (p, n, T) in enumerate(zip(pts, nrm, frames, strict=True)):
             ring = p + radius * (np.outer(np.cos(ring_ang), T[:3, 0]) + np.outer(np.sin(ring_ang), T[:3, 1]))
             origins = ring + n * lift
             loc, ray_idx, _ = mesh.ray.intersects_location(origins, np.tile(-n, (m, 1)), multiple_hits=False)
@@ -292,10 +360,20 @@ class AnalyticGraspSampler:
             dist = np.einsum("ij,j->i", loc - origins[ray_idx], -n)
             if np.any(np.abs(dist - lift) > self.flatness):
                 continue
-            for j in range(self.rotations):
-                Tj = frame_from_z(-n, _rotate(T[:3, 0], -n, j * np.pi / max(self.rotations, 1)), p)
-                out.append(Grasp(Tj, Tool.SUCTION, cfg.max_opening_m, float(f)))
-        return out
+            sealed.append(i)
+        rot = self.rotations
+        if not sealed or rot < 1:
+            return []
+        ok = np.array(sealed)
+        # the rotations of every sealed patch: [patch, rotation] rows, the output order; the
+        # x axes rotated as the strided columns of the frames (as _rotate(T[:3, 0], ...) does)
+        x0, approach = frames[ok][:, :3, 0], -nrm[ok]
+        xr = np.stack([_rotate_rows(x0, approach, j * np.pi / rot) for j in range(rot)], axis=1)
+        Tr = frames_from_z(
+            np.repeat(approach, rot, axis=0), xr.reshape(-1, 3), np.repeat(pts[ok], rot, axis=0)
+        )
+        scores = np.repeat(facing[ok], rot).tolist()
+        return [Grasp(Tk, Tool.SUCTION, cfg.max_opening_m, f) for Tk, f in zip(Tr, scores, strict=True)]
 
     # -- driver ----------------------------------------------------------------------------
     def _coaxial(
@@ -311,17 +389,9 @@ class AnalyticGraspSampler:
         # candidates covers it; an angle head's body stands out to one side, so the full turn
         # at the same spacing
         turns = 1 if cfg.geometry.angle_head is None else 2
-        n, span = turns * self.rotations, turns * np.pi
-        out = []
-        for j in range(n):
-            x = _rotate(
-                frame_from_z(axis, np.array([1.0, 0.0, 0.0]), part.head_point)[:3, 0],
-                axis,
-                phase + j * span / n,
-            )
-            out.append(
-                Grasp(
-                    frame_from_z(axis, x, part.head_point), Tool.DRIVER, 2 * part.head_radius, 1.0 - 0.01 * j
-                )
-            )
-        return out
+        n, span = max(turns * self.rotations, 0), turns * np.pi
+        x0 = frame_from_z(axis, np.array([1.0, 0.0, 0.0]), part.head_point)[:3, 0]
+        # a few candidates, each its own angle: per-candidate rotations, one batch of frames
+        x = np.array([_rotate(x0, axis, phase + j * span / n) for j in range(n)]).reshape(n, 3)
+        T = frames_from_z(np.tile(axis, (n, 1)), x, part.head_point)
+        return [Grasp(T[j], Tool.DRIVER, 2 * part.head_radius, 1.0 - 0.01 * j) for j in range(n)]
