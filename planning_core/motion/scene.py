@@ -48,6 +48,7 @@ why the carried part is checked against its neighbours from the first millimetre
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import fcl
@@ -252,8 +253,13 @@ class ToolSpec:
         """Every collision piece (body first) with its pose in the flange frame."""
         return [(self.geometry, self.geometry_pose), *self.extra]
 
+    @cached_property
+    def tcp_inverse(self) -> FloatArray:
+        """TCP -> flange (computed once: every grasp candidate's collision test needs it)."""
+        return np.asarray(np.linalg.inv(self.tcp), dtype=np.float64)
+
     def flange_from_tcp(self, tcp_pose: FloatArray) -> FloatArray:
-        return tcp_pose @ np.linalg.inv(self.tcp)
+        return tcp_pose @ self.tcp_inverse
 
     def object_at_tcp(self, tcp_pose: FloatArray) -> fcl.CollisionObject:
         """The body only (kept for callers that need one object); see :meth:`objects_at_tcp`."""
