@@ -10,8 +10,8 @@ Prints p50/p99 latency of submit and status calls, jobs per minute, and the inte
 checks: no failed request, no lost job (every submission ends succeeded), no duplicate
 (distinct ids; with the self-started stack, one result row and one claim per job).
 Then, with the service idle, the status target: 200 ``GET /v1/jobs/{id}`` in flight at
-once (200 keep-alive connections, all sent together, 10 rounds), p50 / p99 from send to
-the whole answer read. That client writes HTTP/1.1 on raw asyncio streams: httpx spends
+once (200 keep-alive connections, all sent together, 10 rounds after one warm-up round),
+p50 / p99 from send to the whole answer read. That client writes HTTP/1.1 on raw asyncio streams: httpx spends
 about 1 ms of CPU a request, more than the server, and would measure itself.
 
     python bench/service.py --status-only     # that burst alone (200 queued jobs, no workers)
@@ -39,6 +39,7 @@ from typing import Any
 
 import httpx
 import numpy as np
+import uvloop
 from sqlalchemy import create_engine, func, select, text
 from sqlalchemy.engine import make_url
 
@@ -292,9 +293,11 @@ async def status_burst(url: str, key: str, job_ids: list[str], rounds: int = 10)
         if status != 200:
             errors.append(f"burst status {job_ids[i]}: HTTP {status}")
 
-    for _ in range(rounds):
+    for k in range(rounds + 1):
         t0 = time.perf_counter()
         await asyncio.gather(*(one(i, t0) for i in range(len(job_ids))))
+        if k == 0:  # a warm-up round, not counted: the server's first use of each connection
+            lat.clear()
         await asyncio.sleep(0.2)
     for _, writer in conns:
         writer.close()
@@ -343,7 +346,9 @@ def main() -> None:
             else:
                 res = asyncio.run(run(url, key, assembly_id, args.jobs, args.timeout))
                 burst_ids = (res["job_ids"] * args.burst)[: args.burst]
-            burst = asyncio.run(status_burst(url, key, burst_ids))
+            # uvloop for the measuring client too: the default loop's own time per request
+            # would be counted in every latency
+            burst = uvloop.run(status_burst(url, key, burst_ids))
             integrity = stack.integrity(res["job_ids"]) if stack and res else {}
         finally:
             if stack is not None:
