@@ -214,3 +214,21 @@ def test_a_failing_read_is_a_logged_500_problem(
     assert any("database went away" in (rec.exc_text or "") for rec in caplog.records)
     monkeypatch.undo()
     assert env.client.get(f"/v1/jobs/{env.jobs['queued']}").status_code == 200  # the reader recovers
+
+
+def test_with_authentication_disabled_the_poll_reads_the_default_tenant(
+    tmp_path: Path, real_assemblies: Path
+) -> None:
+    settings = Settings(data_dir=tmp_path, auth_disabled=True)
+    upgrade(settings.resolved_database_url)
+    zipped = zip_folder(real_assemblies / "cr10" / "Y_limit_components", tmp_path / "y.zip").read_bytes()
+    with TestClient(create_app(settings)) as client:
+        asm = client.post(
+            "/v1/assemblies",
+            files={"file": ("y.zip", zipped)},
+            data={"manifest": json.dumps({"units": "mm", "up_axis": "-y"})},
+        ).json()
+        job = client.post("/v1/jobs", json={"assembly_id": asm["id"]}).json()
+        polled = client.get(f"/v1/jobs/{job['id']}")  # no key at all
+        assert polled.status_code == 200 and polled.json()["id"] == job["id"]
+        assert client.get("/v1/jobs/job_nope").status_code == 404
