@@ -111,7 +111,13 @@ class TaskSection(_Section):
 
 
 class MotionSection(_Section):
-    rrt_time_s: float = Field(0.5, gt=0, le=60, description="RRT-Connect budget per query")
+    rrt_time_s: float = Field(
+        5.0,
+        gt=0,
+        le=60,
+        description="wall-clock safety net per RRT-Connect query (s); a query ends after a fixed "
+        "number of validity checks, so a plan depends on machine speed only when this is hit",
+    )
     offset_attempts: int = Field(4, ge=0, le=50, description="stage offsets tried when no path")
     grasp_candidates: int = Field(16, ge=1, le=500)
 

@@ -30,7 +30,10 @@ class MotionOptions:
     contact_ignore_m: float = 0.004  # carried part may touch its neighbours for this long
     ik_attempts: int = 6
     # --- RRT-Connect (OMPL) ---------------------------------------------------------------
-    rrt_time_s: float = 0.5  # wall-clock cap per query (safety net)
+    # wall-clock cap per query, a safety net only: at 0.5 s it ended queries before their check
+    # budget on a loaded machine, so the same seed gave different plans (quickstart: 64 vs 66
+    # of 73 removals planned in two runs); 2500 checks take 0.1-0.4 s here when idle
+    rrt_time_s: float = 5.0
     rrt_max_checks: int = 2500  # deterministic budget: validity checks per query
     step_max_checks: int = 25000  # deterministic budget of one step over all its attempts
     extraction_step_m: float = 0.01  # lift grows by this until the part is clear
