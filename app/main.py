@@ -85,9 +85,6 @@ def create_app(settings: Settings | None = None, context: ServiceContext | None 
         # Prometheus metrics at /metrics instead.
         telemetry={"tracing": False, "metrics": False, "logs": False},
     )
-    import sys
-
-    sys.setswitchinterval(0.0005)
     app.state.ctx = ctx
     app.state.metrics = metrics_mod.Metrics(ctx.sessions)
     app.status_path = StatusFastPath(ctx, app.state.metrics)
