@@ -120,6 +120,11 @@ def from_validation_error(err: ValidationError, field_prefix: str | None = None)
     return ProblemError(422, "validation-error", "The request is not valid.", items)
 
 
+def internal_error() -> ProblemError:
+    """The 500 problem of an unexpected exception (its details go to the log, not the client)."""
+    return ProblemError(500, "internal-error", "An internal error occurred; it has been logged.")
+
+
 def problem_response(request: Request | None, problem: ProblemError) -> JSONResponse:
     title = HTTPStatus(problem.status).phrase if problem.status in HTTPStatus._value2member_map_ else "Error"
     body = Problem(
@@ -204,6 +209,4 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(Exception)
     async def _unhandled(request: Request, exc: Exception) -> JSONResponse:
         log.exception("unhandled error on %s %s", request.method, request.url.path)
-        return problem_response(
-            request, ProblemError(500, "internal-error", "An internal error occurred; it has been logged.")
-        )
+        return problem_response(request, internal_error())

@@ -25,7 +25,7 @@ from starlette.types import Receive, Scope, Send
 from app.context import ServiceContext
 from app.headers import security_headers
 from app.metrics import Metrics
-from app.problems import ProblemError, problem_response
+from app.problems import ProblemError, internal_error, problem_response
 from app.services.jobs import status_body
 
 log = logging.getLogger(__name__)
@@ -50,18 +50,17 @@ class StatusFastPath:
                 api_key = value.decode("latin-1")
                 break
         status = 200
-        headers = _JSON_HEADERS
         try:
             body = await status_body(self.ctx, api_key, job_id)
         except Exception as err:
             if not isinstance(err, ProblemError):
                 log.exception("unhandled error on GET %s", scope["path"])
-                err = ProblemError(500, "internal-error", "An internal error occurred; it has been logged.")
+                err = internal_error()
             problem = problem_response(Request(scope), err)
             status, body = problem.status_code, bytes(problem.body)
             headers = [*problem.raw_headers, *security_headers()]
         else:
-            headers = [*headers, (b"content-length", str(len(body)).encode())]
+            headers = [*_JSON_HEADERS, (b"content-length", str(len(body)).encode())]
         await send({"type": "http.response.start", "status": status, "headers": headers})
         await send({"type": "http.response.body", "body": body})
         self.metrics.observe("GET", TEMPLATE, status, time.perf_counter() - t0)

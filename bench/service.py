@@ -181,6 +181,10 @@ class Stack:
         self.admin.dispose()
 
 
+def job_body(assembly_id: str, seed: int) -> dict[str, Any]:
+    return {"assembly_id": assembly_id, "cell_id": "default", "options": {**OPTIONS, "seed": seed}}
+
+
 def upload_fig3(url: str, key: str, workdir: Path) -> str:
     from planning_core.samples import export_zip, fig3_example
 
@@ -203,7 +207,7 @@ async def run(url: str, key: str, assembly_id: str, n_jobs: int, timeout_s: floa
     ) as client:
 
         async def submit(i: int) -> str | None:
-            body = {"assembly_id": assembly_id, "cell_id": "default", "options": {**OPTIONS, "seed": i}}
+            body = job_body(assembly_id, i)
             t0 = time.perf_counter()
             try:
                 r = await client.post("/v1/jobs", json=body, headers={"Idempotency-Key": f"bench-{i}"})
@@ -309,7 +313,7 @@ def submit_queued(url: str, key: str, assembly_id: str, n: int) -> list[str]:
     ids = []
     with httpx.Client(base_url=url, headers={"X-API-Key": key}, timeout=60) as client:
         for i in range(n):
-            body = {"assembly_id": assembly_id, "cell_id": "default", "options": {**OPTIONS, "seed": i}}
+            body = job_body(assembly_id, i)
             r = client.post("/v1/jobs", json=body)
             r.raise_for_status()
             ids.append(str(r.json()["id"]))

@@ -29,6 +29,19 @@ class JobError(BaseModel):
     file: str | None = None
 
 
+def job_links(job_id: str) -> dict[str, str]:
+    """The ``JobLinks`` of a job (the model and the status fast path build them from this)."""
+    base = f"/v1/jobs/{job_id}"
+    return {
+        "self": base,
+        "plan": f"{base}/plan",
+        "schedule": f"{base}/schedule",
+        "gantt_svg": f"{base}/gantt.svg",
+        "gantt_png": f"{base}/gantt.png",
+        "events": f"{base}/events",
+    }
+
+
 class JobLinks(BaseModel):
     self: str
     plan: str

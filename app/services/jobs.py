@@ -11,7 +11,7 @@ from app.auth import INVALID_KEY, key_digest, not_initialised, unauthorized
 from app.context import ServiceContext
 from app.db.models import JobEvent, JobRow, ResultRow, new_id, utcnow
 from app.problems import ProblemError, ProblemItem, not_found
-from app.schemas.jobs import JobCreate, JobLinks, JobOut
+from app.schemas.jobs import JobCreate, JobLinks, JobOut, job_links
 from app.services import assemblies, cells
 from app.services.status_reads import status_document
 
@@ -39,7 +39,6 @@ async def status_body(ctx: ServiceContext, api_key: str | None, job_id: str) -> 
 
 
 def to_out(row: JobRow) -> JobOut:
-    base = f"/v1/jobs/{row.id}"
     return JobOut(
         id=row.id,
         status=row.status,  # type: ignore[arg-type]
@@ -60,14 +59,7 @@ def to_out(row: JobRow) -> JobOut:
         started_at=row.started_at,
         heartbeat_at=row.heartbeat_at,
         finished_at=row.finished_at,
-        links=JobLinks(
-            self=base,
-            plan=f"{base}/plan",
-            schedule=f"{base}/schedule",
-            gantt_svg=f"{base}/gantt.svg",
-            gantt_png=f"{base}/gantt.png",
-            events=f"{base}/events",
-        ),
+        links=JobLinks(**job_links(row.id)),
     )
 
 

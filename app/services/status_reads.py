@@ -4,8 +4,9 @@ An MES polls the status of every open job; with a few hundred polls in flight, o
 query per request (plus the API-key lookup, plus a thread hop for each) made the requests
 queue behind each other: measured 200 concurrent polls at p99 ≈ 1 s on 2 cores. Here the
 polls that arrive while a query is running wait for the next one, and each query answers
-all of them (the keys by digest, the jobs by id: two ``IN`` lookups on indexed columns, in
-one connection, in a worker thread so the event loop keeps accepting requests).
+all of them: one statement joins the keys (by digest) with the asked-for jobs of their
+tenants (by id), both indexed, in a worker thread so the event loop keeps accepting
+requests.
 
 Nothing is cached: every answer comes from a query that started after its request arrived,
 so a revoked key is refused and a status change is seen exactly as with a query per request.
@@ -25,7 +26,7 @@ from sqlalchemy.dialects.postgresql import ARRAY
 from sqlalchemy.exc import DBAPIError
 
 from app.db.models import ApiKey, JobRow, Tenant
-from app.schemas.jobs import JobError, JobLinks, JobOut
+from app.schemas.jobs import JobError, JobOut, job_links
 
 __all__ = ["STATUS_COLUMNS", "JobStatusReader", "StatusAnswer", "status_document"]
 
@@ -60,7 +61,6 @@ _COLUMNS = (
 )
 STATUS_COLUMNS = tuple(cast(c, Text).label(c.key) if c.key in _JSON_COLUMNS else c for c in _COLUMNS)
 _FIELDS = tuple(n for n in JobOut.model_fields if n != "links")
-_LINKS = JobLinks.model_fields
 
 
 def status_document(row: Row[Any]) -> bytes:
@@ -76,18 +76,8 @@ def status_document(row: Row[Any]) -> bytes:
                 error = orjson.loads(value)
                 value = None if error is None else JobError.model_validate(error).model_dump(mode="json")
         doc[name] = value
-    base = f"/v1/jobs/{row.id}"
-    doc["links"] = {name: base if name == "self" else f"{base}/{_LINK_PATHS[name]}" for name in _LINKS}
+    doc["links"] = job_links(row.id)
     return orjson.dumps(doc, option=orjson.OPT_UTC_Z)
-
-
-_LINK_PATHS = {
-    "plan": "plan",
-    "schedule": "schedule",
-    "gantt_svg": "gantt.svg",
-    "gantt_png": "gantt.png",
-    "events": "events",
-}
 
 
 @dataclass(frozen=True)

@@ -48,10 +48,6 @@ class PriorityRepair:
         # update loop without indexing every direction's list (it runs ~10^5 times a repair)
         self.blockers = [tuple(rows[x] for rows in model.block_bits) for x in range(n)]
 
-    def _feasible_now(self, x: int, present: int) -> bool:
-        m = self.model
-        return not m.attach_bits[x] & present and m.any_free(x, present)
-
     def __call__(
         self, child: npt.NDArray[np.int64], rng: np.random.Generator | None = None
     ) -> npt.NDArray[np.int64]:
