@@ -26,4 +26,4 @@ USER disasm
 VOLUME ["/data"]
 EXPOSE 8000
 
-CMD ["uvicorn", "--factory", "app.main:create_app", "--host", "0.0.0.0", "--port", "8000", "--no-access-log"]
+CMD ["disasm", "api", "--host", "0.0.0.0", "--port", "8000"]

@@ -46,7 +46,7 @@ services:
 
   api:
     image: disasm:latest
-    command: ["uvicorn", "--factory", "app.main:create_app", "--host", "0.0.0.0", "--port", "8000", "--no-access-log"]
+    command: ["disasm", "api", "--host", "0.0.0.0", "--port", "8000"]
     environment: *disasm-env
     ports:
       - "8000:8000"

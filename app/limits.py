@@ -6,8 +6,9 @@ Routes may have a cap of their own (``routes``: (method, path) -> (bytes, field,
 e.g. a cell configuration (``DISASM_MAX_CELL_BYTES``) far below the CAD upload cap.
 
 A client that stops sending its body for ``idle_timeout_s`` (a slow-body client holding a
-connection) is answered 408. Slow *headers* never reach the application: bound them at the
-reverse proxy (nginx ``client_header_timeout``) in front of uvicorn.
+connection) is answered 408. Slow *headers* never reach the application: the server drops
+them (``disasm api``: granian's header read timeout, ``DISASM_REQUEST_HEADER_TIMEOUT_S``;
+behind ``disasm serve``'s uvicorn, a reverse proxy's ``client_header_timeout``).
 """
 
 from __future__ import annotations

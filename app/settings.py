@@ -72,6 +72,12 @@ class Settings(BaseSettings):
     request_body_timeout_s: float = Field(
         30.0, gt=0, description="A request body that stalls this long (no byte arrives) is answered 408."
     )
+    request_header_timeout_s: float = Field(
+        10.0,
+        gt=0,
+        description="`disasm api`: a client whose request headers are not complete after this long is "
+        "disconnected (a slow-header client would otherwise hold a connection).",
+    )
     max_cell_bytes: int = Field(1 * MB, gt=0, description="Largest accepted cell configuration body.")
 
     # the cost of one job: caps on every option that scales work (checked when a job is posted;
@@ -167,10 +173,17 @@ class Settings(BaseSettings):
 
     # service
     page_size_max: int = Field(200, ge=1, description="Largest page of GET /v1/jobs.")
+    api_processes: int = Field(
+        1,
+        ge=1,
+        description="`disasm api`: server processes answering requests. Above 1, each /metrics scrape "
+        "shows the request counters of the one process that answered it.",
+    )
     log_level: str = Field("INFO", description="Log level of the API and the workers.")
     access_log: bool = Field(
         False,
-        description="`disasm serve`: one log line per HTTP request (uvicorn's access log). Off: an MES "
+        description="`disasm api` / `disasm serve`: one log line per HTTP request (the server's access "
+        "log). Off: an MES "
         "polling a few hundred jobs writes hundreds of lines a second, and /metrics counts requests "
         "by route and status.",
     )

@@ -2,7 +2,7 @@
 with two workers (loopback only, bounded in count and time).
 
     python bench/service.py                   # starts redis-server, a fresh PostgreSQL DB,
-                                              # the API (uvicorn) and 2 workers itself
+                                              # the API (`disasm api`) and 2 workers itself
     python bench/service.py --jobs 50         # fewer jobs
     python bench/service.py --url http://127.0.0.1:8000 --api-key KEY   # existing server
 
@@ -15,7 +15,8 @@ p50 / p99 from send to the whole answer read. That client writes HTTP/1.1 on raw
 about 1 ms of CPU a request, more than the server, and would measure itself.
 
     python bench/service.py --status-only     # that burst alone (200 queued jobs, no workers)
-    python bench/service.py --api-processes 2 # uvicorn --workers 2
+    python bench/service.py --api-processes 2 # two API server processes
+    python bench/service.py --status-only --server uvicorn   # the same app under uvicorn
 Needs PostgreSQL (``DISASM_TEST_DATABASE_URL``, default postgres@127.0.0.1:5432) and
 redis-server on PATH when it starts the stack itself.
 """
@@ -75,7 +76,7 @@ def wait_http(url: str, timeout: float = 90) -> None:
 class Stack:
     """redis-server + fresh PostgreSQL database + API + two workers, all on loopback."""
 
-    def __init__(self, workdir: Path, workers: int, api_processes: int = 1) -> None:
+    def __init__(self, workdir: Path, workers: int, api_processes: int = 1, server: str = "uvicorn") -> None:
         self.workdir = workdir
         self.procs: list[subprocess.Popen[bytes]] = []
         base = make_url(
@@ -110,8 +111,18 @@ class Stack:
             # a load test of one tenant: lift the per-tenant quota of open jobs (default 20)
             "DISASM_MAX_OPEN_JOBS_PER_TENANT": "100000",
         }
-        self._spawn(
-            [
+        if server == "granian":  # the deployment's command (Dockerfile, docker-compose)
+            self.env["DISASM_API_PROCESSES"] = str(api_processes)
+            api_cmd = [
+                sys.executable,
+                "-c",
+                "from disasm_cli.main import main; main()",
+                "api",
+                "--port",
+                str(port),
+            ]
+        else:
+            api_cmd = [
                 sys.executable,
                 "-m",
                 "uvicorn",
@@ -126,9 +137,8 @@ class Stack:
                 "--no-access-log",  # as docker-compose runs it
                 "--workers",
                 str(api_processes),
-            ],
-            "api",
-        )
+            ]
+        self._spawn(api_cmd, "api")
         wait_http(self.url + "/healthz")
         for i in range(workers):
             self._spawn(
@@ -279,6 +289,7 @@ async def status_burst(url: str, key: str, job_ids: list[str], rounds: int = 10)
     host, port = url.split("//", 1)[1].rsplit(":", 1)
     conns = [await asyncio.open_connection(host, int(port)) for _ in job_ids]
     lat: list[float] = []
+    round_max: list[float] = []
     errors: list[str] = []
 
     async def one(i: int, t0: float) -> None:
@@ -300,12 +311,14 @@ async def status_burst(url: str, key: str, job_ids: list[str], rounds: int = 10)
     for k in range(rounds + 1):
         t0 = time.perf_counter()
         await asyncio.gather(*(one(i, t0) for i in range(len(job_ids))))
+        if k:
+            round_max.append(max(lat[-len(job_ids) :]))
         if k == 0:  # a warm-up round, not counted: the server's first use of each connection
             lat.clear()
         await asyncio.sleep(0.2)
     for _, writer in conns:
         writer.close()
-    return {"lat": lat, "errors": errors}
+    return {"lat": lat, "errors": errors, "round_max": round_max}
 
 
 def submit_queued(url: str, key: str, assembly_id: str, n: int) -> list[str]:
@@ -331,15 +344,21 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=900.0, help="give up polling after this many seconds")
     ap.add_argument("--url", help="use this running server instead of starting one")
     ap.add_argument("--api-key", help="API key for --url")
-    ap.add_argument("--api-processes", type=int, default=1, help="uvicorn --workers of the started API")
+    ap.add_argument("--api-processes", type=int, default=1, help="server processes of the started API")
     ap.add_argument("--burst", type=int, default=200, help="status requests in flight at once")
+    ap.add_argument(
+        "--server",
+        choices=["granian", "uvicorn"],
+        default="granian",
+        help="granian: `disasm api` as deployed; uvicorn: the same app under uvicorn, for comparison",
+    )
     ap.add_argument("--status-only", action="store_true", help="only the idle status burst")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="disasm-bench-") as tmp:
         workdir = Path(tmp)
         workers = 0 if args.status_only else args.workers
-        stack = None if args.url else Stack(workdir, workers, args.api_processes)
+        stack = None if args.url else Stack(workdir, workers, args.api_processes, args.server)
         try:
             url = args.url or stack.url  # type: ignore[union-attr]
             key = args.api_key or stack.api_key  # type: ignore[union-attr]
@@ -364,7 +383,8 @@ def main() -> None:
         ("idle burst: failed requests", len(burst["errors"])),
         ("idle burst: status p50 ms", round(pct(burst["lat"], 50), 1)),
         ("idle burst: status p99 ms", round(pct(burst["lat"], 99), 1)),
-        ("api processes", args.api_processes),
+        ("idle burst: slowest answer per round ms", " ".join(f"{1000 * m:.0f}" for m in burst["round_max"])),
+        ("api processes", f"{args.api_processes} ({args.server})"),
         ("load average (1, 5 min)", f"{load[0]:.2f}, {load[1]:.2f}"),
     ]
     if res is None:

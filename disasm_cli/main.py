@@ -1,9 +1,9 @@
 """``disasm``: plan disassembly in-process, or run the service.
 
 Subcommands: ``analyze``, ``sequence``, ``motion``, ``plan``, ``compare``, ``generate``,
-``samples``, ``serve``, ``worker``, ``openapi``. ``PATH`` is a CAD file (STEP, GLB/glTF,
-OBJ), a ZIP or a folder of per-part meshes (sub-folders included; ``--flat`` reads only
-the top level), or ``sample:NAME`` for a bundled generated product (``disasm samples``
+``samples``, ``serve``, ``api``, ``worker``, ``tenants``, ``keys``, ``openapi``. ``PATH`` is a
+CAD file (STEP, GLB/glTF, OBJ), a ZIP or a folder of per-part meshes (sub-folders included;
+``--flat`` reads only the top level), or ``sample:NAME`` for a bundled generated product (``disasm samples``
 lists them). Options that are not flags can be given as a
 JSON file (``--options FILE``, the same document as the REST API's job options).
 Exit codes: 0 success, 1 planning failed at some level, 2 bad input.
@@ -230,6 +230,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_api(args: argparse.Namespace) -> int:
+    from app.api_server import exec_api_server
+
+    exec_api_server(args.host, args.port)  # does not return: the process becomes the server
+    return 0
+
+
 def cmd_worker(args: argparse.Namespace) -> int:
     from worker.main import run_worker
 
@@ -395,6 +402,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--no-worker", action="store_true", help="API only; run `disasm worker` separately")
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser(
+        "api",
+        help="run the API server alone (granian; the deployment's api service; migrate first)",
+    )
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.set_defaults(func=cmd_api)
 
     p = sub.add_parser("worker", help="run a planning worker against the configured broker")
     p.add_argument("--concurrency", type=int, default=None)

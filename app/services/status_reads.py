@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import orjson
-from sqlalchemy import Engine, Row, String, Text, and_, any_, bindparam, cast, select
+from sqlalchemy import Engine, String, Text, and_, any_, bindparam, cast, select
 from sqlalchemy.dialects.postgresql import ARRAY
 from sqlalchemy.exc import DBAPIError
 
@@ -63,12 +63,20 @@ STATUS_COLUMNS = tuple(cast(c, Text).label(c.key) if c.key in _JSON_COLUMNS else
 _FIELDS = tuple(n for n in JobOut.model_fields if n != "links")
 
 
-def status_document(row: Row[Any]) -> bytes:
-    """The ``JobOut`` JSON of a ``STATUS_COLUMNS`` row, same fields in the same order (a test
-    compares it with ``JobOut``'s own serialisation), without building the model."""
+JobValues = tuple[Any, ...]
+"""A job's ``STATUS_COLUMNS`` values, in that order."""
+
+_POS = {c.key: i for i, c in enumerate(_COLUMNS)}
+_FIELD_POS = tuple((name, _POS[name]) for name in _FIELDS)
+_ID, _TENANT = _POS["id"], _POS["tenant_id"]
+
+
+def status_document(job: JobValues) -> bytes:
+    """The ``JobOut`` JSON of a job's ``STATUS_COLUMNS`` values, same fields in the same
+    order (a test compares it with ``JobOut``'s own serialisation), without building the model."""
     doc: dict[str, Any] = {}
-    for name in _FIELDS:
-        value = getattr(row, name)
+    for name, i in _FIELD_POS:
+        value = job[i]
         if value is not None and name in _JSON_COLUMNS:
             if name in _RAW_JSON:
                 value = orjson.Fragment(value)
@@ -76,7 +84,7 @@ def status_document(row: Row[Any]) -> bytes:
                 error = orjson.loads(value)
                 value = None if error is None else JobError.model_validate(error).model_dump(mode="json")
         doc[name] = value
-    doc["links"] = job_links(row.id)
+    doc["links"] = job_links(job[_ID])
     return orjson.dumps(doc, option=orjson.OPT_UTC_Z)
 
 
@@ -86,7 +94,7 @@ class StatusAnswer:
     (None: no such job *of that tenant*, so another tenant's ids look absent)."""
 
     tenant_id: str | None
-    job: Row[Any] | None
+    job: JobValues | None
 
 
 @dataclass
@@ -149,14 +157,14 @@ class JobStatusReader:
                 for item in batch:
                     tenant = tenants.get(item.digest)
                     job = jobs.get(item.job_id)
-                    if job is not None and job.tenant_id != tenant:
+                    if job is not None and job[_TENANT] != tenant:
                         job = None
                     if not item.future.done():  # the request may have been cancelled (client gone)
                         item.future.set_result(StatusAnswer(tenant, job))
         finally:
             self._draining = False
 
-    def _query(self, batch: list[_Waiting]) -> tuple[dict[str | None, str], dict[str, Row[Any]]]:
+    def _query(self, batch: list[_Waiting]) -> tuple[dict[str | None, str], dict[str, JobValues]]:
         try:
             return self._query_once(batch)
         except DBAPIError as err:
@@ -164,23 +172,25 @@ class JobStatusReader:
                 raise
             return self._query_once(batch)
 
-    def _query_once(self, batch: list[_Waiting]) -> tuple[dict[str | None, str], dict[str, Row[Any]]]:
+    def _query_once(self, batch: list[_Waiting]) -> tuple[dict[str | None, str], dict[str, JobValues]]:
         digests = sorted({i.digest for i in batch if i.digest is not None})
         ids = sorted({i.job_id for i in batch})
         tenants: dict[str | None, str] = {}
-        jobs: dict[str, Row[Any]] = {}
+        jobs: dict[str, JobValues] = {}
         with self._engine.connect() as c:
             if digests:
-                for row in c.execute(self._by_key, {"digests": digests, "ids": ids}):
-                    tenants[row.key_hash] = row.key_tenant
-                    if row.id is not None:
-                        jobs[row.id] = row
+                # plain tuples by position (a row's attribute lookup cost a fifth of a poll):
+                # key_hash, key_tenant, then STATUS_COLUMNS
+                for key_hash, key_tenant, *job in c.execute(self._by_key, {"digests": digests, "ids": ids}):
+                    tenants[key_hash] = key_tenant
+                    if job[_ID] is not None:
+                        jobs[job[_ID]] = tuple(job)
             if any(i.digest is None for i in batch):  # authentication disabled: the default tenant
                 default = c.execute(self._default, {"name": self._default_tenant}).scalar()
                 if default is not None:
                     tenants[None] = default
                     for row in c.execute(self._of_tenant, {"tenant": default, "ids": ids}):
-                        jobs.setdefault(row.id, row)
+                        jobs.setdefault(row[_ID], tuple(row))
         return tenants, jobs
 
 

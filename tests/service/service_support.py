@@ -1,7 +1,7 @@
 """Helpers of the service tests (processes, archives, polling); fixtures are in conftest.py.
 
 Real infrastructure for the service tests: a fresh PostgreSQL database, a private
-redis-server, a uvicorn API subprocess and Celery worker subprocesses.
+redis-server, a `disasm api` (granian) subprocess and Celery worker subprocesses.
 
 Nothing is mocked. PostgreSQL and redis-server missing is a test *failure* with a message
 (CI installs them): ``DISASM_TEST_DATABASE_URL`` (default
@@ -163,19 +163,9 @@ class Service:
     def start_api(self) -> None:
         port = free_port()
         self.base_url = f"http://127.0.0.1:{port}"
+        # the deployment's command (Dockerfile, docker-compose): what is tested is what runs
         self.api = self._spawn(
-            [
-                "-m",
-                "uvicorn",
-                "--factory",
-                "app.main:create_app",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(port),
-                "--log-level",
-                "warning",
-            ],
+            ["-c", "from disasm_cli.main import main; main()", "api", "--port", str(port)],
             "api.log",
         )
         deadline = time.monotonic() + 60

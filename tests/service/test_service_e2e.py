@@ -1,4 +1,4 @@
-"""End to end through real HTTP (uvicorn subprocess), real Celery worker processes on a
+"""End to end through real HTTP (a `disasm api` subprocess, as deployed), real Celery worker processes on a
 private Redis, and a fresh PostgreSQL database — nothing mocked.
 
 * e2e: upload step_as1 and cr10/Controller_Box (ZIP + manifest), plan both, download the
