@@ -203,6 +203,21 @@ class PercentilesDoc(_Doc):
     max: float
 
 
+class ParallelDoc(_Doc):
+    """Parallel disassembly (``options.schedule.allow_parallel_s3``): which step pairs run at
+    the same time on two arms in the schedule (planning_core.motion.concurrency)."""
+
+    candidates: int = Field(description="step pairs on two arms, within the window, parts not interacting")
+    refused: int = Field(
+        description="pairs made serial: their motions collided (or were undecided) as placed"
+    )
+    rounds: int = Field(description="solve-and-check rounds until every overlap was collision-free")
+    narrow_phase_checks: int
+    pairs: list[list[int]] = Field(
+        description="step pairs (a < b) whose disassemblies overlap in the schedule"
+    )
+
+
 class MotionStatsDoc(_Doc):
     ik: AttemptsDoc
     grasps: AttemptsDoc
@@ -221,6 +236,7 @@ class MotionStatsDoc(_Doc):
     notes: list[str]
     seed: int
     collision_checks: int
+    parallel: ParallelDoc | None = None
 
 
 class PartRefDoc(_Doc):

@@ -258,10 +258,51 @@ def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         offset += len(phase.plan.sequence_done.chosen.steps)
     plan.schedule_problem = problem
     progress(0.1, {"jobs": len(problem.jobs)})
-    schedule = solve_phased(problem)
+    if problem.allow_parallel_s3:
+        schedule = _verify_parallel(plan, problem, solve_phased)
+    else:
+        schedule = solve_phased(problem)
     plan.schedule = schedule
     if schedule.solver_status not in ("OPTIMAL", "FEASIBLE"):
         raise LevelFailure("schedule", f"CP-SAT found no schedule (status {schedule.solver_status})")
+
+
+def _verify_parallel(plan: Plan, problem: Any, solve: Any) -> Any:
+    """Parallel S3 as scheduled, checked (ours, issue 11): every pair of disassemblies that
+    overlap is tested with both motions placed at their scheduled starts
+    (:func:`planning_core.motion.concurrency.sweeps_collide`), colliding pairs made serial and
+    the problem solved again (:func:`planning_core.schedule.parallel.verified_parallel`).
+    What was checked goes to ``motion_stats.parallel``."""
+    from planning_core.motion import MotionOptions
+    from planning_core.motion.concurrency import SweepCache, sweeps_collide
+    from planning_core.schedule.parallel import verified_parallel
+
+    motion_options = level_options(plan.options.motion, MotionOptions, seed=plan.options.seed)
+    owners: dict[int, tuple[SweepCache, int]] = {}
+    start = 0
+    for p in [plan, *(ph.plan for ph in plan.phases)]:
+        cache = SweepCache(p.assembly, p.structure_done, p.motion_done, _cell_runtime(p), motion_options)
+        for k in range(len(p.sequence_done.chosen.steps)):
+            owners[start + k] = (cache, k)
+        start += len(p.sequence_done.chosen.steps)
+    checks = [0]
+
+    def collides(a: int, b: int, offset_s: float) -> bool | None:
+        (ca, ka), (cb, kb) = owners[a], owners[b]
+        hit, calls = sweeps_collide(ca[ka], cb[kb], offset_s)
+        checks[0] += calls
+        return hit
+
+    problem, schedule, report = verified_parallel(problem, solve, collides)
+    plan.schedule_problem = problem
+    plan.motion_done.stats["parallel"] = {
+        "candidates": report.candidates,
+        "refused": len(report.refused),
+        "rounds": report.rounds,
+        "narrow_phase_checks": checks[0],
+        "pairs": [list(p) for p in report.overlapping],
+    }
+    return schedule
 
 
 def _pose_problem(plan: Plan) -> Any:
@@ -284,9 +325,34 @@ def _pose_problem(plan: Plan) -> Any:
 
 
 def _independent_steps(plan: Plan) -> set[tuple[int, int]]:
-    """Step pairs whose parts do not interact: no contact, connection or blocking between them."""
+    """Step pairs (a < b) whose parts do not interact, candidates for parallel S3 (ours).
+
+    No contact, connection or blocking relation between the parts, not the same sub-assembly,
+    neither step a supported removal or its carry-off (those use both arms), planned on two
+    arms at the same stage pose, at most ``parallel_window`` steps apart. Whether their motions
+    collide as scheduled is checked after the solve (:func:`_verify_parallel`)."""
     s = plan.structure_done
+    motion = plan.motion_done
+    steps = plan.sequence_done.chosen.steps
     rel = s.contact | s.connection | s.connection.T | s.blocking.any(axis=0) | s.blocking.any(axis=0).T
-    o = np.asarray(plan.sequence_done.chosen.order)
-    a, b = np.nonzero(np.triu(~rel[np.ix_(o, o)], k=1))
-    return {(int(i), int(j)) for i, j in zip(a, b, strict=True)}
+    parts = plan.assembly.parts
+    two_arm = {k for k, st in enumerate(steps) if st.holds >= 0}
+    two_arm |= {k + 1 for k in two_arm}
+    window = plan.options.schedule.parallel_window
+    out: set[tuple[int, int]] = set()
+    for a, ta in enumerate(motion.tasks):
+        for b in range(a + 1, min(len(motion.tasks), a + window + 1)):
+            tb = motion.tasks[b]
+            pa, pb = steps[a].part, steps[b].part
+            if not (
+                ta.arm == tb.arm
+                or not (ta.planned and tb.planned)
+                or rel[pa, pb]
+                or a in two_arm
+                or b in two_arm
+                or (parts[pa].group and parts[pa].group == parts[pb].group)
+                or abs(ta.stage_angle_rad - tb.stage_angle_rad) > 1e-9
+                or ta.stage_offset_m != tb.stage_offset_m
+            ):
+                out.add((a, b))
+    return out

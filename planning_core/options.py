@@ -125,7 +125,18 @@ class MotionSection(_Section):
 class ScheduleSection(_Section):
     time_limit_s: float = Field(10.0, gt=0, le=600)
     second_pass_time_limit_s: float = Field(5.0, ge=0, le=600)
-    allow_parallel_s3: bool = Field(False, description="paper's future work: overlap independent S3")
+    allow_parallel_s3: bool = Field(
+        False,
+        description="paper's future work: two arms disassemble at once when the parts do not "
+        "interact and the two motions cannot collide (planning_core.motion.concurrency)",
+    )
+    parallel_window: int = Field(
+        4,
+        ge=1,
+        le=50,
+        description="with allow_parallel_s3: steps at most this far apart in the removal order "
+        "are examined for overlapping (each pair costs a sweep-against-sweep collision check)",
+    )
     ordered_setups: bool = Field(
         True,
         description=(

@@ -27,7 +27,7 @@ def trapezoid_time(distance: float, v_max: float, a_max: float) -> float:
     return 2.0 * float(np.sqrt(distance / a_max))
 
 
-def _invert_profile(s: FloatArray, length: float, v: float, a: float) -> FloatArray:
+def invert_profile(s: FloatArray, length: float, v: float, a: float) -> FloatArray:
     """Times at which the rest-to-rest profile reaches arc lengths ``s``."""
     total = trapezoid_time(length, v, a)
     t_acc = v / a
@@ -69,7 +69,7 @@ def segment_timing(polyline: FloatArray, v_max: FloatArray, a_max: FloatArray) -
         v = float(np.min(np.where(ratio > 1e-12, v_max[None, :] / ratio, np.inf)))
         a = float(np.min(np.where(ratio > 1e-12, a_max[None, :] / ratio, np.inf)))
     s = np.concatenate([[0.0], np.cumsum(ds)])
-    return _invert_profile(s, length, v, a)
+    return invert_profile(s, length, v, a)
 
 
 def time_path(

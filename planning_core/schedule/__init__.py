@@ -9,7 +9,14 @@ from planning_core.schedule.build import problem_from_motion, synthetic_problem
 from planning_core.schedule.checker import check_schedule
 from planning_core.schedule.cpsat import SolveReport, solve, solve_detailed
 from planning_core.schedule.gantt import render_gantt
-from planning_core.schedule.model import Job, Schedule, ScheduledTask, ScheduleProblem, resource_name
+from planning_core.schedule.model import (
+    Job,
+    Schedule,
+    ScheduledTask,
+    ScheduleProblem,
+    parallel_spans,
+    resource_name,
+)
 
 __all__ = [
     "Job",
@@ -18,6 +25,7 @@ __all__ = [
     "ScheduledTask",
     "SolveReport",
     "check_schedule",
+    "parallel_spans",
     "problem_from_motion",
     "render_gantt",
     "resource_name",

@@ -11,13 +11,16 @@ Rules (paper §IV-E, PLANNING.md §Scheduling), times in seconds:
 5. no S1 overlaps any S2;
 6. S1 and S3 of the same arm never overlap;
 7. S3 in removal order: each S3 ends before the next job's S3 starts; with
-   ``allow_parallel_s3`` only pairs on the same arm, or not listed in ``independent``;
+   ``allow_parallel_s3`` only pairs on the same arm, or not listed in ``independent``; the
+   listed pairs may overlap but start in removal order;
 8. with ``ordered_setups``: S1 after the previous S3 of its arm, S2 after every earlier S3;
 9. the reported makespan is the largest end; the tool-change / pose-adjustment counts
    match the S1 / S2 tasks;
 10. a supported removal's hold (stage 4, on the holding arm's S3) has the same start and end
     as its job's S3 and comes after the holding arm's tool change (stage 5, its S1); for rules
     3-6 a hold counts as a disassembly and stage 5 as a tool change;
+12. with ``allow_parallel_s3``: a pose adjustment (S2) starts after every S3 of an earlier job
+    ended and ends before every S3 of a later job starts (each S3 at its planned stage pose);
 11. a re-fixture (stage 0: ``Operator`` when manual, ``Arm1+Arm2`` for a robot flip) is a
     barrier: every task of an earlier job ends before it starts, every other task of its job
     and of later jobs starts after it ends (so it overlaps nothing).
@@ -178,6 +181,10 @@ def _rule7_removal_order(problem: ScheduleProblem, tasks: Tasks) -> list[str]:
             continue
         if problem.allow_parallel_s3:
             if ja.arm != jb.arm and (ja.step, jb.step) in problem.independent:
+                if ta.start_s > tb.start_s + EPS:
+                    errors.append(
+                        f"disassembly starts out of order: {_label(ta)} must start before {_label(tb)}"
+                    )
                 continue
         elif y != x + 1:
             continue  # serial order is transitive: consecutive pairs suffice
@@ -227,6 +234,28 @@ def _rule9_reported_figures(schedule: Schedule, all_tasks: list[ScheduledTask]) 
     return errors
 
 
+def _rule12_pose_barriers(problem: ScheduleProblem, tasks: Tasks) -> list[str]:
+    """With parallel S3: no disassembly runs across a pose adjustment of the stage."""
+    errors: list[str] = []
+    if not problem.allow_parallel_s3:
+        return errors
+    for job in problem.jobs:
+        s2 = tasks.get((job.step, 2))
+        if s2 is None:
+            continue
+        for other in problem.jobs:
+            s3 = tasks.get((other.step, 3))
+            if s3 is None or other.step == job.step:
+                continue
+            if other.step < job.step and s3.end_s > s2.start_s + EPS:
+                errors.append(f"{_label(s3)} of an earlier job runs into the pose adjustment {_label(s2)}")
+            if other.step > job.step and s3.start_s < s2.end_s - EPS:
+                errors.append(
+                    f"{_label(s3)} of a later job starts before the pose adjustment {_label(s2)} ended"
+                )
+    return errors
+
+
 def _rule11_refixture_barriers(all_tasks: list[ScheduledTask]) -> list[str]:
     """Nothing of an earlier job runs into a re-fixture, nothing later starts before it ends."""
     errors: list[str] = []
@@ -253,5 +282,6 @@ def check_schedule(problem: ScheduleProblem, schedule: Schedule) -> list[str]:
     errors += _rule7_removal_order(problem, tasks)
     errors += _rule8_ordered_setups(problem, tasks)
     errors += _rule11_refixture_barriers(all_tasks)
+    errors += _rule12_pose_barriers(problem, tasks)
     errors += _rule9_reported_figures(schedule, all_tasks)
     return errors

@@ -12,8 +12,12 @@ Model, for jobs ``i`` in removal order with arm ``a(i)``:
   are mutually exclusive; each resource (Arm{k}_S1, ExternalAxis_S2, Arm{k}_S3) runs one
   task at a time. S1 of one arm may overlap S1 or S3 of another;
 * all S3 serialised in removal order: ``end(S3_i) <= start(S3_{i+1})``. With
-  ``allow_parallel_s3``, S3 of different arms may overlap for pairs in ``independent``;
-  every other pair stays ordered (each arm's own S3 always serial and in order);
+  ``allow_parallel_s3``, S3 of different arms may overlap for pairs in ``independent``
+  (still starting in removal order); every other pair stays ordered (each arm's own S3
+  always serial and in order);
+* with ``allow_parallel_s3``, a pose adjustment is a barrier: every earlier S3 ends before
+  it starts, every later S3 starts after it ends (each S3 runs at the stage pose its motion
+  was planned at);
 * optional ``ordered_setups`` (ours, off by default; see ``ScheduleProblem``);
 * objective: minimise the makespan (largest end). Second pass: the makespan fixed at the
   first pass's value, minimise the sum of all starts (earliest-start schedule) with its
@@ -195,8 +199,25 @@ def _build(problem: ScheduleProblem, horizon: int, windows: list[tuple[int, int]
     s3_of = [by_job[(i, 3)] for i in range(len(problem.jobs))]
     for i, k in s3_order_pairs(problem):
         m.add(end(s3_of[i]) <= starts[s3_of[k]])
+    if problem.allow_parallel_s3:
+        # an independent pair may overlap but starts in removal order: each motion was planned
+        # with the earlier parts gone, and only overlaps are checked against the other's motion
+        step_job = {j.step: i for i, j in enumerate(problem.jobs)}
+        for a, b in problem.independent:
+            if a in step_job and b in step_job:
+                m.add(starts[s3_of[step_job[a]]] <= starts[s3_of[step_job[b]]])
     if problem.ordered_setups:
         _add_ordered_setups(problem, m, tasks, starts, by_job, s3_of)
+    if problem.allow_parallel_s3:
+        # the stage pose each disassembly was planned at: a pose adjustment is a barrier between
+        # the S3 before it and those after it (serial S3 imply this through their order)
+        for i in range(len(problem.jobs)):
+            if (i, 2) in by_job:
+                pose = by_job[(i, 2)]
+                for h in range(i):
+                    m.add(end(s3_of[h]) <= starts[pose])
+                for k in range(i + 1, len(problem.jobs)):
+                    m.add(end(pose) <= starts[s3_of[k]])
     makespan = m.new_int_var(0, horizon, "makespan")
     for k in s3_of:
         m.add(makespan >= end(k))
@@ -298,7 +319,8 @@ def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
     Jobs in order: S1 as soon as its arm finished its previous work and no S2 runs; S2
     after every S3 and S1 placed so far; S3 after its own setups, its arm's previous
     work, the last S2 and every earlier S3 it must follow (all of them in serial mode;
-    with ``allow_parallel_s3`` not those of independent pairs on other arms).
+    with ``allow_parallel_s3`` not those of independent pairs on other arms, which it
+    only starts after).
     """
     start = [0] * len(tasks)
     index = {(t.job, t.stage): k for k, t in enumerate(tasks)}
@@ -306,6 +328,7 @@ def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
     s2_spans: list[tuple[int, int]] = []
     s1_end_max = 0
     s2_end = 0  # end of the last S2
+    s3_start: list[int] = []
     s3_end: list[int] = []
     for i, job in enumerate(problem.jobs):
         ready = 0
@@ -348,11 +371,12 @@ def _list_hint(problem: ScheduleProblem, tasks: list[_Task]) -> list[int]:
                 and other.arm != job.arm
                 and (other.step, job.step) in problem.independent
             )
-            if not free:
-                after = max(after, s3_end[h])
+            # an independent pair may overlap, but starts in removal order
+            after = max(after, s3_start[h] if free else s3_end[h])
         k3 = index[(i, 3)]
         s3 = max(ready, arm_free[job.arm], s2_end, after, hold_ready)
         start[k3] = s3
+        s3_start.append(s3)
         s3_end.append(s3 + tasks[k3].dur)
         arm_free[job.arm] = s3_end[-1]
         if job.holding_arm is not None:

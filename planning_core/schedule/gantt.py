@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
-from planning_core.schedule.model import OPERATOR, ROBOT_FLIP, Schedule
+from planning_core.schedule.model import OPERATOR, ROBOT_FLIP, Schedule, parallel_spans
 
 COLOURS = {
     "tool_change": "#e6a23c",
@@ -24,6 +24,7 @@ COLOURS = {
     "refixture": "#b37feb",  # manual: the operator turns the product over (hatched)
     "hold": "#8cc5ff",  # the other arm holds a part during a supported removal (dotted)
 }
+PARALLEL_COLOUR = "#13c2c2"  # band behind the S3 rows while two arms disassemble at once
 LABEL_CHARS = 14
 
 
@@ -116,6 +117,22 @@ def render_gantt(
             rotation=0 if wide else 90,
             clip_on=True,
         )
+    # parallel disassembly (issue 11): a band behind the S3 rows wherever two arms work at once
+    s3_rows = [row_of[r] for r in rows if r.endswith("_S3") and r in row_of]
+    spans = parallel_spans(schedule)
+    for a, b in spans:
+        if s3_rows:
+            ax.add_patch(
+                Rectangle(
+                    (a, min(s3_rows) - 0.48),
+                    b - a,
+                    max(s3_rows) - min(s3_rows) + 0.96,
+                    facecolor=PARALLEL_COLOUR,
+                    alpha=0.25,
+                    linewidth=0,
+                    zorder=0,
+                )
+            )
     ax.axvline(schedule.makespan_s, color="red", linestyle="--", linewidth=1.0)
     ax.text(
         schedule.makespan_s,
@@ -139,7 +156,8 @@ def render_gantt(
             )
             for k, c in COLOURS.items()
             if k not in ("refixture", "hold") or any(t.kind == k for t in schedule.tasks)
-        ],
+        ]
+        + ([Patch(facecolor=PARALLEL_COLOUR, alpha=0.25, label="two arms disassembling")] if spans else []),
         loc="upper left",
         fontsize=7,
         ncols=3,
@@ -147,7 +165,8 @@ def render_gantt(
     heading = title or "Schedule"
     ax.set_title(
         f"{heading} — {schedule.solver_status}, {schedule.tool_changes} tool changes, "
-        f"{schedule.pose_adjustments} pose adjustments",
+        f"{schedule.pose_adjustments} pose adjustments"
+        + (f", {sum(b - a for a, b in spans):.1f} s of parallel disassembly" if spans else ""),
         fontsize=10,
     )
     fig.tight_layout()

@@ -146,3 +146,24 @@ class Schedule:
                 for t in self.tasks
             ],
         }
+
+
+def parallel_spans(schedule: Schedule) -> list[tuple[float, float]]:
+    """Time spans (s) during which two or more arms disassemble at once (parallel S3), merged,
+    in time order. A hold (the other arm holding a part during one removal) is not counted."""
+    events: list[tuple[float, int]] = []
+    for t in schedule.tasks:
+        if t.stage == 3 and t.end_s > t.start_s:
+            events += [(t.start_s, 1), (t.end_s, -1)]
+    spans: list[tuple[float, float]] = []
+    busy, since = 0, 0.0
+    for time_s, delta in sorted(events, key=lambda e: (e[0], e[1])):  # ends before starts
+        if busy >= 2 and busy + delta < 2 and time_s > since:
+            if spans and abs(spans[-1][1] - since) < 1e-9:
+                spans[-1] = (spans[-1][0], time_s)
+            else:
+                spans.append((since, time_s))
+        if busy < 2 <= busy + delta:
+            since = time_s
+        busy += delta
+    return spans

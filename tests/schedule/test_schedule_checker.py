@@ -190,6 +190,9 @@ def test_parallel_s3_only_for_independent_pairs() -> None:
     assert check_schedule(par, schedule(tasks)) == []
     assert any("out of order" in e for e in check_schedule(serial, schedule(tasks)))
     assert any("out of order" in e for e in check_schedule(par_dep, schedule(tasks)))
+    # an independent pair may overlap, not swap: the later step was planned with the earlier gone
+    swapped = [task(serial, 0, 3, 3, 8), task(serial, 1, 3, 0, 5)]
+    assert any("starts out of order" in e for e in check_schedule(par, schedule(swapped)))
 
 
 def test_ordered_setups_rule() -> None:
@@ -231,3 +234,18 @@ def test_ordered_setups_pose_adjustment_rule() -> None:
     assert check_schedule(ScheduleProblem(jobs=jobs), schedule(early)) == []
     errs = check_schedule(ScheduleProblem(jobs=jobs, ordered_setups=True), schedule(early))
     assert any("pose adjustment" in e and "before" in e for e in errs)
+
+
+def test_parallel_s3_across_a_pose_adjustment_is_refused() -> None:
+    jobs = [
+        Job(step=0, part=0, name="a", arm=0, disassembly_s=5.0),
+        Job(step=1, part=1, name="b", arm=1, disassembly_s=5.0, pose_adjust_s=2.0),
+    ]
+    par = ScheduleProblem(jobs=jobs, allow_parallel_s3=True, independent={(0, 1)}, ordered_setups=False)
+    ok = [task(par, 0, 3, 0, 5), task(par, 1, 2, 5, 7), task(par, 1, 3, 7, 12)]
+    assert check_schedule(par, schedule(ok)) == []
+    # job 1's S3 runs at the new pose while job 0 is still being taken apart at the old one:
+    # the turn itself must wait for job 0, so the S2 starts too early
+    early = [task(par, 0, 3, 3, 8), task(par, 1, 2, 0, 2), task(par, 1, 3, 2, 7)]
+    errs = check_schedule(par, schedule(early))
+    assert any("runs into the pose adjustment" in e for e in errs), errs

@@ -103,6 +103,10 @@ def test_parallel_s3_never_longer_and_uses_independence(ordered: bool) -> None:
         independent={(0, 1)},
     )
     assert solve(two).makespan_s == pytest.approx(10.0)
+    # a longer first job: the second may overlap it but never start before it
+    late = dataclasses.replace(two, jobs=[dataclasses.replace(two.jobs[0], tool_change_s=5.0), two.jobs[1]])
+    by = {t.id: t for t in solve(late).tasks}
+    assert by["J1_S3"].start_s >= by["J0_S3"].start_s - 1e-9
     assert solve(dataclasses.replace(two, independent=set())).makespan_s == pytest.approx(20.0)
     assert solve(dataclasses.replace(two, allow_parallel_s3=False)).makespan_s == pytest.approx(20.0)
 
@@ -147,3 +151,27 @@ def test_same_problem_same_schedule() -> None:
     b, rb = solve_detailed(p)
     assert ra.reproducible and rb.reproducible
     assert a.tasks == b.tasks
+
+
+def test_parallel_s3_keeps_each_disassembly_at_its_stage_pose() -> None:
+    """Job 1 turns the stage (S2): job 0 must not run after the turn and job 2 (other arm,
+    independent of jobs 0 and 1) not before it, though as pairs all could overlap."""
+    p = ScheduleProblem(
+        jobs=[
+            Job(step=0, part=0, name="a", arm=0, disassembly_s=10.0),
+            Job(step=1, part=1, name="b", arm=0, disassembly_s=4.0, pose_adjust_s=2.0),
+            Job(step=2, part=2, name="c", arm=1, disassembly_s=10.0),
+        ],
+        allow_parallel_s3=True,
+        independent={(0, 2), (1, 2)},
+        ordered_setups=False,
+    )
+    s = solve(p)
+    assert check_schedule(p, s) == []
+    by = {t.id: t for t in s.tasks}
+    assert by["J1_S2"].start_s >= by["J0_S3"].end_s - 1e-9
+    assert by["J2_S3"].start_s >= by["J1_S2"].end_s - 1e-9
+    assert s.makespan_s == pytest.approx(10.0 + 2.0 + 10.0)
+    # without the turn, job 2 runs beside job 1 (not before it: pairs start in removal order)
+    flat = dataclasses.replace(p, jobs=[dataclasses.replace(j, pose_adjust_s=None) for j in p.jobs])
+    assert solve(flat).makespan_s == pytest.approx(20.0)
