@@ -105,6 +105,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         n_arms=len(plan.cell.arms),
         initial_tools=_initial_tools(plan),
         method="greedy",
+        setups=_setups(plan),
     )
     plan.sequence = plan_sequence(
         structure,
@@ -142,6 +143,13 @@ def _stagnation(plan: Plan) -> int | None:
     return replan if own is None else min(own, replan)
 
 
+def _setups(plan: Plan) -> list[int]:
+    """Per part, what an arm must have mounted: tool kind and a driver's predicted fitting."""
+    from planning_core.task.setups import setup_codes
+
+    return setup_codes(plan.assembly, plan.structure_done, plan.cell)
+
+
 def _initial_tools(plan: Plan) -> list[Any]:
     out: list[Any] = []
     for arm in plan.cell.arms:
@@ -167,6 +175,7 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         reachable=plan.reachable,
         n_arms=len(plan.cell.arms),
         initial_tools=_initial_tools(plan),
+        setups=_setups(plan),
     )
     plan.allocation = optimise_allocation(
         ctx,

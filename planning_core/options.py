@@ -126,9 +126,10 @@ class ScheduleSection(_Section):
     time_limit_s: float = Field(10.0, gt=0, le=600)
     second_pass_time_limit_s: float = Field(5.0, ge=0, le=600)
     allow_parallel_s3: bool = Field(
-        False,
+        True,
         description="paper's future work: two arms disassemble at once when the parts do not "
-        "interact and the two motions cannot collide (planning_core.motion.concurrency)",
+        "interact and the two motions, placed in time as scheduled, do not collide "
+        "(planning_core.motion.concurrency); false: every disassembly in turn",
     )
     parallel_window: int = Field(
         4,

@@ -52,6 +52,7 @@ from planning_core.task.objectives import (
     unreachable_steps,
 )
 from planning_core.task.options import TaskOptions
+from planning_core.task.setups import FIRST_FITTING_CODE
 
 log = logging.getLogger(__name__)
 
@@ -285,7 +286,9 @@ def _check_tools(ctx: TaskContext, tools_by_step: Sequence[Tool]) -> None:
             field="tools_by_step",
         )
     for k, t in enumerate(tools_by_step):
-        if TOOL_CODES[t] != int(ctx.tools[k]):
+        code = int(ctx.tools[k])
+        # a setup code >= 3 is a driver with a predicted fitting (planning_core.task.setups)
+        if TOOL_CODES[t] != code and not (t is Tool.DRIVER and code >= FIRST_FITTING_CODE):
             raise InputError(
                 f"Step {k}: tool {t.value!r} differs from the task context's tool.",
                 code="tool-mismatch",
@@ -348,6 +351,7 @@ def make_allocation_evaluator(
     initial_tools: Sequence[Tool | None] | None,
     method: Literal["greedy", "ga"] = "greedy",
     options: TaskOptions | None = None,
+    setups: Sequence[int] | None = None,
 ) -> AllocationEvaluator:
     """The sequence level's ``f_allocation`` hook: ``(order) -> (TaskObjectives, violations)``.
 
@@ -355,14 +359,15 @@ def make_allocation_evaluator(
     part; ``order`` is a removal order (first removed first, possibly a prefix).
     ``method="greedy"`` uses :func:`~planning_core.task.objectives.greedy_allocation`
     (O(n m)); ``"ga"`` runs a short NSGA-III (``options``, default ``INNER_GA_OPTIONS``)
-    and scores the allocation its choice rule returns. ``violations`` counts steps on an
+    and scores the allocation its choice rule returns; ``setups`` as in
+    :meth:`TaskContext.build`. ``violations`` counts steps on an
     arm that cannot reach them. ``f_max`` is taken over all parts, as in
     :meth:`TaskContext.build`.
     """
     if method not in ("greedy", "ga"):
         raise InputError(f"Unknown allocation method {method!r}.", field="method")
     n_parts = len(part_tools)
-    full = TaskContext.build(range(n_parts), part_tools, centroids, reachable, n_arms, initial_tools)
+    full = TaskContext.build(range(n_parts), part_tools, centroids, reachable, n_arms, initial_tools, setups)
     ga_options = options or INNER_GA_OPTIONS
 
     def evaluator(order: Sequence[int]) -> tuple[TaskObjectives, int]:

@@ -35,7 +35,8 @@ TOOL_CODES: dict[Tool, int] = {Tool.GRIPPER: 0, Tool.SUCTION: 1, Tool.DRIVER: 2}
 class TaskContext:
     """Everything the task objectives need about one removal order, as arrays.
 
-    ``tools[k]`` is the tool code (see ``TOOL_CODES``) of step k, ``centroids[k]`` the
+    ``tools[k]`` is the tool code (see ``TOOL_CODES``; or a setup code, which also tells a
+    driver's bits apart, :mod:`planning_core.task.setups`) of step k, ``centroids[k]`` the
     centre of mass (metres, assembly frame) of the part removed at step k,
     ``reachable[k, a]`` whether arm a can do step k, ``initial_tools[a]`` the tool code
     arm a starts with (-1: unknown, the first mount is then free).
@@ -63,8 +64,11 @@ class TaskContext:
         reachable: npt.NDArray[np.bool_] | None = None,
         n_arms: int = 2,
         initial_tools: Sequence[Tool | None] | None = None,
+        setups: Sequence[int] | None = None,
     ) -> TaskContext:
-        """``reachable`` is indexed by *part* (n_parts, n_arms); None means all reachable."""
+        """``reachable`` is indexed by *part* (n_parts, n_arms); None means all reachable.
+        ``setups`` (per part, :func:`planning_core.task.setups.setup_codes`) replaces the tool
+        kinds as the codes compared for tool changes (a driver's bit change counts too)."""
         order_a = np.asarray(order, dtype=np.int64)
         cents = np.asarray(part_centroids, dtype=float)
         if reachable is None:
@@ -79,7 +83,10 @@ class TaskContext:
         diff = cents[:, None, :] - cents[None, :, :]
         f_max = float(np.sqrt((diff**2).sum(-1)).max()) if len(cents) > 1 else 1.0
         return TaskContext(
-            tools=np.array([TOOL_CODES[part_tools[p]] for p in order_a], dtype=np.int64),
+            tools=np.array(
+                [TOOL_CODES[part_tools[p]] if setups is None else int(setups[p]) for p in order_a],
+                dtype=np.int64,
+            ),
             centroids=cents[order_a],
             reachable=reach,
             initial_tools=init,
