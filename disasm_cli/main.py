@@ -186,7 +186,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from planning_core.document import compare_text
+    from planning_core.compare import compare_plans, comparison_text
     from planning_core.pipeline import plan
 
     assembly = _load_assembly(args.path, args.manifest, args.flat)
@@ -196,8 +196,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
         opts = _options(args)
         opts.rotary_stage = stage  # the pipeline fixes the stage of the cell for "without"
         sys.stderr.write(f"planning {label}\n")
-        results[label] = plan(assembly, cell, opts, progress=_ProgressBar())
-    sys.stdout.write(compare_text(results) + "\n")
+        results[stage] = plan(assembly, cell, opts, progress=_ProgressBar())
+    comparison = compare_plans(results[True], results[False])
+    if args.json:
+        sys.stdout.write(json.dumps(comparison.to_json(), indent=2) + "\n")
+    else:
+        sys.stdout.write(comparison_text(comparison) + "\n")
     return 0 if all(r.status == "succeeded" for r in results.values()) else 1
 
 
@@ -384,6 +388,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="plan with and without the rotary stage, side by side")
     _common(p)
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print with_stage / without_stage / like_for_like figures and the cuts as JSON",
+    )
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("generate", help="write a generated sample product (STL per part + manifest)")

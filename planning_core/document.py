@@ -815,19 +815,6 @@ def plan_text(plan: Plan) -> str:
     return "\n".join(lines)
 
 
-def compare_text(results: dict[str, Plan]) -> str:
-    head = f"{'':<24}{'makespan [s]':>14}{'tool changes':>14}{'pose adj.':>11}{'removed':>9}{'status':>12}"
-    rows = [head]
-    for label, p in results.items():
-        sc = p.schedule
-        removed = len(p.sequence.chosen.steps) if p.sequence else 0
-        rows.append(
-            f"{label:<24}{(f'{sc.makespan_s:.1f}' if sc else '-'):>14}{(sc.tool_changes if sc else '-'):>14}"
-            f"{(sc.pose_adjustments if sc else '-'):>11}{removed:>9}{p.status:>12}"
-        )
-    return "\n".join(rows)
-
-
 def export_schema(path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(PlanDocument.model_json_schema(), indent=2) + "\n")

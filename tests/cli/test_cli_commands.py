@@ -125,6 +125,26 @@ def test_compare_prints_both_cells_side_by_side(
         assert makespan > 0 and "succeeded" in line
 
 
+def test_compare_json_has_both_cases_and_like_for_like_cuts(
+    small_options_file: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc = main(["compare", "sample:fig3", "--options", small_options_file, "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for case in ("with_stage", "without_stage"):
+        fig = doc[case]
+        assert fig["makespan_s"] > 0 and fig["planned"] >= 1 and fig["tool_changes"] >= 0
+        assert fig["time_per_removal_s"] == pytest.approx(fig["makespan_s"] / fig["planned"])
+        assert doc["like_for_like"][case]["planned"] == doc["common_removals"] <= fig["planned"]
+    lfl = doc["like_for_like"]
+    assert doc["cut"]["makespan"] == pytest.approx(
+        1 - lfl["with_stage"]["makespan_s"] / lfl["without_stage"]["makespan_s"]
+    )
+    assert doc["cut_full"]["makespan"] == pytest.approx(
+        1 - doc["with_stage"]["makespan_s"] / doc["without_stage"]["makespan_s"]
+    )
+
+
 def test_analyze_reads_sub_folders_unless_flat(
     real_assemblies: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
