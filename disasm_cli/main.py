@@ -43,11 +43,15 @@ def _load_assembly(path: str, manifest: str | None, flat: bool = False) -> Any:
 
 
 def _load_cell(cell: str | None, robot_flip: bool = False) -> Any:
-    """The cell file (or the built-in default cell). The no-stage flag is an option
-    (``PlanOptions.rotary_stage``), applied by the pipeline alone."""
+    """A built-in cell by name (``default``, ``paper``, ...), a cell file, or the default cell.
+    The no-stage flag is an option (``PlanOptions.rotary_stage``), applied by the pipeline."""
     from planning_core.cell import default_cell, load_cell
+    from planning_core.cell.defaults import BUILTIN_CELLS, builtin_cell
 
-    config = load_cell(Path(cell)) if cell else default_cell()
+    if cell in BUILTIN_CELLS:
+        config = builtin_cell(cell)
+    else:
+        config = load_cell(Path(cell)) if cell else default_cell()
     if robot_flip and not config.refixture.robot:
         from planning_core.cell.config import CellConfig
 
@@ -346,7 +350,11 @@ def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
         help="interlocked groups stay (they are not removed as one body)",
     )
     if cell:
-        p.add_argument("--cell", metavar="FILE", help="cell configuration JSON/YAML (default: built-in)")
+        p.add_argument(
+            "--cell",
+            metavar="NAME|FILE",
+            help="built-in cell (default, default-no-stage, paper, paper-no-stage) or a cell JSON/YAML file",
+        )
         p.add_argument("--no-rotary-stage", action="store_true", help="plan without the rotary stage")
         p.add_argument(
             "--robot-flip",

@@ -14,14 +14,14 @@ from app.schemas.cells import CellOut
 from planning_core.cell.config import CellConfig
 from planning_core.errors import InputError
 
-BUILTIN_CELLS = ("default", "default-no-stage")
+BUILTIN_CELLS = ("default", "default-no-stage", "paper", "paper-no-stage")  # planning_core.cell.defaults
 
 
-@lru_cache(maxsize=2)
+@lru_cache(maxsize=len(BUILTIN_CELLS))
 def _builtin_config(cell_id: str) -> dict[str, Any]:
-    from planning_core.cell import default_cell
+    from planning_core.cell.defaults import builtin_cell
 
-    cell: CellConfig = default_cell(rotary_stage=cell_id == "default")
+    cell: CellConfig = builtin_cell(cell_id)
     return cell.model_dump(mode="json")
 
 

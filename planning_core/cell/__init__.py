@@ -23,7 +23,7 @@ from planning_core.lazy import lazy_names
 
 if TYPE_CHECKING:
     from planning_core.cell.config import CellConfig
-    from planning_core.cell.defaults import default_cell
+    from planning_core.cell.defaults import default_cell, paper_cell
     from planning_core.cell.load import dump_cell, load_cell
     from planning_core.cell.placement import product_on_stage
     from planning_core.cell.runtime import ArmModel, Cell
@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 _WHERE: dict[str, str] = {
     "CellConfig": "planning_core.cell.config",
     "default_cell": "planning_core.cell.defaults",
+    "paper_cell": "planning_core.cell.defaults",
     "dump_cell": "planning_core.cell.load",
     "load_cell": "planning_core.cell.load",
     "product_on_stage": "planning_core.cell.placement",
@@ -51,6 +52,7 @@ __all__ = [
     "default_cell",
     "dump_cell",
     "load_cell",
+    "paper_cell",
     "product_on_stage",
     "validate_cell",
 ]

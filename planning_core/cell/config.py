@@ -286,6 +286,14 @@ class ArmConfig(BaseModel):
     joint_speed_rad_s: list[float] | None = Field(None, description="default: URDF velocity limits")
     joint_accel_rad_s2: list[float] | None = Field(None, description="default: 2x speed limits")
     speed_scale: float = Field(0.5, gt=0, le=1, description="fraction of the limits used when planning")
+    own_side_m: float | None = Field(
+        None,
+        ge=0,
+        description="the arm works only on its own side of the stage: no flange pose (IK target) "
+        "more than this many metres past the stage axis, measured horizontally away from the "
+        "arm's base (a cell whose arms share the product by halves, as in the paper); null: "
+        "anywhere it reaches",
+    )
     tool_station: ToolStationConfig
     dropoff: Pose
 

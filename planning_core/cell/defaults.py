@@ -302,3 +302,59 @@ def default_cell(rotary_stage: bool = True) -> CellConfig:
         # product_pose stays None: the pipeline centres each product on the stage
         # (planning_core.cell.product_on_stage); a cell that sets it keeps it
     )
+
+
+PAPER_OWN_SIDE_M = 0.02
+"""How far past the stage axis a ``paper`` arm works (m): its own half of the product."""
+
+
+BUILTIN_CELLS = ("default", "default-no-stage", "paper", "paper-no-stage")
+"""Names of the built-in cells (CLI ``--cell NAME``, the service's built-in cell ids)."""
+
+
+def builtin_cell(name: str) -> CellConfig:
+    """A built-in cell by name (see ``BUILTIN_CELLS``)."""
+    if name not in BUILTIN_CELLS:
+        from planning_core.errors import InputError
+
+        raise InputError(
+            f"unknown built-in cell {name!r} (known: {', '.join(BUILTIN_CELLS)})",
+            code="unknown-cell",
+            field="cell",
+        )
+    build = paper_cell if name.startswith("paper") else default_cell
+    return build(rotary_stage=not name.endswith("-no-stage"))
+
+
+def paper_cell(rotary_stage: bool = True) -> CellConfig:
+    """The paper's set-up (§V): two arms "equipped with different types of tools".
+
+    Split **(ours)**: ``kr16_a`` carries the air drivers (inline nut-runner with its bit /
+    socket library, compact screwdriver, angle nut-runner) and a parallel gripper;
+    ``kr16_b`` the suction cup and a parallel gripper. The paper's products are mostly
+    screws and covers: one arm unfastens, the other lifts the covers and boards off, and
+    the gripper on both lets either take a part that needs one. Each arm works only on its
+    own half of the product (``ArmConfig.own_side_m`` = 2 cm past the stage axis), so
+    without the stage the fasteners on ``kr16_b``'s side wait for a driver that cannot
+    come, and with it the stage turns them to ``kr16_a`` (2 s a turn) instead of a tool
+    change. Motions at the arms' rated speed (``speed_scale`` 1.0); tool changes 8 s, a bit
+    change 3 s, the drop-off bin as in the default cell. Everything else (stage, cameras)
+    is the default cell's; ``rotary_stage=False`` fixes the stage at angle 0.
+    """
+    cfg = default_cell(rotary_stage)
+    # drivers first on kr16_a (it starts with the nut-runner mounted), suction first on kr16_b
+    a_all, b_all = _tools("a"), _tools("b")
+    a_tools = [t for t in a_all if t.kind is Tool.DRIVER] + [t for t in a_all if t.kind is Tool.GRIPPER]
+    b_tools = [t for t in b_all if t.kind is Tool.SUCTION] + [t for t in b_all if t.kind is Tool.GRIPPER]
+    arm_a = _arm("kr16_a", -1.0, a_tools)
+    arm_b = _arm("kr16_b", 1.0, b_tools)
+    for arm in (arm_a, arm_b):
+        arm.speed_scale = 1.0
+        arm.own_side_m = PAPER_OWN_SIDE_M
+    return cfg.model_copy(
+        update={
+            "name": "paper" if rotary_stage else "paper-no-stage",
+            "arms": [arm_a, arm_b],
+            "tools": [*a_tools, *b_tools],
+        }
+    )

@@ -112,6 +112,9 @@ class ArmModel:
     self_collision_pairs: list[tuple[int, int]]
     flange_links: list[int]
     base_links: list[int]
+    # ArmConfig.own_side_m: flange targets at most this far past the stage axis, away from the
+    # arm's base (None: no such limit); the direction is horizontal, from the axis to the base
+    own_side_m: float | None = None
     _base_inv: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -148,6 +151,17 @@ class ArmModel:
         return any(
             fcl.collide(objs[i], objs[j], req, fcl.CollisionResult()) for i, j in self.self_collision_pairs
         )
+
+    def on_own_side(self, point: np.ndarray) -> bool:
+        """Whether a cell-frame point is on this arm's side of the stage axis (within
+        ``own_side_m`` past it); always True without that limit."""
+        if self.own_side_m is None:
+            return True
+        toward = np.asarray(self.base_transform[:2, 3], dtype=float)
+        norm = float(np.linalg.norm(toward))
+        if norm < 1e-9:  # an arm on the axis has no side
+            return True
+        return float(np.dot(np.asarray(point, dtype=float)[:2], toward / norm)) >= -self.own_side_m
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
@@ -204,6 +218,8 @@ class ArmModel:
             raise ValueError("flange_pose must be a finite 4x4 matrix")
         target = self._base_inv @ T
         if np.linalg.norm(target[:3, 3]) > self.robot.max_reach_m + 1e-6:
+            return []
+        if not self.on_own_side(T[:3, 3]):
             return []
         s0 = self.home_q if seed is None else np.clip(np.asarray(seed, dtype=float), self.lower, self.upper)
         if self.robot.has_analytic_ik:
@@ -456,6 +472,7 @@ def _build_arm(config: CellConfig, i: int) -> ArmModel:
         self_collision_pairs=list(_SELF_PAIRS_CACHE[key]),
         flange_links=flange_links,
         base_links=base_links,
+        own_side_m=ac.own_side_m,
     )
 
 

@@ -398,6 +398,9 @@ def test_cells_builtin_and_custom(app_env: tuple[TestClient, str]) -> None:
     d = client.get("/v1/cells/default").json()
     assert d["builtin"] and d["config"]["stage"]["enabled"] is True
     assert client.get("/v1/cells/default-no-stage").json()["config"]["stage"]["enabled"] is False
+    paper = client.get("/v1/cells/paper").json()
+    assert paper["builtin"] and [a["own_side_m"] for a in paper["config"]["arms"]] == [0.02, 0.02]
+    assert client.get("/v1/cells/paper-no-stage").json()["config"]["stage"]["enabled"] is False
     cfg = dict(d["config"], name="my cell")
     r = client.post("/v1/cells", json=cfg)
     assert r.status_code == 201 and r.headers["location"] == f"/v1/cells/{r.json()['id']}"
