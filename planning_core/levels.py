@@ -302,13 +302,17 @@ def _verify_parallel(plan: Plan, problem: Any, solve: Any) -> Any:
         checks[0] += calls
         return hit
 
-    problem, schedule, report = verified_parallel(problem, solve, collides)
+    o = plan.options.schedule
+    problem, schedule, report = verified_parallel(
+        problem, solve, collides, time_budget_s=o.time_limit_s + o.second_pass_time_limit_s
+    )
     plan.schedule_problem = problem
     plan.motion_done.stats["parallel"] = {
         "candidates": report.candidates,
         "refused": len(report.refused),
         "rounds": report.rounds,
         "narrow_phase_checks": checks[0],
+        "fell_back_to_serial": report.fell_back,
         "pairs": [list(p) for p in report.overlapping],
     }
     return schedule

@@ -6,12 +6,15 @@ collide depends on how they are placed in time, which only the solve decides, so
 is lazy: every pair that overlaps in the schedule is tested at its scheduled offset by
 ``collides(a, b, offset_s)`` (True / False / None: undecided); pairs that are not clearly free
 leave ``independent`` and the problem is solved again, until every overlap is free. Each
-round removes at least one pair, so it ends; after ``max_rounds`` the plan falls back to
-serial S3. Verdicts are cached per (pair, offset in ms).
+round removes at least one pair, so it ends; after ``max_rounds``, or once the solves have
+taken ``time_budget_s`` of wall clock (the schedule level's own limit, so a job's cost stays
+what its options say), the plan falls back to serial S3 (one more solve). Verdicts are cached
+per (pair, offset in ms).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -30,7 +33,8 @@ class ParallelReport:
     refused: set[tuple[int, int]]  # made serial: collided (or undecided) as placed
     rounds: int
     overlapping: list[tuple[int, int]]  # pairs that overlap in the final schedule
-    fell_back: bool = False  # max_rounds reached: serial S3
+    fell_back: bool = False  # max_rounds or the time budget reached: serial S3
+    solve_s: float = 0.0  # wall clock of the solves
 
 
 def overlapping_pairs(problem: ScheduleProblem, schedule: Schedule) -> list[tuple[int, int]]:
@@ -49,12 +53,20 @@ def verified_parallel(
     solve: Callable[[ScheduleProblem], Schedule],
     collides: Collides,
     max_rounds: int = 25,
+    time_budget_s: float | None = None,
 ) -> tuple[ScheduleProblem, Schedule, ParallelReport]:
     """(the problem as finally solved, its schedule, what was checked); see the module doc."""
     problem = replace(problem, independent=set(problem.independent))
     report = ParallelReport(candidates=len(problem.independent), refused=set(), rounds=0, overlapping=[])
     verdicts: dict[tuple[int, int, int], bool | None] = {}
-    schedule = solve(problem)
+
+    def timed(p: ScheduleProblem) -> Schedule:
+        t0 = time.perf_counter()
+        out = solve(p)
+        report.solve_s += time.perf_counter() - t0
+        return out
+
+    schedule = timed(problem)
     while True:
         report.rounds += 1
         s3 = {t.job: t for t in schedule.tasks if t.stage == 3}
@@ -69,12 +81,12 @@ def verified_parallel(
         if not bad:
             break
         report.refused |= bad
-        if report.rounds >= max_rounds:
+        if report.rounds >= max_rounds or (time_budget_s is not None and report.solve_s >= time_budget_s):
             problem = replace(problem, allow_parallel_s3=False, independent=set())
-            schedule = solve(problem)
+            schedule = timed(problem)
             report.fell_back = True
             break
         problem.independent -= bad
-        schedule = solve(problem)
+        schedule = timed(problem)
     report.overlapping = overlapping_pairs(problem, schedule) if problem.allow_parallel_s3 else []
     return problem, schedule, report

@@ -54,3 +54,10 @@ def test_gives_up_to_serial_after_max_rounds() -> None:
     assert check_schedule(problem, schedule) == []
     assert schedule.makespan_s == pytest.approx(40.0)
     assert report.overlapping == []
+
+
+def test_gives_up_to_serial_when_the_time_budget_is_spent() -> None:
+    problem, schedule, report = verified_parallel(_problem(), solve, lambda a, b, o: True, time_budget_s=0.0)
+    assert report.fell_back and report.rounds == 1 and not problem.allow_parallel_s3
+    assert report.solve_s > 0.0
+    assert check_schedule(problem, schedule) == []
