@@ -213,6 +213,9 @@ class ParallelDoc(_Doc):
     )
     rounds: int = Field(description="solve-and-check rounds until every overlap was collision-free")
     narrow_phase_checks: int
+    fell_back_to_serial: bool = Field(
+        False, description="the rounds or the schedule level's time limit ran out: every disassembly in turn"
+    )
     pairs: list[list[int]] = Field(
         description="step pairs (a < b) whose disassemblies overlap in the schedule"
     )
