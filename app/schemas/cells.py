@@ -9,7 +9,10 @@ from pydantic import BaseModel, Field
 
 
 class CellOut(BaseModel):
-    id: str = Field(description="a built-in cell ('default', 'default-no-stage', 'paper', 'paper-no-stage') or a cell_... id")
+    id: str = Field(
+        description="a built-in cell ('default', 'default-no-stage', 'paper', 'paper-no-stage') "
+        "or a cell_... id"
+    )
     name: str
     builtin: bool
     config: dict[str, Any] = Field(description="the cell configuration (metres, radians, seconds)")
