@@ -239,9 +239,32 @@ def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         progress=progress,
         cancel=cancel,
     )
+    _explain_unreachable(plan)
     if plan.motion_done.tasks and all(not t.planned for t in plan.motion_done.tasks):
         first = plan.motion_done.tasks[0]
         raise LevelFailure("motion", f"no removal could be planned; first: {first.name}: {first.reason}")
+
+
+NO_TOOL = "tool: arm "
+
+
+def _explain_unreachable(plan: Plan) -> None:
+    """A step the allocation had to give to an arm without its tool because **no** arm can do
+    it (the reachability check found none): its reason says why each arm cannot, not only
+    that the arm it landed on lacks the tool (e.g. the paper's cell without the stage)."""
+    reach = plan.reachable
+    if reach is None:
+        return
+    names = plan.structure_done.part_names
+    for task in plan.motion_done.tasks:
+        if task.planned or not (task.reason or "").startswith(NO_TOOL) or reach[task.part].any():
+            continue
+        reasons = plan.reachability_reasons
+        whys = [
+            f"{arm.name}: {reasons.get(f'{names[task.part]}@{arm.name}', 'cannot reach it')}"
+            for arm in plan.cell.arms
+        ]
+        task.reason = "no arm can do it: " + "; ".join(whys)
 
 
 def run_schedule(plan: Plan, progress: Progress, cancel: Cancel) -> None:
