@@ -163,6 +163,14 @@ class ArmModel:
             return True
         return float(np.dot(np.asarray(point, dtype=float)[:2], toward / norm)) >= -self.own_side_m
 
+    def no_ik_reason(self, flange_pose: np.ndarray, what: str) -> str:
+        """Why IK found nothing for ``flange_pose`` (``what``: "grasp", "pre-grasp", ...): the
+        half-stage limit when that is what refused it, else the plain IK failure."""
+        if not self.on_own_side(np.asarray(flange_pose, dtype=float)[:3, 3]):
+            limit = f"own_side_m {self.own_side_m:g} m"
+            return f"reach: the {what} lies past {self.name}'s half of the stage ({limit})"
+        return f"IK: no solution at the {what}"
+
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 

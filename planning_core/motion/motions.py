@@ -303,13 +303,13 @@ class MotionPlanner:
                 return None, f"{last} (step budget of {o.step_max_checks} collision checks used up)"
             q_g = _ik(ctx, arm, spec.flange_from_tcp(g.tcp), q0, rng, c)
             if q_g is None:
-                last = "IK: no solution at the grasp"
+                last = cell.arms[arm].no_ik_reason(spec.flange_from_tcp(g.tcp), "grasp")
                 continue
             pre = g.tcp.copy()
             pre[:3, 3] -= o.pregrasp_backoff_m * g.tcp[:3, 2]
             q_pre = _ik(ctx, arm, spec.flange_from_tcp(pre), q_g, rng, c)
             if q_pre is None:
-                last = "IK: no solution at the pre-grasp"
+                last = cell.arms[arm].no_ik_reason(spec.flange_from_tcp(pre), "pre-grasp")
                 continue
             if not free_scene.valid(q_pre):
                 last = "collision: arm at the pre-grasp"

@@ -210,12 +210,12 @@ def _any_reachable(
             continue
         q = a.ik(spec.flange_from_tcp(tcp), seed=a.home_q, rng=rng, attempts=o.reach_ik_attempts)
         if q is None:
-            why = "IK: no solution at the grasp"
+            why = a.no_ik_reason(spec.flange_from_tcp(tcp), "grasp")
             continue
         pre = tcp.copy()
         pre[:3, 3] -= o.pregrasp_backoff_m * tcp[:3, 2]
         if a.ik(spec.flange_from_tcp(pre), seed=q, rng=rng, attempts=o.reach_ik_attempts) is None:
-            why = "IK: no solution at the pre-grasp"
+            why = a.no_ik_reason(spec.flange_from_tcp(pre), "pre-grasp")
             continue
         if worlds is None:
             worlds = ctx.worlds(others, T, arm, None)

@@ -40,6 +40,10 @@ def test_each_arm_works_only_on_its_own_half() -> None:
     assert a_default.ik(near_b) is not None  # the default cell's arms reach across
     assert a_paper.ik(_pose(0.015)) is not None  # within the 2 cm past the axis
     assert a_paper.on_own_side(np.array([-0.3, 0.2, 0.0])) and not a_paper.on_own_side(np.array([0.05, 0, 0]))
+    # the reason a step gets names the limit, not just "no IK"
+    assert "past kr16_a's half of the stage" in a_paper.no_ik_reason(near_b, "grasp")
+    assert a_paper.no_ik_reason(near_a, "grasp") == "IK: no solution at the grasp"
+    assert a_default.no_ik_reason(near_b, "grasp") == "IK: no solution at the grasp"
 
 
 def test_builtin_names() -> None:
