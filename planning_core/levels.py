@@ -256,10 +256,10 @@ def _explain_unreachable(plan: Plan) -> None:
     if reach is None:
         return
     names = plan.structure_done.part_names
+    reasons = plan.reachability_reasons
     for task in plan.motion_done.tasks:
         if task.planned or not (task.reason or "").startswith(NO_TOOL) or reach[task.part].any():
             continue
-        reasons = plan.reachability_reasons
         whys = [
             f"{arm.name}: {reasons.get(f'{names[task.part]}@{arm.name}', 'cannot reach it')}"
             for arm in plan.cell.arms

@@ -41,11 +41,13 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from planning_core.collision import fcl_transform
 from planning_core.motion.context import MotionContext
 from planning_core.motion.model import MotionPlan, TaskMotion
 from planning_core.motion.options import MotionOptions
+from planning_core.motion.recheck import GRASP_MATCH_M  # the TCP is at the grasp pose
 from planning_core.motion.scene import piece_radius
-from planning_core.motion.timing import invert_profile, segment_timing
+from planning_core.motion.timing import invert_profile, path_limits
 
 if TYPE_CHECKING:
     from planning_core.assembly.model import Assembly
@@ -56,7 +58,6 @@ FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["Sweep", "SweepCache", "sweep_of", "sweeps_collide"]
 
-GRASP_MATCH_M = 1e-4  # the TCP is at the grasp pose (as in recheck.py)
 PARALLEL_CLEARANCE_M = 0.02
 """Growth of both arms' links and tools when two motions run at once (m): between two samples
 (``recheck_step_rad`` apart in every joint) a point of a KR16-sized arm moves up to about two
@@ -73,7 +74,6 @@ class Sweep:
     step: int
     arm: int
     geometries: list[fcl.CollisionGeometry]
-    labels: list[str]
     poses: list[FloatArray]
     centres: FloatArray  # (B, N, 3)
     radii: FloatArray  # (B,)
@@ -102,15 +102,13 @@ def _samples(
         n = max(1, int(np.ceil(float(np.max(np.abs(b - a))) / step_rad)))
         f = np.linspace(0.0, 1.0, n + 1)
         out.append(a + f[1:, None] * (b - a))
-        span = times[i + 1] - times[i]
-        t_f = segment_timing(np.stack([a, b]), v_max, a_max)
-        if n > 1 and abs(float(t_f[-1]) - span) < 1e-6:  # its own rest-to-rest segment
+        profile = None
+        if n > 1:  # then b != a
             length = float(np.linalg.norm(b - a))
-            ratio = np.abs(b - a) / length
-            with np.errstate(divide="ignore"):
-                v = float(np.min(np.where(ratio > 1e-12, v_max / ratio, np.inf)))
-                acc = float(np.min(np.where(ratio > 1e-12, a_max / ratio, np.inf)))
-            t = times[i] + invert_profile(f * length, length, v, acc)
+            v, acc = path_limits((b - a)[None], np.array([length]), v_max, a_max)
+            profile = invert_profile(f * length, length, v, acc)
+        if profile is not None and abs(float(profile[-1]) - (times[i + 1] - times[i])) < 1e-6:
+            t = times[i] + profile  # its own rest-to-rest segment
             lo.append(t[:-1])  # the previous sample's time ...
             hi.append(np.append(t[2:], times[i + 1]))  # ... to the next one's
         else:
@@ -131,13 +129,11 @@ def sweep_of(ctx: MotionContext, task: TaskMotion, step_rad: float) -> Sweep:
     Q, t_lo, t_hi = _samples(task, step_rad, np.asarray(arm.max_velocity), np.asarray(arm.max_acceleration))
     flange, links = collider.chain.batch(Q)  # (N, 4, 4), (N, L, 4, 4)
     geoms: list[fcl.CollisionGeometry] = []
-    labels: list[str] = []
     poses: list[FloatArray] = []
     centres: list[FloatArray] = []
     radii: list[float] = []
     for i in collider.moving:
         geoms.append(collider.geometries[i])
-        labels.append(f"{arm.name} link {i}")
         P = links[:, i]
         poses.append(P)
         centres.append(np.einsum("nij,j->ni", P[:, :3, :3], collider.sphere_c[i]) + P[:, :3, 3])
@@ -145,7 +141,6 @@ def sweep_of(ctx: MotionContext, task: TaskMotion, step_rad: float) -> Sweep:
     for k, (g, local) in enumerate(spec.pieces):
         P = flange @ local
         geoms.append(g)
-        labels.append(f"{arm.name} {spec.labels[k] if k < len(spec.labels) else 'tool'}")
         poses.append(P)
         centres.append(P[:, :3, 3])
         radii.append(spec.radii[k] if k < len(spec.radii) else piece_radius(g))
@@ -159,31 +154,21 @@ def sweep_of(ctx: MotionContext, task: TaskMotion, step_rad: float) -> Sweep:
     if i_g < len(Q):
         in_flange = np.linalg.inv(flange[i_g]) @ T
         part_pose[i_g:] = flange[i_g:] @ in_flange
-    mesh = ctx.assembly.parts[task.part].mesh
-    v = np.asarray(mesh.vertices, dtype=float)
-    c_local = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    c_local, r_part = ctx.parts.sphere(task.part)
     geoms.append(ctx.parts.bvh(task.part))
-    labels.append(task.name)
     poses.append(part_pose)
     centres.append(np.einsum("nij,j->ni", part_pose[:, :3, :3], c_local) + part_pose[:, :3, 3])
-    radii.append(float(np.linalg.norm(v - c_local, axis=1).max()) + 1e-3)
+    radii.append(r_part)
     return Sweep(
         step=task.step,
         arm=task.arm,
         geometries=geoms,
-        labels=labels,
         poses=poses,
         centres=np.stack(centres),
         radii=np.asarray(radii),
         t_lo=t_lo,
         t_hi=t_hi,
         duration_s=float(task.trajectory[-1].t_s),
-    )
-
-
-def _object(geometry: fcl.CollisionGeometry, T: FloatArray) -> fcl.CollisionObject:
-    return fcl.CollisionObject(
-        geometry, fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
     )
 
 
@@ -219,8 +204,8 @@ def sweeps_collide(
                 if calls >= max_narrow_checks:
                     return None, calls
                 calls += 1
-                oa = _object(a.geometries[i], a.poses[i][s])
-                ob = _object(b.geometries[j], b.poses[j][u])
+                oa = fcl.CollisionObject(a.geometries[i], fcl_transform(a.poses[i][s]))
+                ob = fcl.CollisionObject(b.geometries[j], fcl_transform(b.poses[j][u]))
                 if fcl.collide(oa, ob, _REQUEST, fcl.CollisionResult()) > 0:
                     return True, calls
     return False, calls
@@ -240,10 +225,14 @@ class SweepCache:
     ) -> None:
         self.options = options or MotionOptions()
         self.plan = plan
-        self.ctx = MotionContext.build(assembly, structure, cell, self.options, margin=margin_m)
+        self._build = (assembly, structure, cell, margin_m)
+        self._ctx: MotionContext | None = None  # built on the first sweep: most plans need none
         self._sweeps: dict[int, Sweep] = {}
 
     def __getitem__(self, step: int) -> Sweep:
         if step not in self._sweeps:
-            self._sweeps[step] = sweep_of(self.ctx, self.plan.tasks[step], self.options.recheck_step_rad)
+            if self._ctx is None:
+                assembly, structure, cell, margin = self._build
+                self._ctx = MotionContext.build(assembly, structure, cell, self.options, margin=margin)
+            self._sweeps[step] = sweep_of(self._ctx, self.plan.tasks[step], self.options.recheck_step_rad)
         return self._sweeps[step]

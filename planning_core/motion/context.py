@@ -262,12 +262,8 @@ class MotionContext:
         c = None
         if carried is not None:
             part, in_flange = carried
-            verts = np.asarray(self.assembly.parts[part].mesh.vertices, dtype=float)
-            lo, hi = verts.min(axis=0), verts.max(axis=0)
-            centre = 0.5 * (lo + hi)
-            radius = float(np.linalg.norm(verts - centre, axis=1).max()) + 1e-3
             c = Carried(
-                part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=(centre, radius)
+                part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=self.parts.sphere(part)
             )
         worked = carried[0] if carried is not None else part
         spec = self.tool(tool, worked, fitting)

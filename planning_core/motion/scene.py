@@ -89,6 +89,11 @@ class PartGeometries:
             self._bvh[part] = mesh_bvh(self.assembly.parts[part].mesh)
         return self._bvh[part]
 
+    def sphere(self, part: int) -> tuple[FloatArray, float]:
+        """A bounding sphere of the part (centre in the assembly frame, radius + 1 mm)."""
+        centre, radius = _bounding_sphere(np.asarray(self.assembly.parts[part].mesh.vertices, dtype=float))
+        return centre, radius + 1e-3
+
 
 _REQUEST = fcl.CollisionRequest()
 

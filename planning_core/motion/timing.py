@@ -64,12 +64,19 @@ def segment_timing(polyline: FloatArray, v_max: FloatArray, a_max: FloatArray) -
     if length <= 1e-12:
         return np.zeros(len(q))
     moving = ds > 1e-12
-    ratio = np.abs(dq[moving]) / ds[moving, None]  # |dq_j/ds| per piece, <= 1
+    v, a = path_limits(dq[moving], ds[moving], v_max, a_max)
+    s = np.concatenate([[0.0], np.cumsum(ds)])
+    return invert_profile(s, length, v, a)
+
+
+def path_limits(dq: FloatArray, ds: FloatArray, v_max: FloatArray, a_max: FloatArray) -> tuple[float, float]:
+    """(speed, acceleration) limits along the arc length of polyline pieces ``dq`` (P, J) of
+    lengths ``ds`` (P,): those of the most constrained joint on the most constrained piece."""
+    ratio = np.abs(dq) / ds[:, None]  # |dq_j/ds| per piece, <= 1
     with np.errstate(divide="ignore"):
         v = float(np.min(np.where(ratio > 1e-12, v_max[None, :] / ratio, np.inf)))
         a = float(np.min(np.where(ratio > 1e-12, a_max[None, :] / ratio, np.inf)))
-    s = np.concatenate([[0.0], np.cumsum(ds)])
-    return invert_profile(s, length, v, a)
+    return v, a
 
 
 def time_path(

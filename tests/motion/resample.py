@@ -18,15 +18,7 @@ from planning_core.cell import Cell
 from planning_core.cell.library import fitting_geometries, fitting_tcp
 from planning_core.cell.runtime import fcl_transform
 from planning_core.motion.model import TaskMotion
-
-
-def _part_bvh(asm, part: int) -> fcl.BVHModel:  # type: ignore[no-untyped-def]
-    mesh = asm.parts[part].mesh
-    m = fcl.BVHModel()
-    m.beginModel(len(mesh.vertices), len(mesh.faces))
-    m.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int32))
-    m.endModel()
-    return m
+from planning_core.motion.scene import mesh_bvh
 
 
 class Timed:
@@ -50,7 +42,7 @@ class Timed:
         self.times = np.array([w.t_s for w in task.trajectory])
         self.Q = np.array([w.q for w in task.trajectory])
         self.placed = cell.product_transform(task.stage_angle_rad, np.asarray(task.stage_offset_m))
-        self.part = _part_bvh(asm, task.part)
+        self.part = mesh_bvh(asm.parts[task.part].mesh)
         G = np.asarray(task.grasp_pose)
         i_g = next(
             i for i, q in enumerate(self.Q) if np.linalg.norm((self.arm.fk(q) @ tcp)[:3, 3] - G[:3, 3]) < 1e-4

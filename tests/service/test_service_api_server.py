@@ -19,7 +19,7 @@ import yaml
 from app.api_server import api_server_argv
 from app.db.migrate import upgrade
 from app.settings import Settings
-from tests.service.service_support import REPO, free_port
+from tests.service.service_support import REPO, Service
 
 DEPLOYED = ["disasm", "api", "--host", "0.0.0.0", "--port", "8000"]
 
@@ -56,7 +56,6 @@ def api(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, subproc
     tmp = tmp_path_factory.mktemp("api")
     db_url = f"sqlite:///{tmp / 'disasm.db'}"
     upgrade(db_url)
-    port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("DISASM_")} | {
         "PYTHONPATH": str(REPO),
         "DISASM_DATA_DIR": str(tmp / "data"),
@@ -64,33 +63,13 @@ def api(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, subproc
         "DISASM_REQUEST_HEADER_TIMEOUT_S": "1",
         "DISASM_LOG_LEVEL": "WARNING",
     }
-    log = open(tmp / "api.log", "wb")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen(
-        [sys.executable, "-c", "from disasm_cli.main import main; main()", "api", "--port", str(port)],
-        cwd=REPO,
-        env=env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while True:
-        assert proc.poll() is None, (tmp / "api.log").read_text()[-3000:]
-        try:
-            if httpx.get(url + "/healthz", timeout=1).status_code == 200:
-                break
-        except httpx.HTTPError:
-            pass
-        assert time.monotonic() < deadline, "disasm api did not come up"
-        time.sleep(0.1)
+    service = Service(env, tmp)
+    service.start_api()  # `disasm api`, waited for until /healthz answers
+    assert service.api is not None
     try:
-        yield url, proc
+        yield service.base_url, service.api
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        log.close()
+        service.stop_all()
 
 
 def test_a_slow_header_client_is_dropped(api: tuple[str, subprocess.Popen[bytes]]) -> None:
