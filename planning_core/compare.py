@@ -30,11 +30,14 @@ LIKE_FOR_LIKE = "not planned in the other run (like-for-like comparison)"
 @dataclass(frozen=True)
 class CaseFigures:
     makespan_s: float | None
-    tool_changes: int | None
+    tool_changes: int | None  # as the schedule counts them: a bit / socket change counts one
     pose_adjustments: int | None
     planned: int  # removals with a collision-checked trajectory (imported parts)
     time_per_removal_s: float | None
     status: str
+    # of ``tool_changes``, those at the tool station (another tool mounted; the paper's tool
+    # changes, which have no bits); the rest change only a driver's bit, socket or extension
+    station_changes: int | None = None
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,26 @@ class Comparison:
         }
 
 
+def station_changes(plan: Plan) -> int:
+    """Tool changes at the station: per arm, planned removals (in step order, each fixture
+    phase on its own) whose tool differs from the one the arm held before (its initial tool
+    first), as the motion level records them. Steps marked not planned do not count, as in the
+    schedule."""
+    count = 0
+    motions = [plan.motion] + [ph.plan.motion for ph in plan.phases]
+    for motion in motions:
+        if motion is None:
+            continue
+        held: dict[int, str | None] = {a: arm.initial_tool for a, arm in enumerate(plan.cell.arms)}
+        for t in sorted(motion.tasks, key=lambda t: t.step):
+            if not t.planned or t.tool_name is None:
+                continue
+            if held.get(t.arm) != t.tool_name:  # a first mount with no initial tool counts too
+                count += 1
+                held[t.arm] = t.tool_name
+    return count
+
+
 def _figures(plan: Plan, schedule: Schedule | None, planned: int) -> CaseFigures:
     if schedule is None:
         return CaseFigures(None, None, None, planned, None, plan.status)
@@ -67,6 +90,7 @@ def _figures(plan: Plan, schedule: Schedule | None, planned: int) -> CaseFigures
         planned=planned,
         time_per_removal_s=schedule.makespan_s / planned if planned else None,
         status=plan.status,
+        station_changes=station_changes(plan),
     )
 
 
@@ -88,12 +112,13 @@ def _keep_only(motion: MotionPlan, keep: set[int], members: Any) -> MotionPlan:
     return replace(motion, tasks=tasks, stats=dict(motion.stats))  # the original's stats stay as they are
 
 
-def _restricted_schedule(plan: Plan, keep: set[int]) -> Schedule | None:
-    """The schedule of ``plan`` over the removals of imported parts in ``keep`` only."""
+def _restricted(plan: Plan, keep: set[int]) -> Plan:
+    """A view of ``plan`` with only the removals of imported parts in ``keep`` planned, and its
+    schedule over them (``plan`` itself when it has no schedule)."""
     from planning_core.levels import run_schedule
 
     if plan.motion is None or plan.schedule is None:
-        return None
+        return plan
     view = copy.copy(plan)
     view.motion = _keep_only(plan.motion, keep, plan.members_of)
     view.phases = []
@@ -103,7 +128,7 @@ def _restricted_schedule(plan: Plan, keep: set[int]) -> Schedule | None:
             sub.motion = _keep_only(sub.motion, keep, lambda p, ph=ph: [ph.part_map[p]])
         view.phases.append(replace(ph, plan=sub))
     run_schedule(view, lambda *_a, **_k: None, lambda: False)
-    return view.schedule
+    return view
 
 
 def compare_plans(with_stage: Plan, without_stage: Plan) -> Comparison:
@@ -113,11 +138,11 @@ def compare_plans(with_stage: Plan, without_stage: Plan) -> Comparison:
     common = planned_w & planned_wo
     full_w = _figures(with_stage, with_stage.schedule, len(planned_w))
     full_wo = _figures(without_stage, without_stage.schedule, len(planned_wo))
-    same_w = with_stage.schedule if planned_w == common else _restricted_schedule(with_stage, common)
-    same_wo = without_stage.schedule if planned_wo == common else _restricted_schedule(without_stage, common)
+    same_w = with_stage if planned_w == common else _restricted(with_stage, common)
+    same_wo = without_stage if planned_wo == common else _restricted(without_stage, common)
     lfl = {
-        "with_stage": _figures(with_stage, same_w, len(common)),
-        "without_stage": _figures(without_stage, same_wo, len(common)),
+        "with_stage": _figures(same_w, same_w.schedule, len(common)),
+        "without_stage": _figures(same_wo, same_wo.schedule, len(common)),
     }
 
     def cuts(a: CaseFigures, b: CaseFigures) -> dict[str, float | None]:
@@ -126,6 +151,10 @@ def compare_plans(with_stage: Plan, without_stage: Plan) -> Comparison:
             "tool_changes": _cut(
                 None if a.tool_changes is None else float(a.tool_changes),
                 None if b.tool_changes is None else float(b.tool_changes),
+            ),
+            "station_changes": _cut(
+                None if a.station_changes is None else float(a.station_changes),
+                None if b.station_changes is None else float(b.station_changes),
             ),
         }
 
@@ -142,8 +171,8 @@ def compare_plans(with_stage: Plan, without_stage: Plan) -> Comparison:
 def comparison_text(c: Comparison) -> str:
     """The side-by-side table ``disasm compare`` prints."""
     head = (
-        f"{'':<34}{'makespan [s]':>13}{'tool changes':>14}{'pose adj.':>11}{'removed':>9}"
-        f"{'s / removal':>13}{'status':>12}"
+        f"{'':<34}{'makespan [s]':>13}{'tool changes':>14}{'at station':>12}{'pose adj.':>11}"
+        f"{'removed':>9}{'s / removal':>13}{'status':>12}"
     )
     rows = [head]
 
@@ -153,7 +182,7 @@ def comparison_text(c: Comparison) -> str:
 
         return (
             f"{label:<34}{num(f.makespan_s, '.1f'):>13}{num(f.tool_changes, 'd'):>14}"
-            f"{num(f.pose_adjustments, 'd'):>11}{f.planned:>9}"
+            f"{num(f.station_changes, 'd'):>12}{num(f.pose_adjustments, 'd'):>11}{f.planned:>9}"
             f"{num(f.time_per_removal_s, '.2f'):>13}{f.status:>12}"
         )
 
@@ -167,7 +196,7 @@ def comparison_text(c: Comparison) -> str:
 
     rows.append(
         f"cut by the stage, like for like: makespan {pct(c.cut['makespan'])}, tool changes "
-        f"{pct(c.cut['tool_changes'])} (all removals: {pct(c.cut_full['makespan'])}, "
-        f"{pct(c.cut_full['tool_changes'])})"
+        f"{pct(c.cut['tool_changes'])}, at the station {pct(c.cut['station_changes'])} (all removals: "
+        f"{pct(c.cut_full['makespan'])}, {pct(c.cut_full['tool_changes'])})"
     )
     return "\n".join(rows)

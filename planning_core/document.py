@@ -70,6 +70,11 @@ class AllocationDoc(_Doc):
     steps: list[AllocationStepDoc]
     objectives: TaskObjectivesDoc
     tool_changes: int
+    stage_turns: int = Field(
+        0,
+        description="stage turns the assignment needs by the task level's estimate (the schedule's "
+        "pose adjustments are the motion level's actual count)",
+    )
     method: str
     front: list[AllocationFrontDoc] = Field(default_factory=list, description="non-dominated assignments")
     notes: list[str] = Field(default_factory=list)

@@ -8,6 +8,7 @@ Kept apart from ``pipeline`` so the chaining logic stays readable.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -95,6 +96,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     cell = _cell_runtime(plan)
     reach = reachability(plan.assembly, structure, cell)
     plan.reachable = reach.matrix
+    plan.angle_masks = reach.angle_masks
     plan.reachability_reasons = {
         f"{structure.part_names[p]}@{plan.cell.arms[a].name}": why for (p, a), why in reach.reasons.items()
     }
@@ -106,6 +108,8 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         initial_tools=_initial_tools(plan),
         method="greedy",
         setups=_setups(plan),
+        angle_masks=reach.angle_masks,
+        costs=change_costs(plan.cell),
     )
     plan.sequence = plan_sequence(
         structure,
@@ -150,6 +154,35 @@ def _setups(plan: Plan) -> list[int]:
     return setup_codes(plan.assembly, plan.structure_done, plan.cell)
 
 
+TOOL_TRAVEL_ALLOWANCE_S = 2.5
+"""Travel to and from the tool station added to its change time when the task level weighs a
+tool change against a fitting change or a stage turn (measured on the condenser with the paper
+cell: station changes took 10.6 s, 8.0 s of them the change itself)."""
+
+
+def change_costs(cell: CellConfig) -> Any:
+    """The task level's weights of a fitting change and a stage turn, in tool changes, from the
+    cell's times (:class:`planning_core.task.objectives.ChangeCosts`)."""
+    from planning_core.task.objectives import ChangeCosts
+    from planning_core.task.setups import library_driver
+
+    if not cell.arms:
+        return ChangeCosts()
+    tool_s = sum(a.tool_station.change_time_s for a in cell.arms) / len(cell.arms) + TOOL_TRAVEL_ALLOWANCE_S
+    driver = library_driver(cell)
+    fitting_s = tool_s if driver is None or driver.library is None else driver.library.change_time_s
+    turn_s = cell.stage.pose_adjust_time_s if cell.stage.enabled else 0.0
+    return ChangeCosts(fitting=fitting_s / tool_s, turn=turn_s / tool_s, tool_change_s=tool_s)
+
+
+def start_angle_mask(cell: CellConfig) -> int:
+    """The bit of the stage angle before the first step (angle 0, or the allowed angle nearest it)."""
+    if not cell.stage.enabled or not cell.stage.allowed_angles_rad:
+        return 1
+    angles = [abs(math.remainder(a, 2 * math.pi)) for a in cell.stage.allowed_angles_rad]
+    return 1 << angles.index(min(angles))
+
+
 def _initial_tools(plan: Plan) -> list[Any]:
     out: list[Any] = []
     for arm in plan.cell.arms:
@@ -176,6 +209,9 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         n_arms=len(plan.cell.arms),
         initial_tools=_initial_tools(plan),
         setups=_setups(plan),
+        angle_masks=plan.angle_masks,
+        costs=change_costs(plan.cell),
+        start_mask=start_angle_mask(plan.cell),
     )
     plan.allocation = optimise_allocation(
         ctx,
@@ -238,6 +274,7 @@ def run_motion(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         level_options(plan.options.motion, MotionOptions, seed=plan.options.seed),
         progress=progress,
         cancel=cancel,
+        angle_masks=plan.angle_masks,
     )
     _explain_unreachable(plan)
     if plan.motion_done.tasks and all(not t.planned for t in plan.motion_done.tasks):

@@ -188,6 +188,7 @@ class _Snapshot:
     structure: StructureAnalysis | None
     sequence: SequenceResult | None
     reachable: Any
+    angle_masks: Any
     reasons: dict[str, str]
     allocation: Allocation | None
     motion: MotionPlan | None
@@ -195,11 +196,18 @@ class _Snapshot:
     @staticmethod
     def of(p: Plan) -> _Snapshot:
         return _Snapshot(
-            p.structure, p.sequence, p.reachable, dict(p.reachability_reasons), p.allocation, p.motion
+            p.structure,
+            p.sequence,
+            p.reachable,
+            p.angle_masks,
+            dict(p.reachability_reasons),
+            p.allocation,
+            p.motion,
         )
 
     def restore(self, p: Plan) -> None:
         p.structure, p.sequence, p.reachable = self.structure, self.sequence, self.reachable
+        p.angle_masks = self.angle_masks
         p.reachability_reasons, p.allocation, p.motion = self.reasons, self.allocation, self.motion
 
 

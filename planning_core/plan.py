@@ -115,6 +115,8 @@ class Plan:
     sequence: SequenceResult | None = None
     cell_runtime: Cell | None = None  # built from ``cell`` (kinematics, collision)
     reachable: npt.NDArray[np.bool_] | None = None  # (n_parts, n_arms) from the motion level
+    # (n_parts, n_arms) bits over the allowed stage angles (motion.reach.Reachability.angle_masks)
+    angle_masks: npt.NDArray[np.int64] | None = None
     reachability_reasons: dict[str, str] = field(default_factory=dict)
     allocation: Allocation | None = None
     motion: MotionPlan | None = None

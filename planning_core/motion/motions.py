@@ -65,7 +65,7 @@ from planning_core.motion.grasps import Grasp, GraspSampler
 from planning_core.motion.model import JointWaypoint, MotionPlan, PoseAdjustment, TaskMotion, ToolChange
 from planning_core.motion.options import MotionOptions
 from planning_core.motion.scene import TaskScene
-from planning_core.motion.stage import ANGLE_EPS, rank_stage_choices
+from planning_core.motion.stage import ANGLE_EPS, allowed_angles, rank_stage_choices
 from planning_core.motion.timing import path_length, time_path, travel_time
 
 if TYPE_CHECKING:
@@ -198,6 +198,9 @@ class MotionPlanner:
         self.c = Counters()
         self.step_start_checks = 0
         self.cancel = cancel
+        # per step: stage angle -> how many of the following steps (on their assigned arms)
+        # accept it in a row (:func:`turn_lookahead`); empty: no lookahead
+        self.ahead: list[dict[float, int]] = []
 
     def check_cancel(self) -> None:
         """Raise :class:`PlanningCancelled` when the caller asked to stop."""
@@ -399,7 +402,15 @@ class MotionPlanner:
         head = ctx.heads.get(part) if ctx.needs_camera(part) else None
         point = s.centroids[part] if head is None else head.point
         choices, stage_reasons = rank_stage_choices(
-            ctx.cell, arm, s.directions, dirs, point, current_angle, o, head
+            ctx.cell,
+            arm,
+            s.directions,
+            dirs,
+            point,
+            current_angle,
+            o,
+            head,
+            ahead=self.ahead[k] if k < len(self.ahead) else None,
         )
         if fixed is not None:
             choices = [ch for ch in choices if abs(ch.angle - fixed[0]) <= ANGLE_EPS]
@@ -500,6 +511,31 @@ def tool_change_time(cell: Cell, arm: int, q: FloatArray, station_change_s: floa
     return 2.0 * travel_time(q, q_dock, a.max_velocity, a.max_acceleration) + station_change_s
 
 
+LOOKAHEAD_STEPS = 8
+
+
+def turn_lookahead(
+    angle_masks: npt.NDArray[np.int64], steps: list[RemovalStep], arms: list[int], angles: list[float]
+) -> list[dict[float, int]]:
+    """Per step k, for each allowed angle: how many of steps k+1.. (up to ``LOOKAHEAD_STEPS``)
+    accept it in a row on their assigned arms (steps no arm may do are skipped). Turning to the
+    angle with the longest run is the fewest turns for the assignment (the task level counts
+    them so, :func:`planning_core.task.objectives.stage_turns`)."""
+    masks = [int(angle_masks[st.part, a]) for st, a in zip(steps, arms, strict=True)]
+    out: list[dict[float, int]] = []
+    for k in range(len(steps)):
+        runs: dict[float, int] = {}
+        for i, angle in enumerate(angles):
+            run = 0
+            for mk in masks[k + 1 : k + 1 + LOOKAHEAD_STEPS]:
+                if mk and not mk >> i & 1:
+                    break
+                run += 1 if mk else 0
+            runs[angle] = run
+        out.append(runs)
+    return out
+
+
 def plan_motions(
     assembly: Assembly,
     structure: StructureAnalysis,
@@ -510,12 +546,16 @@ def plan_motions(
     progress: Progress | None = None,
     cancel: Callable[[], bool] | None = None,
     sampler: GraspSampler | None = None,
+    angle_masks: npt.NDArray[np.int64] | None = None,
 ) -> MotionPlan:
     """Motions of every removal step (see the module docstring).
 
     ``steps`` are in removal order (first removed first) and ``allocation.arms[k]`` /
     ``allocation.tools[k]`` give step ``k``'s arm and tool kind. Frames: cell frame (see
     :mod:`planning_core.motion.model`). Deterministic for a given ``options.seed``.
+    ``angle_masks`` (per part and arm, :class:`planning_core.motion.reach.Reachability`):
+    when the stage must turn, prefer the angle the following steps accept longest (fewer
+    turns; see :func:`turn_lookahead`).
     """
     options = options or MotionOptions()
     if len(allocation.arms) != len(steps) or len(allocation.tools) != len(steps):
@@ -532,6 +572,8 @@ def plan_motions(
     if note:
         log.warning("%s", note)
     planner = MotionPlanner(ctx, np.random.default_rng(options.seed), cancel)
+    if angle_masks is not None and cell.stage_enabled:
+        planner.ahead = turn_lookahead(angle_masks, steps, allocation.arms, allowed_angles(cell))
     present = np.ones(structure.n, dtype=bool)
     arm_q = [np.asarray(a.home_q, dtype=float) for a in cell.arms]
     arm_tool: list[str | None] = [a.initial_tool for a in cell.config.arms]

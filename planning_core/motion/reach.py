@@ -15,6 +15,13 @@ stage) and one of the part's least-blocked removal directions:
 
 Grasps are sampled once per (part, direction, tool) in the product at angle 0 and carried
 along with the stage rotation; only the cell check is redone per angle.
+
+Besides the matrix, ``angle_masks[p, a]`` holds, as bits over :func:`allowed_angles`, the
+stage angles at which arm a *may* work on p by the cheap rules the motion level applies
+before any IK (head facing a camera, a removal direction not facing away from the arm, the
+part on the arm's own half of the stage): the task level counts the stage turns an arm
+assignment will need from them (:mod:`planning_core.task.objectives`). The witnessing angle
+of a reachable pair is always among its bits.
 """
 
 from __future__ import annotations
@@ -52,6 +59,8 @@ class Reachability:
     reasons: dict[tuple[int, int], str] = field(default_factory=dict)
     angles: dict[tuple[int, int], float] = field(default_factory=dict)  # a witnessing stage angle
     elapsed_s: float = 0.0
+    # bit i: allowed_angles(cell)[i] passes the cheap rules (module doc); 0 where unreachable
+    angle_masks: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
 
     def to_json(self, part_names: list[str]) -> dict[str, Any]:
         return {
@@ -94,6 +103,7 @@ def reachability(
     matrix = np.zeros((n, m), dtype=bool)
     reasons: dict[tuple[int, int], str] = {}
     witness: dict[tuple[int, int], float] = {}
+    masks = np.zeros((n, m), dtype=np.int64)
     angles = allowed_angles(cell)
     T0 = cell.product_transform(0.0)
     T0_inv = np.linalg.inv(T0)
@@ -120,6 +130,7 @@ def reachability(
                 reasons[(p, a)] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
                 continue
             arm = cell.arms[a]
+            masks[p, a] = _cheap_angle_mask(structure, cell, o, a, dirs, point, head, transforms, angles)
             why = "removal direction faces away from the arm at every allowed stage angle"
             for angle in angles:
                 T = transforms[angle]
@@ -170,6 +181,7 @@ def reachability(
                         if ok:
                             matrix[p, a] = True
                             witness[(p, a)] = angle
+                            masks[p, a] |= 1 << angles.index(angle)
                             break
                         why = why_g
                     if matrix[p, a]:
@@ -178,11 +190,43 @@ def reachability(
                     break
             if not matrix[p, a]:
                 reasons[(p, a)] = why
+                masks[p, a] = 0
         if progress is not None:
             progress((p + 1) / n, {"part": p, "reachable_pairs": int(matrix.sum())})
     elapsed = time.perf_counter() - t0
     log.info("reachability: %d/%d pairs in %.2f s", int(matrix.sum()), n * m, elapsed)
-    return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed)
+    return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
+
+
+def _cheap_angle_mask(
+    structure: StructureAnalysis,
+    cell: Cell,
+    o: MotionOptions,
+    arm_index: int,
+    dirs: list[int],
+    point: npt.NDArray[np.float64],
+    head: Any,
+    transforms: dict[float, npt.NDArray[np.float64]],
+    angles: list[float],
+) -> int:
+    """Bits of the allowed angles at which arm ``arm_index`` may work on a part by the rules
+    checked before IK: the fastener head (if any) faces a camera, one of ``dirs`` does not
+    face away from the arm, and the part's point lies on the arm's own half of the stage."""
+    arm = cell.arms[arm_index]
+    base = arm.base_transform[:3, 3]
+    cameras = list(cell.config.cameras)
+    mask = 0
+    for i, angle in enumerate(angles):
+        T = transforms[angle]
+        R, t = T[:3, :3], T[:3, 3]
+        if head is not None and facing_camera(R @ head.point + t, R @ head.normal, cameras) is None:
+            continue
+        pc = R @ point + t
+        if not arm.on_own_side(pc):
+            continue
+        if any(arm_facing(R @ structure.directions[d], pc, base) >= o.facing_min for d in dirs):
+            mask |= 1 << i
+    return mask
 
 
 def _any_reachable(

@@ -140,6 +140,7 @@ def rank_stage_choices(
     current_angle: float,
     options: MotionOptions,
     head: FastenerHead | None = None,
+    ahead: dict[float, int] | None = None,
 ) -> tuple[list[StageChoice], list[str]]:
     """Admissible (angle, direction) choices for one step, in the order to try them.
 
@@ -148,8 +149,10 @@ def rank_stage_choices(
     ``part_point`` is a point of the part in the assembly frame; ``head`` is given for
     fasteners that must face a camera. Order: the step's own direction before re-chosen
     ones; within those, the current angle first when it is admissible, then the others by
-    decreasing facing score; choices whose direction faces away from the arm come last. Returns the ranking
-    and the reasons why angles were rejected or are only a last resort.
+    how many following steps accept them in a row (``ahead``: angle -> run, given when the
+    arm assignment is known; a longer run means fewer turns) and the facing score; choices
+    whose direction faces away from the arm come last. Returns the ranking and the reasons
+    why angles were rejected or are only a last resort.
     """
     base_c = cell.arms[arm].base_transform[:3, 3]
     cams = list(cell.config.cameras)
@@ -175,10 +178,13 @@ def rank_stage_choices(
             # chose it; others are re-chosen only when it fails), then the current angle,
             # then the facing score; directions facing away stay as a last resort because
             # the arm may still reach around the product
+            # a change costs 10 less up to 7 for its run: keeping the angle stays first (the
+            # facing score spans 2), a run beats none (3.5 apart), long runs differ little
+            run = 0 if ahead is None else ahead.get(angle, 0)
             key = (
                 (0.0 if ok else 100.0)
                 + (0.0 if rank == 0 else 20.0)
-                + (0.0 if keep else 10.0)
+                + (0.0 if keep else 10.0 - 7.0 * run / (run + 1))
                 - f
                 + 1e-3 * rank
             )

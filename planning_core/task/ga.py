@@ -41,7 +41,9 @@ from planning_core.errors import InputError, PlanningCancelled
 from planning_core.moea import CleanFirstSurvival, NonDominatedArchive, das_dennis, evolve, ideal_distances
 from planning_core.task.model import Allocation, TaskObjectives
 from planning_core.task.objectives import (
+    FIRST_FITTING_CODE,
     TOOL_CODES,
+    ChangeCosts,
     TaskContext,
     allocation_from_arms,
     evaluate,
@@ -52,7 +54,6 @@ from planning_core.task.objectives import (
     unreachable_steps,
 )
 from planning_core.task.options import TaskOptions
-from planning_core.task.setups import FIRST_FITTING_CODE
 
 log = logging.getLogger(__name__)
 
@@ -352,6 +353,8 @@ def make_allocation_evaluator(
     method: Literal["greedy", "ga"] = "greedy",
     options: TaskOptions | None = None,
     setups: Sequence[int] | None = None,
+    angle_masks: npt.NDArray[np.int64] | None = None,
+    costs: ChangeCosts | None = None,
 ) -> AllocationEvaluator:
     """The sequence level's ``f_allocation`` hook: ``(order) -> (TaskObjectives, violations)``.
 
@@ -359,28 +362,24 @@ def make_allocation_evaluator(
     part; ``order`` is a removal order (first removed first, possibly a prefix).
     ``method="greedy"`` uses :func:`~planning_core.task.objectives.greedy_allocation`
     (O(n m)); ``"ga"`` runs a short NSGA-III (``options``, default ``INNER_GA_OPTIONS``)
-    and scores the allocation its choice rule returns; ``setups`` as in
-    :meth:`TaskContext.build`. ``violations`` counts steps on an
+    and scores the allocation its choice rule returns; ``setups``, ``angle_masks`` (per
+    part) and ``costs`` as in :meth:`TaskContext.build`. ``violations`` counts steps on an
     arm that cannot reach them. ``f_max`` is taken over all parts, as in
     :meth:`TaskContext.build`.
     """
     if method not in ("greedy", "ga"):
         raise InputError(f"Unknown allocation method {method!r}.", field="method")
     n_parts = len(part_tools)
-    full = TaskContext.build(range(n_parts), part_tools, centroids, reachable, n_arms, initial_tools, setups)
+    full = TaskContext.build(
+        range(n_parts), part_tools, centroids, reachable, n_arms, initial_tools, setups, angle_masks, costs
+    )
     ga_options = options or INNER_GA_OPTIONS
 
     def evaluator(order: Sequence[int]) -> tuple[TaskObjectives, int]:
         idx = np.asarray(order, dtype=np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= n_parts):
             raise InputError("Removal order names a part that does not exist.", code="unknown-part")
-        ctx = TaskContext(
-            tools=full.tools[idx],
-            centroids=full.centroids[idx],
-            reachable=full.reachable[idx],
-            initial_tools=full.initial_tools,
-            f_max=full.f_max,
-        )
+        ctx = full.steps(idx)
         if ctx.n == 0:
             return TaskObjectives(0.0, 0.0, 0.0), 0
         if method == "greedy":

@@ -37,6 +37,7 @@ class Allocation:
     method: str = "nsga3"
     front: list[tuple[list[int], TaskObjectives]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    stage_turns: int = 0  # the fewest stage turns the assignment needs (task.objectives.stage_turns)
 
     def to_json(self, order: list[int], part_names: list[str]) -> dict[str, Any]:
         return {
@@ -52,6 +53,7 @@ class Allocation:
             ],
             "objectives": self.objectives.to_dict(),
             "tool_changes": self.tool_changes,
+            "stage_turns": self.stage_turns,
             "method": self.method,
             "front": [{"arms": a, "objectives": o.to_dict()} for a, o in self.front],
             "notes": list(self.notes),

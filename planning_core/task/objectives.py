@@ -7,7 +7,18 @@ Counting rules **(ours, PLANNING.md §Task)**, for removal steps ``k = 0..n-1`` 
   chances to overlap one arm's tool change with the other arm's work;
 * ``C_change``: tool changes summed over arms, i.e. for each arm the number of its
   consecutive tasks whose tools differ, plus one when its first task needs a tool other
-  than the arm's initial tool (when that is known);
+  than the arm's initial tool (when that is known). **Weighted by time (ours, issue 11):**
+  a change that only swaps a driver's bit / socket / extension counts
+  ``ChangeCosts.fitting`` (its time over a tool change's), and every turn of the rotary
+  stage the assignment needs counts ``ChangeCosts.turn`` (a pose adjustment's time over a
+  tool change's), so the optimiser sees that turning the product toward the arm that holds
+  the right tool (2 s) is cheaper than a tool change (8 s at the station plus the travel).
+  With the default :class:`ChangeCosts` (fitting 1, turn 0) it is the plain count;
+* stage turns: step k on arm a may be done at the stage angles of ``angle_masks[k, a]``
+  (bits, :class:`planning_core.motion.reach.Reachability`); the stage stays at an angle as
+  long as every step accepts it and turns when the next step does not (the fewest turns for
+  the assignment: the running intersection of the masks, restarted at each turn), starting
+  from ``start_mask`` (angle 0);
 * ``S_distance``: per-arm travel between the centres of mass of consecutive parts it
   removes (metres);
 * ``f_max``: the largest distance between two parts' centres of mass.
@@ -20,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +40,23 @@ from planning_core.assembly.model import Tool
 from planning_core.task.model import Allocation, TaskObjectives
 
 TOOL_CODES: dict[Tool, int] = {Tool.GRIPPER: 0, Tool.SUCTION: 1, Tool.DRIVER: 2}
+FIRST_FITTING_CODE = 3
+"""Setup codes from this one up are fittings of the library driver (:mod:`planning_core.task.setups`)."""
+
+
+@dataclass(frozen=True)
+class ChangeCosts:
+    """Costs of a fitting change and of a stage turn, in tool changes (see the module doc).
+
+    ``tool_change_s``: one tool change at the station (its change time plus the travel
+    allowance), ``fitting``: a bit / socket / extension change over that, ``turn``: a pose
+    adjustment of the stage over that. The defaults count every change as one and turns as
+    nothing (the paper's plain count).
+    """
+
+    fitting: float = 1.0
+    turn: float = 0.0
+    tool_change_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -39,7 +67,10 @@ class TaskContext:
     driver's bits apart, :mod:`planning_core.task.setups`) of step k, ``centroids[k]`` the
     centre of mass (metres, assembly frame) of the part removed at step k,
     ``reachable[k, a]`` whether arm a can do step k, ``initial_tools[a]`` the tool code
-    arm a starts with (-1: unknown, the first mount is then free).
+    arm a starts with (-1: unknown, the first mount is then free). ``angle_masks[k, a]``
+    the stage angles (bits) at which arm a may do step k (None: the stage never turns),
+    ``start_mask`` the stage's angle before the first step, ``costs`` the weights of
+    :class:`ChangeCosts`.
     """
 
     tools: npt.NDArray[np.int64]
@@ -47,6 +78,19 @@ class TaskContext:
     reachable: npt.NDArray[np.bool_]
     initial_tools: npt.NDArray[np.int64]
     f_max: float
+    angle_masks: npt.NDArray[np.int64] | None = None
+    start_mask: int = 1
+    costs: ChangeCosts = ChangeCosts()
+
+    def steps(self, idx: npt.NDArray[np.int64]) -> TaskContext:
+        """The context of the steps ``idx`` (a prefix or a sub-order), other fields kept."""
+        return replace(
+            self,
+            tools=self.tools[idx],
+            centroids=self.centroids[idx],
+            reachable=self.reachable[idx],
+            angle_masks=None if self.angle_masks is None else self.angle_masks[idx],
+        )
 
     @property
     def n(self) -> int:
@@ -65,10 +109,14 @@ class TaskContext:
         n_arms: int = 2,
         initial_tools: Sequence[Tool | None] | None = None,
         setups: Sequence[int] | None = None,
+        angle_masks: npt.NDArray[np.int64] | None = None,
+        costs: ChangeCosts | None = None,
+        start_mask: int = 1,
     ) -> TaskContext:
-        """``reachable`` is indexed by *part* (n_parts, n_arms); None means all reachable.
-        ``setups`` (per part, :func:`planning_core.task.setups.setup_codes`) replaces the tool
-        kinds as the codes compared for tool changes (a driver's bit change counts too)."""
+        """``reachable`` and ``angle_masks`` are indexed by *part* (n_parts, n_arms); None
+        means all reachable / no stage turns. ``setups`` (per part,
+        :func:`planning_core.task.setups.setup_codes`) replaces the tool kinds as the codes
+        compared for tool changes (a driver's bit change counts too)."""
         order_a = np.asarray(order, dtype=np.int64)
         cents = np.asarray(part_centroids, dtype=float)
         if reachable is None:
@@ -91,23 +139,63 @@ class TaskContext:
             reachable=reach,
             initial_tools=init,
             f_max=f_max if f_max > 0 else 1.0,
+            angle_masks=None if angle_masks is None else np.asarray(angle_masks, dtype=np.int64)[order_a],
+            start_mask=int(start_mask),
+            costs=costs or ChangeCosts(),
         )
 
 
-def raw_counts(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> tuple[int, int, float]:
-    """(C_parallel, C_change, S_distance) for one arm assignment."""
+def _is_fitting_change(a: int, b: int) -> bool:
+    """Both setups are fittings of the library driver: only its bit / socket changes."""
+    return a >= FIRST_FITTING_CODE and b >= FIRST_FITTING_CODE
+
+
+def stage_turns(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
+    """The fewest stage turns the assignment needs (see the module doc)."""
+    if ctx.angle_masks is None or ctx.n == 0:
+        return 0
+    masks = ctx.angle_masks[np.arange(ctx.n), np.asarray(arms, dtype=np.int64)].tolist()
+    current, turns = ctx.start_mask, 0
+    for mk in masks:
+        if mk == 0:  # an unreachable step: it will not be planned, the stage stays
+            continue
+        both = current & mk
+        if both:
+            current = both
+        else:
+            current, turns = mk, turns + 1
+    return turns
+
+
+def _changes(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> tuple[int, int]:
+    """(changes, of which fitting-only changes) summed over the arms."""
+    count = fitting = 0
+    for a in range(ctx.n_arms):
+        tools = ctx.tools[arms == a]
+        if tools.size == 0:
+            continue
+        prev, nxt = tools[:-1], tools[1:]
+        differ = prev != nxt
+        count += int(np.count_nonzero(differ))
+        fitting += int(np.count_nonzero(differ & (prev >= FIRST_FITTING_CODE) & (nxt >= FIRST_FITTING_CODE)))
+        first = int(ctx.initial_tools[a])
+        if first >= 0 and tools[0] != first:
+            count += 1
+            fitting += _is_fitting_change(first, int(tools[0]))
+    return count, fitting
+
+
+def raw_counts(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> tuple[int, float, float]:
+    """(C_parallel, C_change, S_distance) for one arm assignment; ``C_change`` is weighted
+    by :class:`ChangeCosts` (the plain count with the defaults)."""
     arms = np.asarray(arms, dtype=np.int64)
     c_parallel = int(np.count_nonzero(arms[1:] == arms[:-1]))
-    c_change = 0
+    count, fitting = _changes(ctx, arms)
+    c = ctx.costs
+    c_change = (count - fitting) + c.fitting * fitting + c.turn * stage_turns(ctx, arms)
     s_distance = 0.0
     for a in range(ctx.n_arms):
         idx = np.flatnonzero(arms == a)
-        if idx.size == 0:
-            continue
-        tools = ctx.tools[idx]
-        c_change += int(np.count_nonzero(tools[1:] != tools[:-1]))
-        if ctx.initial_tools[a] >= 0 and tools[0] != ctx.initial_tools[a]:
-            c_change += 1
         if idx.size > 1:
             s_distance += float(np.linalg.norm(np.diff(ctx.centroids[idx], axis=0), axis=1).sum())
     return c_parallel, c_change, s_distance
@@ -135,36 +223,46 @@ def greedy_allocation(ctx: TaskContext) -> npt.NDArray[np.int64]:
     return greedy_scored(ctx)[0]
 
 
-def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, int, float], int]:
+def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, float, float], int]:
     """:func:`greedy_allocation` with its ``raw_counts`` and ``unreachable_steps``.
 
     It runs once per fitness evaluation of the sequence GA (thousands of times per
     run), and each step depends on the previous ones, so it is a scalar loop over plain
     Python lists that also accumulates the counts: numpy per-step calls cost ~10x more
     at these sizes (measured), and a second numpy pass for the counts cost as much as
-    the loop itself.
+    the loop itself. The stage state (the angles the current run of steps all accept)
+    is carried along as in :func:`stage_turns`, so an arm whose step would turn the
+    stage pays ``ChangeCosts.turn``.
     """
     n, m = ctx.n, ctx.n_arms
     tools = ctx.tools.tolist()
     reach = ctx.reachable.tolist()
+    masks = ctx.angle_masks.tolist() if ctx.angle_masks is not None else None
     cx, cy, cz = (ctx.centroids[:, i].tolist() for i in range(3))
     last_tool = ctx.initial_tools.tolist()
     last_step = [-1] * m
     used = [0] * m
     arms = [0] * n
     w_par, w_chg, w_dst = 1.0 / max(n, 1), 1.0 / max(n - 1, 1), 1.0 / (max(n, 1) * ctx.f_max)
+    w_fit, w_turn = ctx.costs.fitting, ctx.costs.turn
+    stage = ctx.start_mask
     prev_arm = -1
-    c_parallel = c_change = unreachable = 0
-    s_distance = 0.0
+    c_parallel = unreachable = 0
+    c_change = s_distance = 0.0
     for k in range(n):
-        best, best_cost, best_d = 0, math.inf, 0.0
+        best, best_cost, best_d, best_chg = 0, math.inf, 0.0, 0.0
         tk, rk = tools[k], reach[k]
         for a in range(m):
             if not rk[a]:
                 continue
             cost = w_par if a == prev_arm else 0.0
-            if last_tool[a] >= 0 and last_tool[a] != tk:
-                cost += w_chg
+            chg = 0.0
+            lt = last_tool[a]
+            if lt >= 0 and lt != tk:
+                chg = w_fit if lt >= FIRST_FITTING_CODE and tk >= FIRST_FITTING_CODE else 1.0
+            if masks is not None and masks[k][a] and not stage & masks[k][a]:
+                chg += w_turn
+            cost += w_chg * chg
             j = last_step[a]
             d = 0.0
             if j >= 0:
@@ -172,24 +270,34 @@ def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, i
                 cost += w_dst * d
             cost += 1e-9 * used[a]
             if cost < best_cost:
-                best, best_cost, best_d = a, cost, d
+                best, best_cost, best_d, best_chg = a, cost, d, chg
         if best_cost == math.inf:  # no arm reaches step k: arm 0, counted as a violation
             unreachable += 1
             j = last_step[0]
+            best_d = 0.0
             if j >= 0:
                 best_d = math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
+            lt = last_tool[0]
+            best_chg = 0.0
+            if lt >= 0 and lt != tk:
+                best_chg = w_fit if lt >= FIRST_FITTING_CODE and tk >= FIRST_FITTING_CODE else 1.0
+            if masks is not None and masks[k][0] and not stage & masks[k][0]:
+                best_chg += w_turn
+        if masks is not None and masks[k][best]:
+            both = stage & masks[k][best]
+            stage = both if both else masks[k][best]
         c_parallel += best == prev_arm
-        c_change += last_tool[best] >= 0 and last_tool[best] != tk
+        c_change += best_chg
         s_distance += best_d
         arms[k] = best
         last_tool[best] = tk
         last_step[best] = k
         used[best] += 1
         prev_arm = best
-    return np.asarray(arms, dtype=np.int64), (c_parallel, int(c_change), s_distance), unreachable
+    return np.asarray(arms, dtype=np.int64), (c_parallel, c_change, s_distance), unreachable
 
 
-def objectives_of_counts(ctx: TaskContext, counts: tuple[int, int, float]) -> TaskObjectives:
+def objectives_of_counts(ctx: TaskContext, counts: tuple[int, float, float]) -> TaskObjectives:
     """Normalised objectives from ``(C_parallel, C_change, S_distance)`` (see the module doc)."""
     n = max(ctx.n, 1)
     c_parallel, c_change, s_distance = counts
@@ -201,7 +309,8 @@ def objectives_of_counts(ctx: TaskContext, counts: tuple[int, int, float]) -> Ta
 
 
 def tool_change_count(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
-    return raw_counts(ctx, arms)[1]
+    """Tool changes as the schedule incurs them (a fitting change counts as one)."""
+    return _changes(ctx, np.asarray(arms, dtype=np.int64))[0]
 
 
 def allocation_from_arms(
@@ -213,4 +322,5 @@ def allocation_from_arms(
         objectives=evaluate(ctx, arms),
         tool_changes=tool_change_count(ctx, arms),
         method=method,
+        stage_turns=stage_turns(ctx, arms),
     )

@@ -23,19 +23,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from planning_core.assembly.model import Tool
-from planning_core.task.objectives import TOOL_CODES
+from planning_core.task.objectives import FIRST_FITTING_CODE, TOOL_CODES
 
 if TYPE_CHECKING:
     from planning_core.assembly.model import Assembly
     from planning_core.cell.config import CellConfig, ToolConfig
     from planning_core.structure.model import StructureAnalysis
 
-__all__ = ["setup_codes"]
-
-FIRST_FITTING_CODE = 3
+__all__ = ["FIRST_FITTING_CODE", "library_driver", "setup_codes"]
 
 
-def _library_driver(cell: CellConfig) -> ToolConfig | None:
+def library_driver(cell: CellConfig) -> ToolConfig | None:
     for arm in range(len(cell.arms)):
         for tool in cell.tools_of_kind(arm, Tool.DRIVER):
             if tool.library is not None:
@@ -49,7 +47,7 @@ def setup_codes(assembly: Assembly, structure: StructureAnalysis, cell: CellConf
     from planning_core.motion.stage import fastener_head
 
     codes = [TOOL_CODES[t] for t in structure.tools]
-    driver = _library_driver(cell)
+    driver = library_driver(cell)
     if driver is None:
         return codes
     seen: dict[tuple[str, int, int | None], int] = {}

@@ -287,3 +287,24 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
     forged.tasks[2] = copy.deepcopy(by_name["knob"])
     forged.tasks[2].part = cover
     assert any("still fastened by screw_a" in v for v in recheck_plan(asm, s, steps, forged, cell))
+
+
+def test_angle_masks_hold_the_witness_and_follow_the_facing_rule(  # type: ignore[no-untyped-def]
+    product, stage_cell: Cell, fixed_cell: Cell
+) -> None:
+    from planning_core.motion.stage import allowed_angles
+
+    asm, s = product
+    fixed = reachability(asm, s, fixed_cell, OPTIONS)
+    assert set(np.unique(fixed.angle_masks).tolist()) <= {0, 1}  # one angle without the stage
+    np.testing.assert_array_equal(fixed.angle_masks > 0, fixed.matrix)
+    staged = reachability(asm, s, stage_cell, OPTIONS)
+    angles = allowed_angles(stage_cell)
+    for (p, a), angle in staged.angles.items():
+        assert staged.angle_masks[p, a] >> angles.index(angle) & 1
+    np.testing.assert_array_equal(staged.angle_masks > 0, staged.matrix)
+    # the slider leaves along +x: for each arm, the angles at which it may take it are those
+    # that turn +x toward it, so the two arms' angle sets differ
+    slider = asm.index_of("slider")
+    assert staged.matrix[slider].all()
+    assert staged.angle_masks[slider, 0] != staged.angle_masks[slider, 1]

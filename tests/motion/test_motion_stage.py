@@ -80,3 +80,40 @@ def test_no_stage_allows_only_angle_zero(fixed_cell: Cell) -> None:
     assert allowed_angles(fixed_cell) == [0.0]
     choices, _ = rank_stage_choices(fixed_cell, 0, DIRS, [0, 4], np.zeros(3), 0.0, MotionOptions())
     assert {c.angle for c in choices} == {0.0}
+
+
+def test_a_turn_goes_to_the_angle_the_next_steps_accept(stage_cell: Cell) -> None:
+    """An upward removal works at every angle; away from the current angle, the ranking takes
+    the one the following steps accept longest, whatever its facing score."""
+    point = np.array([0.0, 0.0, 0.05])
+    opts = MotionOptions()
+    angles = allowed_angles(stage_cell)
+    # the current angle is not allowed (the other arm held the product there): every choice turns
+    current = 0.123
+    plain, _ = rank_stage_choices(stage_cell, 0, DIRS, [4], point, current, opts)
+    for favourite in angles:
+        ahead = {a: (3 if a == favourite else 0) for a in angles}
+        choices, _ = rank_stage_choices(stage_cell, 0, DIRS, [4], point, current, opts, ahead=ahead)
+        assert abs(choices[0].angle - favourite) < 1e-9
+    # no lookahead: the facing score decides, as before
+    assert [c.angle for c in plain] == [
+        c.angle for c in rank_stage_choices(stage_cell, 0, DIRS, [4], point, current, opts, ahead=None)[0]
+    ]
+    # the current angle, when admissible, is kept even against a longer run elsewhere
+    ahead = {a: (8 if a != angles[0] else 0) for a in angles}
+    choices, _ = rank_stage_choices(stage_cell, 0, DIRS, [4], point, angles[0], opts, ahead=ahead)
+    assert abs(choices[0].angle - angles[0]) < 1e-9
+
+
+def test_turn_lookahead_counts_runs_on_the_assigned_arms() -> None:
+    from planning_core.motion.motions import turn_lookahead
+    from planning_core.sequence.result import RemovalStep
+
+    steps = [RemovalStep(part=p, direction=4) for p in range(4)]
+    masks = np.array([[0b01, 0b10], [0b01, 0b10], [0b11, 0b00], [0b10, 0b01]])
+    angles = [0.0, np.pi]
+    runs = turn_lookahead(masks, steps, [0, 1, 0, 0], angles)
+    # after step 0: step 1 on arm 1 accepts only pi, step 2 both, step 3 on arm 0 pi
+    assert runs[0] == {0.0: 0, np.pi: 3}
+    assert runs[1] == {0.0: 1, np.pi: 2}
+    assert runs[3] == {0.0: 0, np.pi: 0}
