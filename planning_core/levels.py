@@ -156,23 +156,19 @@ def _setups(plan: Plan) -> list[int]:
 
 TOOL_TRAVEL_ALLOWANCE_S = 2.5
 """Travel to and from the tool station added to its change time when the task level weighs a
-tool change against a fitting change or a stage turn (measured on the condenser with the paper
-cell: station changes took 10.6 s, 8.0 s of them the change itself)."""
+tool change against a stage turn (measured on the condenser with the paper cell: station
+changes took 10.6 s, 8.0 s of them the change itself)."""
 
 
 def change_costs(cell: CellConfig) -> Any:
-    """The task level's weights of a fitting change and a stage turn, in tool changes, from the
-    cell's times (:class:`planning_core.task.objectives.ChangeCosts`)."""
+    """The task level's weight of a stage turn, in tool changes, from the cell's times
+    (:class:`planning_core.task.objectives.ChangeCosts`)."""
     from planning_core.task.objectives import ChangeCosts
-    from planning_core.task.setups import library_driver
 
-    if not cell.arms:
+    if not cell.arms or not cell.stage.enabled:
         return ChangeCosts()
     tool_s = sum(a.tool_station.change_time_s for a in cell.arms) / len(cell.arms) + TOOL_TRAVEL_ALLOWANCE_S
-    driver = library_driver(cell)
-    fitting_s = tool_s if driver is None or driver.library is None else driver.library.change_time_s
-    turn_s = cell.stage.pose_adjust_time_s if cell.stage.enabled else 0.0
-    return ChangeCosts(fitting=fitting_s / tool_s, turn=turn_s / tool_s, tool_change_s=tool_s)
+    return ChangeCosts(turn=cell.stage.pose_adjust_time_s / tool_s, tool_change_s=tool_s)
 
 
 def start_angle_mask(cell: CellConfig) -> int:

@@ -7,13 +7,13 @@ Counting rules **(ours, PLANNING.md §Task)**, for removal steps ``k = 0..n-1`` 
   chances to overlap one arm's tool change with the other arm's work;
 * ``C_change``: tool changes summed over arms, i.e. for each arm the number of its
   consecutive tasks whose tools differ, plus one when its first task needs a tool other
-  than the arm's initial tool (when that is known). **Weighted by time (ours, issue 11):**
-  a change that only swaps a driver's bit / socket / extension counts
-  ``ChangeCosts.fitting`` (its time over a tool change's), and every turn of the rotary
-  stage the assignment needs counts ``ChangeCosts.turn`` (a pose adjustment's time over a
-  tool change's), so the optimiser sees that turning the product toward the arm that holds
-  the right tool (2 s) is cheaper than a tool change (8 s at the station plus the travel).
-  With the default :class:`ChangeCosts` (fitting 1, turn 0) it is the plain count;
+  than the arm's initial tool (when that is known); a change of a driver's bit / socket /
+  extension counts as one, as the schedule counts it. **Stage turns (ours, issue 11):** each
+  turn of the rotary stage the assignment needs adds ``ChangeCosts.turn`` (a pose
+  adjustment's time over a tool change's), so the optimiser sees that turning the product
+  toward the arm that already holds the right tool (2 s) is cheaper than a tool change (8 s
+  at the station plus the travel). With the default :class:`ChangeCosts` (turn 0) it is the
+  paper's plain count;
 * stage turns: step k on arm a may be done at the stage angles of ``angle_masks[k, a]``
   (bits, :class:`planning_core.motion.reach.Reachability`); the stage stays at an angle as
   long as every step accepts it and turns when the next step does not (the fewest turns for
@@ -46,15 +46,18 @@ FIRST_FITTING_CODE = 3
 
 @dataclass(frozen=True)
 class ChangeCosts:
-    """Costs of a fitting change and of a stage turn, in tool changes (see the module doc).
+    """The cost of a stage turn in tool changes (see the module doc).
 
     ``tool_change_s``: one tool change at the station (its change time plus the travel
-    allowance), ``fitting``: a bit / socket / extension change over that, ``turn``: a pose
-    adjustment of the stage over that. The defaults count every change as one and turns as
-    nothing (the paper's plain count).
+    allowance, seconds), ``turn``: a pose adjustment of the stage over that. The default
+    counts turns as nothing (the paper's plain count of tool changes).
+
+    A bit / socket change (3 s) is not weighted below a tool change on purpose: measured on
+    the condenser with the paper's cell (seed 1), weighting it by its time (0.29) cut the
+    makespan 9 % but raised the tool changes from 15 to 23, the count the user asked to keep
+    low.
     """
 
-    fitting: float = 1.0
     turn: float = 0.0
     tool_change_s: float = 0.0
 
@@ -145,11 +148,6 @@ class TaskContext:
         )
 
 
-def _is_fitting_change(a: int, b: int) -> bool:
-    """Both setups are fittings of the library driver: only its bit / socket changes."""
-    return a >= FIRST_FITTING_CODE and b >= FIRST_FITTING_CODE
-
-
 def stage_turns(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
     """The fewest stage turns the assignment needs (see the module doc)."""
     if ctx.angle_masks is None or ctx.n == 0:
@@ -167,32 +165,26 @@ def stage_turns(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
     return turns
 
 
-def _changes(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> tuple[int, int]:
-    """(changes, of which fitting-only changes) summed over the arms."""
-    count = fitting = 0
+def _changes(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
+    """Tool changes summed over the arms (a fitting change counts as one)."""
+    count = 0
     for a in range(ctx.n_arms):
         tools = ctx.tools[arms == a]
         if tools.size == 0:
             continue
-        prev, nxt = tools[:-1], tools[1:]
-        differ = prev != nxt
-        count += int(np.count_nonzero(differ))
-        fitting += int(np.count_nonzero(differ & (prev >= FIRST_FITTING_CODE) & (nxt >= FIRST_FITTING_CODE)))
+        count += int(np.count_nonzero(tools[1:] != tools[:-1]))
         first = int(ctx.initial_tools[a])
         if first >= 0 and tools[0] != first:
             count += 1
-            fitting += _is_fitting_change(first, int(tools[0]))
-    return count, fitting
+    return count
 
 
 def raw_counts(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> tuple[int, float, float]:
-    """(C_parallel, C_change, S_distance) for one arm assignment; ``C_change`` is weighted
-    by :class:`ChangeCosts` (the plain count with the defaults)."""
+    """(C_parallel, C_change, S_distance) for one arm assignment; ``C_change`` includes the
+    stage turns weighted by :class:`ChangeCosts` (the plain count with the defaults)."""
     arms = np.asarray(arms, dtype=np.int64)
     c_parallel = int(np.count_nonzero(arms[1:] == arms[:-1]))
-    count, fitting = _changes(ctx, arms)
-    c = ctx.costs
-    c_change = (count - fitting) + c.fitting * fitting + c.turn * stage_turns(ctx, arms)
+    c_change = _changes(ctx, arms) + ctx.costs.turn * stage_turns(ctx, arms)
     s_distance = 0.0
     for a in range(ctx.n_arms):
         idx = np.flatnonzero(arms == a)
@@ -244,7 +236,7 @@ def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, f
     used = [0] * m
     arms = [0] * n
     w_par, w_chg, w_dst = 1.0 / max(n, 1), 1.0 / max(n - 1, 1), 1.0 / (max(n, 1) * ctx.f_max)
-    w_fit, w_turn = ctx.costs.fitting, ctx.costs.turn
+    w_turn = ctx.costs.turn
     stage = ctx.start_mask
     prev_arm = -1
     c_parallel = unreachable = 0
@@ -256,10 +248,8 @@ def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, f
             if not rk[a]:
                 continue
             cost = w_par if a == prev_arm else 0.0
-            chg = 0.0
             lt = last_tool[a]
-            if lt >= 0 and lt != tk:
-                chg = w_fit if lt >= FIRST_FITTING_CODE and tk >= FIRST_FITTING_CODE else 1.0
+            chg = 1.0 if lt >= 0 and lt != tk else 0.0
             if masks is not None and masks[k][a] and not stage & masks[k][a]:
                 chg += w_turn
             cost += w_chg * chg
@@ -278,9 +268,7 @@ def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, f
             if j >= 0:
                 best_d = math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
             lt = last_tool[0]
-            best_chg = 0.0
-            if lt >= 0 and lt != tk:
-                best_chg = w_fit if lt >= FIRST_FITTING_CODE and tk >= FIRST_FITTING_CODE else 1.0
+            best_chg = 1.0 if lt >= 0 and lt != tk else 0.0
             if masks is not None and masks[k][0] and not stage & masks[k][0]:
                 best_chg += w_turn
         if masks is not None and masks[k][best]:
@@ -310,7 +298,7 @@ def objectives_of_counts(ctx: TaskContext, counts: tuple[int, float, float]) -> 
 
 def tool_change_count(ctx: TaskContext, arms: npt.NDArray[np.int64]) -> int:
     """Tool changes as the schedule incurs them (a fitting change counts as one)."""
-    return _changes(ctx, np.asarray(arms, dtype=np.int64))[0]
+    return _changes(ctx, np.asarray(arms, dtype=np.int64))
 
 
 def allocation_from_arms(

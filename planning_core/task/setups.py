@@ -30,10 +30,10 @@ if TYPE_CHECKING:
     from planning_core.cell.config import CellConfig, ToolConfig
     from planning_core.structure.model import StructureAnalysis
 
-__all__ = ["FIRST_FITTING_CODE", "library_driver", "setup_codes"]
+__all__ = ["FIRST_FITTING_CODE", "setup_codes"]
 
 
-def library_driver(cell: CellConfig) -> ToolConfig | None:
+def _library_driver(cell: CellConfig) -> ToolConfig | None:
     for arm in range(len(cell.arms)):
         for tool in cell.tools_of_kind(arm, Tool.DRIVER):
             if tool.library is not None:
@@ -47,7 +47,7 @@ def setup_codes(assembly: Assembly, structure: StructureAnalysis, cell: CellConf
     from planning_core.motion.stage import fastener_head
 
     codes = [TOOL_CODES[t] for t in structure.tools]
-    driver = library_driver(cell)
+    driver = _library_driver(cell)
     if driver is None:
         return codes
     seen: dict[tuple[str, int, int | None], int] = {}

@@ -62,17 +62,17 @@ def test_without_masks_the_stage_never_turns_and_counts_are_plain() -> None:
     assert raw_counts(ctx, arms)[1] == tool_change_count(ctx, arms) == 2
 
 
-def test_fitting_changes_and_turns_are_weighted() -> None:
+def test_turns_are_weighted_and_fitting_changes_count_one() -> None:
     # one arm, driver fittings A B A, then a gripper; angles: step 2 needs a turn
     setups = [FIRST_FITTING_CODE, FIRST_FITTING_CODE + 1, FIRST_FITTING_CODE, 0]
     tools = [Tool.DRIVER, Tool.DRIVER, Tool.DRIVER, Tool.GRIPPER]
     masks = [[0b0001, 0b0001], [0b0001, 0b0001], [0b0100, 0b0100], [0b0100, 0b0100]]
-    costs = ChangeCosts(fitting=0.3, turn=0.2, tool_change_s=10.0)
+    costs = ChangeCosts(turn=0.2, tool_change_s=10.0)
     ctx = TaskContext.build(range(4), tools, np.zeros((4, 3)), None, 2, None, setups, np.array(masks), costs)
     arms = np.zeros(4, dtype=np.int64)
     assert tool_change_count(ctx, arms) == 3  # two fitting swaps + driver -> gripper
     assert stage_turns(ctx, arms) == 1
-    assert raw_counts(ctx, arms)[1] == pytest.approx(2 * 0.3 + 1.0 + 0.2)
+    assert raw_counts(ctx, arms)[1] == pytest.approx(3 + 0.2)
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -83,7 +83,7 @@ def test_greedy_counts_equal_the_separate_count_with_turns(seed: int) -> None:
     tools = [Tool.DRIVER if c >= 2 else TOOLS[c] for c in setups]
     masks = rng.integers(0, 16, (n, 2))
     reach = masks > 0
-    costs = ChangeCosts(fitting=float(rng.uniform(0.1, 1)), turn=float(rng.uniform(0, 1)), tool_change_s=10.0)
+    costs = ChangeCosts(turn=float(rng.uniform(0, 1)), tool_change_s=10.0)
     order = [int(x) for x in rng.permutation(n)]
     cents = rng.uniform(-0.3, 0.3, (n, 3))
     ctx = TaskContext.build(order, tools, cents, reach, 2, None, setups, masks, costs)
@@ -102,7 +102,7 @@ def _two_tool_cell_case(turn: float) -> tuple[TaskContext, list[Tool]]:
     n = 8
     tools = [Tool.DRIVER if k % 2 == 0 else Tool.SUCTION for k in range(n)]
     masks = np.array([[0b0001, 0b0100]] * n)
-    costs = ChangeCosts(fitting=0.3, turn=turn, tool_change_s=10.5)
+    costs = ChangeCosts(turn=turn, tool_change_s=10.5)
     cents = np.zeros((n, 3))
     cents[:, 0] = np.linspace(0, 0.01, n)
     ctx = TaskContext.build(
