@@ -7,7 +7,7 @@ those at the station), pose adjustments and planned removals without / with the 
 the removals both runs plan, and the cuts. Figures go into ``bench/RESULTS.md`` by hand.
 
 Run: ``python bench/stage_table.py --products sample:condenser sample:television --seeds 0 1 2 3 4
---cell paper --out /tmp/stage-table [--jobs 2]``.
+--cell paper --out /tmp/stage-table [--jobs 2] [--manifest FILE]``.
 """
 
 from __future__ import annotations
@@ -22,12 +22,12 @@ from pathlib import Path
 from typing import Any
 
 
-def _run(product: str, seed: int, cell: str, out: Path) -> Path:
+def _run(product: str, seed: int, cell: str, out: Path, manifest: Path | None) -> Path:
     path = out / f"{product.replace(':', '_').replace('/', '_')}_{cell}_s{seed}.json"
     if path.exists() and path.stat().st_size > 0:
         return path
     cmd = [sys.executable, "-m", "disasm_cli.main", "compare", product, "--cell", cell, "--seed", str(seed)]
-    cmd.append("--json")
+    cmd += ["--json"] + ([] if manifest is None else ["--manifest", str(manifest)])
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
@@ -58,11 +58,12 @@ def main() -> None:
     ap.add_argument("--cell", default="paper")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--manifest", type=Path, help="manifest for every product (e.g. units / up axis of the cr10 parts)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     runs = [(p, s) for p in args.products for s in args.seeds]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        paths = list(pool.map(lambda r: _run(r[0], r[1], args.cell, args.out), runs))
+        paths = list(pool.map(lambda r: _run(r[0], r[1], args.cell, args.out, args.manifest), runs))
     print(
         "| product | seed | common (without / with planned) | makespan s without → with | tool changes "
         "| at the station | pose adj. (with) | makespan cut | tool change cut | station change cut |"
