@@ -58,7 +58,7 @@ def main() -> None:
     ap.add_argument("--cell", default="paper")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--manifest", type=Path, help="manifest for every product (e.g. units / up axis of the cr10 parts)")
+    ap.add_argument("--manifest", type=Path, help="manifest for every product (cr10: units, up axis)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     runs = [(p, s) for p in args.products for s in args.seeds]
