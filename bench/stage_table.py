@@ -29,8 +29,10 @@ def _run(product: str, seed: int, cell: str, out: Path, manifest: Path | None) -
     cmd = [sys.executable, "-m", "disasm_cli.main", "compare", product, "--cell", cell, "--seed", str(seed)]
     cmd += ["--json"] + ([] if manifest is None else ["--manifest", str(manifest)])
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    try:  # exit code 1: one of the two plans failed; its figures say how (status, planned)
+        json.loads(done.stdout)
+    except json.JSONDecodeError:
+        raise SystemExit(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr[-2000:]}") from None
     path.write_text(done.stdout)
     return path
 
@@ -39,12 +41,16 @@ def _pct(x: float | None) -> str:
     return "-" if x is None else f"{100 * x:.1f} %"
 
 
+def _s(x: float | None) -> str:
+    return "-" if x is None else f"{x:.1f}"
+
+
 def _row(name: str, seed: int, c: dict[str, Any]) -> str:
     wo, w = c["like_for_like"]["without_stage"], c["like_for_like"]["with_stage"]
     cut = c["cut"]
     return (
         f"| {name} | {seed} | {c['common_removals']} ({c['without_stage']['planned']} / "
-        f"{c['with_stage']['planned']}) | {wo['makespan_s']:.1f} → {w['makespan_s']:.1f} | "
+        f"{c['with_stage']['planned']}) | {_s(wo['makespan_s'])} → {_s(w['makespan_s'])} | "
         f"{wo['tool_changes']} → {w['tool_changes']} | {wo.get('station_changes')} → "
         f"{w.get('station_changes')} | {w['pose_adjustments']} | {_pct(cut['makespan'])} | "
         f"{_pct(cut['tool_changes'])} | {_pct(cut.get('station_changes'))} |"

@@ -195,6 +195,13 @@ class PoseAdjustmentDoc(_Doc):
     from_angle_rad: float
     to_angle_rad: float
     duration_s: float
+    from_offset_m: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0], description="stage offset before the move, cell frame, m"
+    )
+    to_offset_m: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0],
+        description="stage offset after the move (a move with the same angle only shifts the product)",
+    )
 
 
 class AttemptsDoc(_Doc):

@@ -103,12 +103,21 @@ class ToolChange:
     detail: str | None = None
 
 
+Offset = tuple[float, float, float]
+NO_OFFSET: Offset = (0.0, 0.0, 0.0)
+
+
 @dataclass(frozen=True)
 class PoseAdjustment:
+    """A move of the rotary stage before a step: a turn and / or a translational offset (cell
+    frame, metres; ``MotionOptions.offset_attempts``), one S2 task either way."""
+
     step: int  # happens before this removal step
     from_angle_rad: float
     to_angle_rad: float
     duration_s: float
+    from_offset_m: Offset = NO_OFFSET
+    to_offset_m: Offset = NO_OFFSET
 
 
 @dataclass
@@ -142,6 +151,8 @@ class MotionPlan:
                     "step": a.step,
                     "from_angle_rad": a.from_angle_rad,
                     "to_angle_rad": a.to_angle_rad,
+                    "from_offset_m": list(a.from_offset_m),
+                    "to_offset_m": list(a.to_offset_m),
                     "duration_s": a.duration_s,
                 }
                 for a in self.pose_adjustments

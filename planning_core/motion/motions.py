@@ -62,7 +62,14 @@ from planning_core.cell.library import Fitting
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
-from planning_core.motion.model import JointWaypoint, MotionPlan, PoseAdjustment, TaskMotion, ToolChange
+from planning_core.motion.model import (
+    NO_OFFSET,
+    JointWaypoint,
+    MotionPlan,
+    PoseAdjustment,
+    TaskMotion,
+    ToolChange,
+)
 from planning_core.motion.options import MotionOptions
 from planning_core.motion.scene import TaskScene
 from planning_core.motion.stage import ANGLE_EPS, allowed_angles, rank_stage_choices
@@ -389,9 +396,11 @@ class MotionPlanner:
         arm_q: list[FloatArray],
         current_angle: float,
         fixed: tuple[float, FloatArray] | None = None,
+        current_offset: FloatArray | None = None,
     ) -> tuple[Candidate | None, str]:
         """``fixed`` = (stage angle, offset): plan at that stage pose only (the other arm holds
-        a part on the product meanwhile, so the stage cannot move)."""
+        a part on the product meanwhile, so the stage cannot move). ``current_offset``: the
+        stage's offset now; at the current angle it is tried first (staying costs no move)."""
         ctx, o = self.ctx, self.ctx.options
         s = ctx.structure
         part = step.part
@@ -434,9 +443,17 @@ class MotionPlanner:
             if (ch.angle, ch.direction) in tried:
                 continue
             tried.add((ch.angle, ch.direction))
+            off0 = offset0
+            stay = fixed is None and current_offset is not None and abs(ch.angle - current_angle) <= ANGLE_EPS
+            if stay and float(np.abs(np.asarray(current_offset)).max()) > OFFSET_EPS_M:
+                off0 = np.asarray(current_offset, dtype=float)
             cand, why = self.attempt(
-                part, ch.direction, ch.angle, offset0, ch.camera, arm, tool, remaining, arm_q
+                part, ch.direction, ch.angle, off0, ch.camera, arm, tool, remaining, arm_q
             )
+            if cand is None and off0 is not offset0:  # the nominal pose, as without an offset
+                cand, why = self.attempt(
+                    part, ch.direction, ch.angle, offset0, ch.camera, arm, tool, remaining, arm_q
+                )
             if cand is not None:
                 return cand, "ok"
             failures.append(f"angle {np.rad2deg(ch.angle):.0f} deg, direction {ch.direction}: {why}")
@@ -512,6 +529,11 @@ def tool_change_time(cell: Cell, arm: int, q: FloatArray, station_change_s: floa
 
 
 LOOKAHEAD_STEPS = 8
+OFFSET_EPS_M = 1e-6
+
+
+def _offset_differs(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    return max(abs(x - y) for x, y in zip(a, b, strict=True)) > OFFSET_EPS_M
 
 
 def turn_lookahead(
@@ -578,6 +600,7 @@ def plan_motions(
     arm_q = [np.asarray(a.home_q, dtype=float) for a in cell.arms]
     arm_tool: list[str | None] = [a.initial_tool for a in cell.config.arms]
     angle = 0.0
+    offset: tuple[float, float, float] = NO_OFFSET  # the stage's translational offset, cell frame, m
     tasks: list[TaskMotion] = []
     changes: list[ToolChange] = []
     adjustments: list[PoseAdjustment] = []
@@ -636,11 +659,13 @@ def plan_motions(
                     present,
                     arm_q,
                     arm_tool,
-                    angle,
+                    (angle, np.asarray(offset)),
                     held,
                 )
             else:
-                cand, why = planner.plan_step(k, step, arm, tool, present, arm_q, angle)
+                cand, why = planner.plan_step(
+                    k, step, arm, tool, present, arm_q, angle, current_offset=np.asarray(offset)
+                )
                 # no motion with the tool in hand: a cell changes to another tool that does the
                 # same job (another driver, the other hand tool when no grasp was found)
                 alternatives = [(kind, t) for t in names if t != tool]
@@ -650,7 +675,9 @@ def plan_motions(
                 for alt, alt_tool in alternatives:
                     if cand is not None:
                         break
-                    cand, why_alt = planner.plan_step(k, step, arm, alt_tool, present, arm_q, angle)
+                    cand, why_alt = planner.plan_step(
+                        k, step, arm, alt_tool, present, arm_q, angle, current_offset=np.asarray(offset)
+                    )
                     if cand is None:
                         why = f"{why}; with {alt_tool} instead: {why_alt}"
                         continue
@@ -683,9 +710,18 @@ def plan_motions(
             task.stage_offset_m = (float(cand.offset[0]), float(cand.offset[1]), float(cand.offset[2]))
             task.grasp_pose = [[float(x) for x in row] for row in cand.grasp.tcp]
             task.camera = cand.camera
-            if abs(cand.angle - angle) > ANGLE_EPS:
-                adjustments.append(PoseAdjustment(k, angle, cand.angle, cell.config.stage.pose_adjust_time_s))
-                angle = cand.angle
+            if abs(cand.angle - angle) > ANGLE_EPS or _offset_differs(task.stage_offset_m, offset):
+                adjustments.append(
+                    PoseAdjustment(
+                        k,
+                        angle,
+                        cand.angle,
+                        cell.config.stage.pose_adjust_time_s,
+                        from_offset_m=offset,
+                        to_offset_m=task.stage_offset_m,
+                    )
+                )
+                angle, offset = cand.angle, task.stage_offset_m
             task.stage_angle_rad = cand.angle
             arm_q[arm] = qs[-1]
             phase = _waypoint_phases(cand)
@@ -757,7 +793,7 @@ def _plan_supported(
     present: npt.NDArray[np.bool_],
     arm_q: list[FloatArray],
     arm_tool: list[str | None],
-    angle: float,
+    stage_pose: tuple[float, FloatArray],
     held: dict[int, _Held],
 ) -> tuple[Candidate | None, str]:
     """A supported removal (ours, issue 10): step ``k`` takes ``step.part`` out while the other
@@ -789,7 +825,10 @@ def _plan_supported(
     tool_q = current if current in choices else choices[0]
     without = present.copy()
     without[step.part] = False
-    cand_q, why = planner.plan_step(k + 1, carry, holder, tool_q, without, arm_q, angle)
+    angle, offset = stage_pose
+    cand_q, why = planner.plan_step(
+        k + 1, carry, holder, tool_q, without, arm_q, angle, current_offset=offset
+    )
     if cand_q is None:
         return None, f"supported removal: the other arm cannot hold and carry off {names[q]}: {why}"
     # the approach and the grasp happen while the supported part is still there

@@ -26,6 +26,7 @@ from planning_core.task.model import Allocation
 log = logging.getLogger(__name__)
 
 _ANGLE_TOL = 1e-9
+_OFFSET_TOL_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -38,10 +39,12 @@ class _PendingToolChange:
 
 @dataclass(frozen=True)
 class _PendingPose:
-    """Pose adjustments of excluded steps, composed: the stage was at ``from_angle``."""
+    """Pose adjustments of excluded steps, composed: the stage was at ``from_angle`` and
+    ``from_offset`` (cell frame, m)."""
 
     from_angle_rad: float
     duration_s: float
+    from_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def _angle_differs(a: float, b: float) -> bool:
@@ -69,10 +72,16 @@ def _effective_tool_change(
     return own.duration_s if own is not None else pending.duration_s
 
 
-def _effective_pose(pending: _PendingPose | None, own: PoseAdjustment | None, angle: float) -> float | None:
+def _effective_pose(
+    pending: _PendingPose | None,
+    own: PoseAdjustment | None,
+    angle: float,
+    offset: tuple[float, float, float],
+) -> float | None:
     if pending is None:
         return own.duration_s if own is not None else None
-    if not _angle_differs(pending.from_angle_rad, angle):
+    moved = max(abs(a - b) for a, b in zip(pending.from_offset_m, offset, strict=True)) > _OFFSET_TOL_M
+    if not _angle_differs(pending.from_angle_rad, angle) and not moved:
         return None
     return own.duration_s if own is not None else pending.duration_s
 
@@ -134,6 +143,7 @@ def problem_from_motion(
                 pending_pose = _PendingPose(
                     pending_pose.from_angle_rad if pending_pose else own_pose.from_angle_rad,
                     own_pose.duration_s,
+                    pending_pose.from_offset_m if pending_pose else own_pose.from_offset_m,
                 )
             continue
         if tm.part != step.part:
@@ -148,7 +158,7 @@ def problem_from_motion(
             )
         pend_tc = pending_tc.pop(arm, None)
         tc_s = _effective_tool_change(pend_tc, own_tc, tm.tool)
-        pose_s = _effective_pose(pending_pose, own_pose, tm.stage_angle_rad)
+        pose_s = _effective_pose(pending_pose, own_pose, tm.stage_angle_rad, tm.stage_offset_m)
         if pend_tc is not None:
             notes.append(f"step {k}: tool change merged with those of excluded steps -> {tc_s}")
         if pending_pose is not None:

@@ -114,16 +114,19 @@ def test_fastener_heads_face_a_camera_and_angles_change_only_with_adjustments(
         else:
             assert t.camera is None
     adjust = {a.step: a for a in stage_plan.pose_adjustments}
-    angle = 0.0
+    angle, offset = 0.0, (0.0, 0.0, 0.0)
     for t in stage_plan.tasks:
-        if abs(t.stage_angle_rad - angle) > 1e-9:
+        moved = max(abs(a - b) for a, b in zip(t.stage_offset_m, offset, strict=True)) > 1e-6
+        if abs(t.stage_angle_rad - angle) > 1e-9 or moved:  # a turn or a shift: one S2 task
             a = adjust.pop(t.step)
             assert a.from_angle_rad == pytest.approx(angle) and a.to_angle_rad == pytest.approx(
                 t.stage_angle_rad
             )
+            assert a.from_offset_m == pytest.approx(offset)
+            assert a.to_offset_m == pytest.approx(t.stage_offset_m)
             assert a.duration_s == stage_cell.config.stage.pose_adjust_time_s
-            angle = t.stage_angle_rad
-    assert adjust == {}  # no adjustment without an angle change
+            angle, offset = t.stage_angle_rad, t.stage_offset_m
+    assert adjust == {}  # no adjustment without a move of the stage
     assert stage_plan.stats["pose_adjustments"] == len(stage_plan.pose_adjustments)
 
 

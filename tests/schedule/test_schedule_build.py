@@ -115,6 +115,40 @@ def test_failed_step_setups_carried_to_next_job() -> None:
     assert check_schedule(prob, solve(prob)) == []
 
 
+def test_a_stage_shift_is_a_pose_adjustment_and_carries_over_like_a_turn() -> None:
+    """Step 1 shifts the stage by 2 cm at the same angle: an S2 task. When step 1 fails, the
+    stage never shifted: step 2 at the nominal pose needs no move; step 2 at the shifted pose
+    does."""
+    from dataclasses import replace
+
+    shift = (0.02, 0.0, 0.0)
+    tools = [Tool.GRIPPER, Tool.GRIPPER, Tool.GRIPPER, Tool.GRIPPER]
+    shifted = replace(motion(1, 11, 1, Tool.GRIPPER, 0.0, 6.0), stage_offset_m=shift)
+    back = PoseAdjustment(2, 0.0, 0.0, 2.0, from_offset_m=shift)
+    plan = MotionPlan(
+        tasks=[motion(0, 10, 0, Tool.GRIPPER, 0.0, 8.5), shifted, motion(2, 12, 0, Tool.GRIPPER, 0.0, 5.0)],
+        tool_changes=[],
+        pose_adjustments=[PoseAdjustment(1, 0.0, 0.0, 2.0, to_offset_m=shift), back],
+    )
+    steps = STEPS[:3]
+    prob = problem_from_motion(steps, allocation([0, 1, 0], tools[:3]), plan, NAMES)
+    assert [j.pose_adjust_s for j in prob.jobs] == [None, 2.0, 2.0]
+    s = solve(prob)
+    assert check_schedule(prob, s) == [] and s.pose_adjustments == 2
+    failed = replace(shifted, reason="no path", duration_s=0.0)
+    prob = problem_from_motion(
+        steps,
+        allocation([0, 1, 0], tools[:3]),
+        replace(plan, tasks=[plan.tasks[0], failed, plan.tasks[2]]),
+        NAMES,
+    )
+    assert [j.pose_adjust_s for j in prob.jobs] == [None, None]  # shift and shift back cancel
+    stays = replace(plan.tasks[2], stage_offset_m=shift)
+    plan2 = replace(plan, tasks=[plan.tasks[0], failed, stays], pose_adjustments=plan.pose_adjustments[:1])
+    prob = problem_from_motion(steps, allocation([0, 1, 0], tools[:3]), plan2, NAMES)
+    assert [j.pose_adjust_s for j in prob.jobs] == [None, 2.0]  # the shift is still needed
+
+
 def test_mismatches_are_input_errors() -> None:
     tools = [Tool.GRIPPER] * 4
     plan = MotionPlan(tasks=[motion(0, 11, 0, Tool.GRIPPER, 0.0, 1.0)], tool_changes=[], pose_adjustments=[])
