@@ -58,6 +58,7 @@ def backoff_of(settings: Settings) -> Backoff:
 def run_server(host: str = "127.0.0.1", port: int = 8000, with_worker: bool = True) -> None:
     """Serve the API on ``host:port`` until interrupted (and a worker, unless ``with_worker=False``)."""
     from app.publish import make_celery, publish_job
+    from app.webhooks.sender import WebhookSender
     from worker.reconciler import Reconciler
 
     settings = Settings()
@@ -85,6 +86,7 @@ def run_server(host: str = "127.0.0.1", port: int = 8000, with_worker: bool = Tr
     # Its own Celery app: publishing never shares a producer with the request threads.
     reconciler_celery = make_celery(settings)
     reconciler = Reconciler(ctx, lambda job_id: publish_job(reconciler_celery, settings, job_id))
+    webhooks = WebhookSender(ctx.sessions, settings)  # also in its worker: they share by lease
 
     def _exit_on_signal(signum: int, _frame: object) -> None:
         # uvicorn re-raises SIGTERM after its graceful shutdown; turning it into SystemExit
@@ -96,11 +98,13 @@ def run_server(host: str = "127.0.0.1", port: int = 8000, with_worker: bool = Tr
         if supervisor is not None:
             supervisor.start()
         reconciler.start()
+        webhooks.start()
         log.info("reconciler started in the server process (every %.1f s)", settings.reconcile_interval_s)
         uvicorn.run(
             app, host=host, port=port, log_level=settings.log_level.lower(), access_log=settings.access_log
         )
     finally:
+        webhooks.stop()
         reconciler.stop()
         if supervisor is not None:
             supervisor.stop()

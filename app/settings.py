@@ -188,11 +188,61 @@ class Settings(BaseSettings):
         "by route and status.",
     )
 
+    # webhooks (issue 14)
+    webhook_allowed_hosts: str = Field(
+        "",
+        description="Hosts webhook URLs may name, comma-separated: names, `*.example.com` wildcards, "
+        "IP addresses or CIDR ranges (`10.1.0.0/16`). Empty: any host except loopback, private, "
+        "link-local and unspecified IP literals and `localhost` (list such hosts here to allow them).",
+    )
+    webhook_retry_schedule_s: str = Field(
+        "5,300,1800,7200,18000,36000,36000",
+        description="Delays (s, comma-separated) before each retry of a failed webhook delivery: the "
+        "default retries 7 times over 27.6 h (5 s, 5 min, 30 min, 2 h, 5 h, 10 h, 10 h) after the first "
+        "attempt; then the delivery is failed (redeliver it by hand).",
+    )
+    webhook_timeout_s: float = Field(
+        10.0, gt=0, description="Time (s) one webhook POST may take; longer counts as a failed attempt."
+    )
+    webhook_disable_after: int = Field(
+        5,
+        ge=1,
+        description="A webhook subscription is disabled (with the reason) after this many deliveries in "
+        "a row failed every attempt; any successful attempt resets the count.",
+    )
+    webhook_send_interval_s: float = Field(
+        0.5, gt=0, description="How often each worker's webhook sender looks for due deliveries (s)."
+    )
+    webhook_lease_s: float = Field(
+        60.0,
+        gt=0,
+        description="A delivery a sender took is re-sent by another after this long when its sender "
+        "died before recording the attempt (at-least-once; receivers dedupe by webhook-id).",
+    )
+    webhook_sender_threads: int = Field(
+        4, ge=1, description="Subscriptions one sender posts to at once (each one's deliveries in order)."
+    )
+    webhook_max_subscriptions: int = Field(
+        20, ge=1, description="Most webhook subscriptions one tenant may have."
+    )
+
     @model_validator(mode="after")
     def _limits_order(self) -> Settings:
         if self.job_hard_time_limit_s <= self.job_soft_time_limit_s:
             raise ValueError("job_hard_time_limit_s must be larger than job_soft_time_limit_s")
+        _ = self.webhook_retry_delays  # refuse a malformed schedule at start
         return self
+
+    @property
+    def webhook_retry_delays(self) -> tuple[float, ...]:
+        """``webhook_retry_schedule_s`` as seconds (ValueError naming the setting when malformed)."""
+        try:
+            delays = tuple(float(x) for x in self.webhook_retry_schedule_s.split(",") if x.strip())
+        except ValueError:
+            raise ValueError("webhook_retry_schedule_s must be comma-separated seconds") from None
+        if any(not (d >= 0 and d < 10**7) for d in delays):
+            raise ValueError("webhook_retry_schedule_s: every delay must be between 0 and 1e7 s")
+        return delays
 
     # -- derived values ----------------------------------------------------------------
     @property

@@ -2,12 +2,19 @@
 
 The broker carries one message per job, but a message is a unit of capacity, not an order:
 the worker that takes a message runs the queued job of the tenant with the fewest running
-jobs (oldest first among equals), which is the message's own job unless another tenant waits.
+jobs (among equals the highest ``priority``, then the oldest), which is the message's own job
+unless another tenant's or a higher-priority job waits.
 Every message still runs one queued job, so every job runs; one tenant's fifty queued jobs
 no longer make another tenant's single job wait behind all of them. A job that is not queued
 (a stale running job being taken over) is always run by its own message; a message whose own
 job another message already ran (it was swapped) runs the fairest queued job instead
 (:func:`fairest_queued`), so no queued job waits for the reconciler to send it again.
+
+Priority (issue 14, the ISA-95 job order's): since a message is capacity and the job it runs is
+picked here, this pick *is* the queue's order, whatever order the broker hands messages out
+in; no broker priorities or extra queues are needed (and none could overtake the pick).
+Fairness between tenants comes first, so one tenant's high priorities never starve another
+tenant's jobs; within a tenant (and between tenants running as many jobs) higher runs first.
 """
 
 from __future__ import annotations
@@ -20,10 +27,11 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.db.models import JobRow
 
 CANDIDATES = 1000
-"""Queued jobs looked at per pick (oldest first): bounds the query on a long queue."""
+"""Queued jobs looked at per pick (highest priority, then oldest first): bounds the query on a
+long queue (each tenant has at most ``max_open_jobs_per_tenant`` of them)."""
 
-FairKey = tuple[int, datetime, str]
-"""(running jobs of the tenant, created at, job id): the smallest runs first."""
+FairKey = tuple[int, int, datetime, str]
+"""(running jobs of the tenant, -priority, created at, job id): the smallest runs first."""
 
 
 def _running_by_tenant(s: Session) -> dict[str, int]:
@@ -36,14 +44,17 @@ def _running_by_tenant(s: Session) -> dict[str, int]:
 def _best_queued(s: Session, max_attempts: int, running: dict[str, int]) -> tuple[str, FairKey] | None:
     """The fairest queued job and its key (None: nothing is queued)."""
     queued = s.execute(
-        select(JobRow.id, JobRow.tenant_id, JobRow.created_at)
+        select(JobRow.id, JobRow.tenant_id, JobRow.created_at, JobRow.priority)
         .where(JobRow.status == "queued", JobRow.cancel_requested.is_(False), JobRow.attempts < max_attempts)
-        .order_by(JobRow.created_at, JobRow.id)
+        .order_by(JobRow.priority.desc(), JobRow.created_at, JobRow.id)
         .limit(CANDIDATES)
     ).all()
     if not queued:
         return None
-    keyed = [((running.get(str(r.tenant_id), 0), r.created_at, str(r.id)), str(r.id)) for r in queued]
+    keyed = [
+        ((running.get(str(r.tenant_id), 0), -int(r.priority), r.created_at, str(r.id)), str(r.id))
+        for r in queued
+    ]
     key, best = min(keyed)
     return best, key
 
@@ -59,7 +70,7 @@ def fair_pick(sessions: sessionmaker[Session], job_id: str, max_attempts: int) -
         if found is None:
             return job_id
         best, key = found
-        own_key: FairKey = (running.get(own.tenant_id, 0), own.created_at, own.id)
+        own_key: FairKey = (running.get(own.tenant_id, 0), -own.priority, own.created_at, own.id)
         return best if key < own_key else job_id
 
 

@@ -24,6 +24,7 @@ from sqlalchemy import select, update
 
 from app.context import ServiceContext
 from app.db.models import JobEvent, JobRow, utcnow
+from app.webhooks import outbox
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +61,7 @@ def reconcile_once(ctx: ServiceContext, publish: Publish) -> dict[str, int]:
                 ).rowcount  # type: ignore[attr-defined]
                 if n:
                     s.add(JobEvent(job_id=job_id, at=now, kind=status, message=error["message"]))
+                    outbox.record(s, job_id)
                     counts["cancelled_stale" if cancel else "failed_stale"] += 1
                 continue
             n = s.execute(
@@ -69,6 +71,7 @@ def reconcile_once(ctx: ServiceContext, publish: Publish) -> dict[str, int]:
             ).rowcount  # type: ignore[attr-defined]
             if n:
                 s.add(JobEvent(job_id=job_id, at=now, kind="requeued", message="heartbeat stale"))
+                outbox.record(s, job_id)
                 counts["requeued_stale"] += 1
                 to_send.append(job_id)
         waiting = s.scalars(

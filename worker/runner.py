@@ -26,6 +26,7 @@ from sqlalchemy import delete, or_, select, update
 from app.context import ServiceContext
 from app.db.models import AssemblyRow, JobEvent, JobRow, ResultRow, utcnow
 from app.importer import limits_from, load_for_planning
+from app.webhooks import outbox
 from planning_core.errors import InputError, PlanningCancelled
 from worker.documents import dumps, problem_to_json
 
@@ -82,6 +83,7 @@ class JobRunner:
             ).rowcount  # type: ignore[attr-defined]
             if claimed:
                 s.add(JobEvent(job_id=self.job_id, at=now, kind="claimed", message=self.worker_name))
+                outbox.record(s, self.job_id)
                 return True
             row = s.get(JobRow, self.job_id)
             if row is None:
@@ -105,15 +107,18 @@ class JobRunner:
         row.claim_token = None
         row.finished_at = utcnow()
         s.add(JobEvent(job_id=row.id, kind=status, message=error.get("message")))
+        outbox.record(s, row.id)
 
     def release(self) -> None:
         """Give the job back to the queue (transient failure before a retry)."""
         with self.ctx.sessions() as s, s.begin():
-            s.execute(
+            n = s.execute(
                 update(JobRow)
                 .where(JobRow.id == self.job_id, JobRow.claim_token == self.token)
                 .values(status="queued", claim_token=None, enqueued_at=utcnow(), message="retrying")
-            )
+            ).rowcount  # type: ignore[attr-defined]
+            if n:
+                outbox.record(s, self.job_id)
 
     # ---------------------------------------------------------------- heartbeat
     def _heartbeat_loop(self) -> None:
@@ -167,7 +172,7 @@ class JobRunner:
         figures = {k: v for k, v in (event.figures or {}).items() if isinstance(v, int | float | str | bool)}
         try:
             with self.ctx.sessions() as s, s.begin():
-                s.execute(
+                n = s.execute(
                     update(JobRow)
                     .where(JobRow.id == self.job_id, JobRow.claim_token == self.token)
                     .values(
@@ -176,7 +181,9 @@ class JobRunner:
                         level_percent=float(event.level_percent),
                         message=str(event.message)[:500],
                     )
-                )
+                ).rowcount  # type: ignore[attr-defined]
+                if n and level_changed:  # "running, at level X": one event per level
+                    outbox.record(s, self.job_id)
                 s.add(
                     JobEvent(
                         job_id=self.job_id,
@@ -281,6 +288,7 @@ class JobRunner:
                 s.execute(delete(ResultRow).where(ResultRow.job_id == self.job_id))
                 s.add(result)
             s.add(JobEvent(job_id=self.job_id, at=now, kind=status, message=(error or {}).get("message")))
+            outbox.record(s, self.job_id)
         log.info("job %s %s", self.job_id, status)
         return status
 

@@ -21,6 +21,7 @@ from app.context import ServiceContext
 from app.liveness import WorkerBeat
 from app.publish import TASK_NAME, make_celery, publish_job
 from app.settings import Settings
+from app.webhooks.sender import WebhookSender
 from worker.fairness import fair_pick, fairest_queued
 from worker.reconciler import Reconciler
 from worker.runner import JobRunner
@@ -39,6 +40,7 @@ TRANSIENT: tuple[type[BaseException], ...] = (
 _contexts: dict[int, ServiceContext] = {}
 _reconciler: Reconciler | None = None
 _beat: WorkerBeat | None = None
+_webhooks: WebhookSender | None = None
 
 
 def context() -> ServiceContext:
@@ -59,7 +61,7 @@ def _child_started(**_: Any) -> None:
 
 @worker_ready.connect
 def _start_reconciler(**_: Any) -> None:
-    global _reconciler, _beat
+    global _reconciler, _beat, _webhooks
     ctx = context()
     # liveness first: /readyz reads it (table worker_heartbeats)
     _beat = WorkerBeat(ctx.sessions, settings.worker_heartbeat_interval_s, [settings.queue])
@@ -67,6 +69,8 @@ def _start_reconciler(**_: Any) -> None:
     _reconciler = Reconciler(ctx, lambda job_id: publish_job(celery, settings, job_id))
     _reconciler.start()
     log.info("reconciler started (every %.1f s)", settings.reconcile_interval_s)
+    _webhooks = WebhookSender(ctx.sessions, settings)  # the outbox: job events to the MES
+    _webhooks.start()
 
 
 @worker_shutdown.connect
@@ -75,6 +79,8 @@ def _stop_reconciler(**_: Any) -> None:
         _reconciler.stop()
     if _beat is not None:
         _beat.stop()
+    if _webhooks is not None:
+        _webhooks.stop()
 
 
 def _is_transient(err: BaseException) -> bool:

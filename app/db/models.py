@@ -1,4 +1,5 @@
-"""SQLAlchemy 2 models: tenants and API keys, assemblies, cells, jobs, job events, results, worker heartbeats.
+"""SQLAlchemy 2 models: tenants and API keys, assemblies, cells, jobs, job events, results, worker
+heartbeats, webhook subscriptions with their outbox and delivery attempts.
 
 Timestamps are timezone-aware UTC (:class:`UtcDateTime` normalises SQLite's naive values).
 JSON documents are stored in ``JSON`` columns (JSONB-compatible on PostgreSQL, TEXT on SQLite).
@@ -24,6 +25,7 @@ from sqlalchemy import (
     Text,
     TypeDecorator,
     UniqueConstraint,
+    text,
 )
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
@@ -118,6 +120,7 @@ class AssemblyRow(Base):
     """An uploaded assembly: the file in the content store, its manifest and the user's overrides."""
 
     __tablename__ = "assemblies"
+    __table_args__ = (UniqueConstraint("tenant_id", "external_id", name="uq_assemblies_tenant_external_id"),)
 
     id: Mapped[str] = mapped_column(String(40), primary_key=True)
     tenant_id: Mapped[str] = mapped_column(ForeignKey("tenants.id", ondelete="CASCADE"), index=True)
@@ -130,6 +133,8 @@ class AssemblyRow(Base):
     summary: Mapped[dict[str, Any]] = mapped_column(JSON, doc="part list with labels, base, targets")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # the MES's reference (e.g. its product or work-order number), unique per tenant (issue 14)
+    external_id: Mapped[str | None] = mapped_column(String(200), default=None)
 
 
 class CellRow(Base):
@@ -146,7 +151,20 @@ class JobRow(Base):
     """One planning job. ``claim_token`` identifies the worker run that owns a running job."""
 
     __tablename__ = "jobs"
-    __table_args__ = (Index("ix_jobs_tenant_status_created", "tenant_id", "status", "created_at"),)
+    __table_args__ = (
+        Index("ix_jobs_tenant_status_created", "tenant_id", "status", "created_at"),
+        # one open job per work order: the database refuses a second one even when two
+        # submissions race (the API answers 409 naming the open job)
+        Index(
+            "uq_jobs_tenant_external_id_open",
+            "tenant_id",
+            "external_id",
+            unique=True,
+            postgresql_where=text("status IN ('queued', 'running')"),
+            sqlite_where=text("status IN ('queued', 'running')"),
+        ),
+        Index("ix_jobs_tenant_external_id", "tenant_id", "external_id"),
+    )
 
     id: Mapped[str] = mapped_column(String(40), primary_key=True)
     tenant_id: Mapped[str] = mapped_column(ForeignKey("tenants.id", ondelete="CASCADE"), index=True)
@@ -171,6 +189,11 @@ class JobRow(Base):
     started_at: Mapped[datetime | None] = mapped_column(default=None)
     heartbeat_at: Mapped[datetime | None] = mapped_column(default=None)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
+    # issue 14: the MES's work-order reference, the ISA-95 job-order priority (higher runs
+    # first) and the time the MES places the schedule's zero at (None: the finish time)
+    external_id: Mapped[str | None] = mapped_column(String(200), default=None)
+    priority: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
+    planned_start: Mapped[datetime | None] = mapped_column(default=None)
 
 
 class JobEvent(Base):
@@ -238,3 +261,64 @@ class WorkerHeartbeat(Base):
     started_at: Mapped[datetime] = mapped_column(default=utcnow)
     beat_at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
     stopped_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class WebhookSubscription(Base):
+    """A tenant's webhook endpoint (issue 14). The secret is kept as given to the tenant
+    (``whsec_`` + base64): Standard Webhooks signs with HMAC-SHA256, a symmetric key."""
+
+    __tablename__ = "webhook_subscriptions"
+
+    id: Mapped[str] = mapped_column(String(40), primary_key=True)
+    tenant_id: Mapped[str] = mapped_column(ForeignKey("tenants.id", ondelete="CASCADE"), index=True)
+    url: Mapped[str] = mapped_column(String(2000))
+    events: Mapped[list[Any]] = mapped_column(JSON, doc="event types, e.g. job.succeeded")
+    description: Mapped[str] = mapped_column(String(500), default="")
+    secret: Mapped[str] = mapped_column(String(100))
+    enabled: Mapped[bool] = mapped_column(Boolean, default=True)
+    disabled_reason: Mapped[str | None] = mapped_column(String(500), default=None)
+    disabled_at: Mapped[datetime | None] = mapped_column(default=None)
+    consecutive_failures: Mapped[int] = mapped_column(Integer, default=0)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class WebhookDelivery(Base):
+    """The outbox: one message to one subscription, inserted in the transaction of the job
+    state change it reports, sent (and retried) by the senders of the workers. ``id`` is the
+    Standard Webhooks ``webhook-id`` (the same on every retry); ``payload`` the exact body."""
+
+    __tablename__ = "webhook_deliveries"
+    __table_args__ = (Index("ix_webhook_deliveries_due", "state", "next_attempt_at"),)
+
+    id: Mapped[str] = mapped_column(String(40), primary_key=True, doc="msg_...")
+    subscription_id: Mapped[str] = mapped_column(
+        ForeignKey("webhook_subscriptions.id", ondelete="CASCADE"), index=True
+    )
+    tenant_id: Mapped[str] = mapped_column(String(40))
+    job_id: Mapped[str | None] = mapped_column(String(40), default=None, index=True)
+    event_type: Mapped[str] = mapped_column(String(40))
+    payload: Mapped[str] = mapped_column(Text)
+    state: Mapped[str] = mapped_column(String(16), default="pending", doc="pending | delivered | failed")
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    next_attempt_at: Mapped[datetime] = mapped_column(default=utcnow)
+    lease_until: Mapped[datetime | None] = mapped_column(default=None, doc="a sender is sending it")
+    delivered_at: Mapped[datetime | None] = mapped_column(default=None)
+    last_status: Mapped[int | None] = mapped_column(Integer, default=None)
+    last_error: Mapped[str | None] = mapped_column(String(500), default=None)
+
+
+class WebhookAttempt(Base):
+    """One HTTP attempt of a delivery: the delivery log."""
+
+    __tablename__ = "webhook_attempts"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    delivery_id: Mapped[str] = mapped_column(
+        ForeignKey("webhook_deliveries.id", ondelete="CASCADE"), index=True
+    )
+    at: Mapped[datetime] = mapped_column(default=utcnow)
+    status_code: Mapped[int | None] = mapped_column(Integer, default=None)
+    error: Mapped[str | None] = mapped_column(String(500), default=None)
+    duration_ms: Mapped[float] = mapped_column(Float, default=0.0)
+    sender: Mapped[str] = mapped_column(String(200), default="")

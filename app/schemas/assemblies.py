@@ -58,6 +58,7 @@ class AssemblyOut(BaseModel):
     )
     created_at: datetime
     updated_at: datetime
+    external_id: str | None = Field(None, description="the MES's reference of this product, if given")
 
 
 class AssemblyPatch(BaseModel):

@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, StringConstraints
 
 from planning_core.options import PlanOptions
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+
+ExternalId = Annotated[
+    str,
+    StringConstraints(min_length=1, max_length=200, pattern=r"^[!-~]([ -~]*[!-~])?$"),
+]
+"""The MES's reference (work order, job order): printable ASCII, no leading/trailing blanks."""
+
+PRIORITY_MIN, PRIORITY_MAX = -1000, 1000
 
 
 class JobCreate(BaseModel):
@@ -18,6 +26,24 @@ class JobCreate(BaseModel):
     assembly_id: str = Field(min_length=1, max_length=40)
     cell_id: str = Field("default", min_length=1, max_length=40, description="a cell id or a built-in")
     options: PlanOptions = Field(default_factory=PlanOptions)
+    external_id: ExternalId | None = Field(
+        None,
+        description="the MES's work-order reference: unique among the tenant's open (queued or "
+        "running) jobs (a second one answers 409 naming the open job), filterable "
+        "(GET /v1/jobs?external_id=...), echoed in every webhook event",
+    )
+    priority: int = Field(
+        0,
+        ge=PRIORITY_MIN,
+        le=PRIORITY_MAX,
+        description="ISA-95 job-order priority: higher runs first, among the queued jobs of the "
+        "tenants with the fewest running jobs (fairness between tenants comes first)",
+    )
+    planned_start: AwareDatetime | None = Field(
+        None,
+        description="ISO 8601 time with a zone at which the MES starts the schedule: the zero of "
+        "the times in schedule.xml / schedule.csv (default: the job's finish time)",
+    )
 
 
 class JobError(BaseModel):
@@ -39,6 +65,8 @@ def job_links(job_id: str) -> dict[str, str]:
         "gantt_svg": f"{base}/gantt.svg",
         "gantt_png": f"{base}/gantt.png",
         "events": f"{base}/events",
+        "schedule_xml": f"{base}/schedule.xml",
+        "schedule_csv": f"{base}/schedule.csv",
     }
 
 
@@ -49,6 +77,8 @@ class JobLinks(BaseModel):
     gantt_svg: str
     gantt_png: str
     events: str
+    schedule_xml: str
+    schedule_csv: str
 
 
 class JobOut(BaseModel):
@@ -71,6 +101,9 @@ class JobOut(BaseModel):
     started_at: datetime | None
     heartbeat_at: datetime | None
     finished_at: datetime | None
+    external_id: str | None = Field(description="the MES's work-order reference, if given")
+    priority: int = Field(description="higher runs first")
+    planned_start: datetime | None = Field(description="zero of the exported schedule times (None: finish)")
     links: JobLinks
 
 

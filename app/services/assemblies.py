@@ -54,6 +54,7 @@ def to_out(row: AssemblyRow) -> AssemblyOut:
         overrides=row.overrides or {},
         created_at=row.created_at,
         updated_at=row.updated_at,
+        external_id=row.external_id,
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from datetime import UTC
 
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
@@ -12,8 +13,9 @@ from app.context import ServiceContext
 from app.db.models import JobEvent, JobRow, ResultRow, new_id, utcnow
 from app.problems import ProblemError, ProblemItem, not_found
 from app.schemas.jobs import JobCreate, JobLinks, JobOut, job_links
-from app.services import assemblies, cells
+from app.services import assemblies, cells, work_orders
 from app.services.status_reads import status_document
+from app.webhooks import outbox
 
 log = logging.getLogger(__name__)
 
@@ -59,12 +61,16 @@ def to_out(row: JobRow) -> JobOut:
         started_at=row.started_at,
         heartbeat_at=row.heartbeat_at,
         finished_at=row.finished_at,
+        external_id=row.external_id,
+        priority=row.priority,
+        planned_start=row.planned_start,
         links=JobLinks(**job_links(row.id)),
     )
 
 
 def new_job(s: Session, tenant_id: str, body: JobCreate) -> JobRow:
     """Validate the references and options against the stored assembly; add the job row."""
+    work_orders.check_job_free(s, tenant_id, body.external_id)
     asm = assemblies.get_owned(s, tenant_id, body.assembly_id, field="assembly_id")
     cell_id, cell_config = cells.resolve(s, tenant_id, body.cell_id, field="cell_id")
     names = {p["name"] for p in asm.summary["parts"]}
@@ -96,10 +102,14 @@ def new_job(s: Session, tenant_id: str, body: JobCreate) -> JobRow:
         attempts=0,
         created_at=now,
         enqueued_at=now,
+        external_id=body.external_id,
+        priority=body.priority,
+        planned_start=None if body.planned_start is None else body.planned_start.astimezone(UTC),
     )
     s.add(row)
     s.flush()  # the event references the job: insert the job first
     s.add(JobEvent(job_id=row.id, at=now, kind="queued"))
+    outbox.record(s, row.id)  # the webhook event commits with the job, or neither does
     return row
 
 
@@ -115,13 +125,21 @@ def publish(ctx: ServiceContext, job_id: str) -> None:
 
 
 def list_jobs(
-    s: Session, tenant_id: str, status: str | None, limit: int, offset: int
+    s: Session,
+    tenant_id: str,
+    status: str | None,
+    limit: int,
+    offset: int,
+    external_id: str | None = None,
 ) -> tuple[list[JobRow], int]:
     q = select(JobRow).where(JobRow.tenant_id == tenant_id)
     c = select(func.count()).select_from(JobRow).where(JobRow.tenant_id == tenant_id)
     if status is not None:
         q = q.where(JobRow.status == status)
         c = c.where(JobRow.status == status)
+    if external_id is not None:
+        q = q.where(JobRow.external_id == external_id)
+        c = c.where(JobRow.external_id == external_id)
     rows = list(s.scalars(q.order_by(JobRow.created_at.desc(), JobRow.id).limit(limit).offset(offset)))
     return rows, int(s.scalar(c) or 0)
 
@@ -140,7 +158,9 @@ def cancel(s: Session, tenant_id: str, job_id: str) -> JobRow:
             error={"code": "cancelled", "message": "cancelled by the user before it started"},
         )
     ).rowcount  # type: ignore[attr-defined]
-    if not done:
+    if done:
+        outbox.record(s, job_id)
+    else:
         done = s.execute(
             update(JobRow)
             .where(JobRow.id == job_id, JobRow.status == "running")

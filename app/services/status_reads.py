@@ -58,6 +58,9 @@ _COLUMNS = (
     JobRow.started_at,
     JobRow.heartbeat_at,
     JobRow.finished_at,
+    JobRow.external_id,
+    JobRow.priority,
+    JobRow.planned_start,
 )
 STATUS_COLUMNS = tuple(cast(c, Text).label(c.key) if c.key in _JSON_COLUMNS else c for c in _COLUMNS)
 _FIELDS = tuple(n for n in JobOut.model_fields if n != "links")

@@ -8,6 +8,7 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Header, Response, UploadFile
 from pydantic import ValidationError
+from sqlalchemy.exc import IntegrityError
 
 from app import idempotency
 from app.api.v1.common import problems
@@ -17,6 +18,7 @@ from app.limits import too_large
 from app.problems import ProblemError, ProblemItem, from_validation_error
 from app.schemas.assemblies import AssemblyOut, AssemblyPatch
 from app.services import assemblies as service
+from app.services import work_orders
 from app.storage import Staged, TooLarge
 from planning_core.assembly.manifest import Manifest
 
@@ -86,17 +88,32 @@ def create_assembly(
     flat: Annotated[
         bool, Form(description="ZIP of per-part files: read only its top level (sub-folders are skipped)")
     ] = False,
+    external_id: Annotated[
+        str | None,
+        Form(
+            min_length=1,
+            max_length=200,
+            pattern=r"^[!-~]([ -~]*[!-~])?$",
+            description="the MES's reference of this product (unique per tenant: 409 naming the "
+            "assembly that has it)",
+        ),
+    ] = None,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key")] = None,
 ) -> AssemblyOut:
     key = idempotency.check_key(idempotency_key)
     manifest_data = _parse_manifest(ctx, manifest)
+    if key is None:  # a replay answers as the first request did, so only a new upload is refused
+        with ctx.sessions() as s:
+            work_orders.check_assembly_free(s, tenant, external_id)
     file_name = service.safe_file_name(file.filename)
     try:
         staged = ctx.store.stage_fileobj(file.file, ctx.settings.max_upload_bytes)
     except TooLarge:
         raise too_large(ctx.settings.max_upload_bytes) from None
     try:
-        return _create_from_staged(ctx, tenant, response, staged, file_name, manifest_data, name, flat, key)
+        return _create_from_staged(
+            ctx, tenant, response, staged, file_name, manifest_data, name, flat, key, external_id
+        )
     finally:
         ctx.store.discard(staged)  # committed uploads were moved into the store; the rest goes
 
@@ -111,18 +128,22 @@ def _create_from_staged(
     name: str | None,
     flat: bool,
     key: str | None,
+    external_id: str | None = None,
 ) -> AssemblyOut:
     """Validate (import) a staged upload; store it and its row only when it is accepted."""
     sha, size = staged.sha256, staged.size
     body: dict[str, Any] = {"file": sha, "file_name": file_name, "manifest": manifest_data, "name": name}
     if flat:  # only when set: digests of earlier requests stay valid
         body["flat"] = True
+    if external_id is not None:
+        body["external_id"] = external_id
     digest = idempotency.body_hash(body)
     if key is not None:
         with ctx.sessions() as s:
             rec = idempotency.lookup(s, tenant, ENDPOINT, key, digest)
             if rec is not None:
                 return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
+            work_orders.check_assembly_free(s, tenant, external_id)
 
     overrides: dict[str, Any] = {"flat": True} if flat else {}
     summary = service.run_import(ctx, sha, file_name, manifest_data, overrides, blob=staged.path)
@@ -137,8 +158,14 @@ def _create_from_staged(
         manifest=manifest_data,
         overrides=overrides,
         summary=summary,
+        external_id=external_id,
     )
-    rec = idempotency.insert_once(ctx.sessions, row, tenant, ENDPOINT, key, digest, 201)
+    try:
+        rec = idempotency.insert_once(ctx.sessions, row, tenant, ENDPOINT, key, digest, 201)
+    except IntegrityError:  # another upload took the external_id meanwhile
+        with ctx.sessions() as s:
+            work_orders.check_assembly_free(s, tenant, external_id)
+        raise
     if rec is not None:  # a concurrent request with the same Idempotency-Key won
         return service.replay(ctx, tenant, rec.resource_id, rec.status_code, response)
     response.headers["Location"] = f"/v1/assemblies/{row.id}"

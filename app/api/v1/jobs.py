@@ -14,7 +14,7 @@ from app.auth import ApiKeyHeader, Ctx, TenantId
 from app.db.models import JobEvent
 from app.problems import ProblemError, ProblemItem
 from app.schemas.jobs import JobCreate, JobEventOut, JobEvents, JobOut, JobPage, JobStatus
-from app.services import caps
+from app.services import caps, work_orders
 from app.services import jobs as service
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -26,8 +26,10 @@ JSON = "application/json"
     "",
     status_code=202,
     response_model=JobOut,
-    responses=problems(404, 429),
-    description="Queue a planning job. Options that scale work are capped server-wide (settings "
+    responses=problems(404, 409, 429),
+    description="Queue a planning job. A job carrying the external_id of an open (queued or running) "
+    "job of the tenant is refused with 409 naming that job; priority (higher first) orders the queue "
+    "after the fairness between tenants. Options that scale work are capped server-wide (settings "
     "DISASM_MAX_POPULATION, DISASM_MAX_GENERATIONS, DISASM_MAX_TIME_BUDGET_S, DISASM_MAX_RRT_TIME_S, "
     "DISASM_MAX_GRASP_CANDIDATES, DISASM_MAX_SCHEDULE_TIME_S, DISASM_MAX_FEEDBACK_ROUNDS): a job above "
     "a cap is refused with 422 naming each option. A tenant may have DISASM_MAX_OPEN_JOBS_PER_TENANT "
@@ -61,6 +63,8 @@ def create_job(
     except IntegrityError:
         with ctx.sessions() as s:
             rec = idempotency.lookup(s, tenant, ENDPOINT, key or "", digest)
+            if rec is None:  # not a replay race: the open job of the same work order won it
+                work_orders.check_job_free(s, tenant, body.external_id)
         if rec is None:
             raise
         replay_id, status = rec.resource_id, rec.status_code
@@ -79,6 +83,9 @@ def list_jobs(
     ctx: Ctx,
     tenant: TenantId,
     status: Annotated[JobStatus | None, Query(description="only jobs with this status")] = None,
+    external_id: Annotated[
+        str | None, Query(min_length=1, max_length=200, description="only jobs of this work order")
+    ] = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> JobPage:
@@ -90,7 +97,7 @@ def list_jobs(
             [ProblemItem(field="limit", code="page-too-large", message="too large")],
         )
     with ctx.sessions() as s:
-        rows, total = service.list_jobs(s, tenant, status, limit, offset)
+        rows, total = service.list_jobs(s, tenant, status, limit, offset, external_id)
         return JobPage(items=[service.to_out(r) for r in rows], total=total, limit=limit, offset=offset)
 
 
