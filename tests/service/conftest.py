@@ -82,6 +82,12 @@ def service(
         "DISASM_JOB_HARD_TIME_LIMIT_S": "360",
         # the fault tests need jobs that run long enough to be killed or cancelled midway
         "DISASM_MAX_GENERATIONS": "20000",
+        # webhooks (issue 14): the tests' receivers listen on loopback; retries and leases short
+        "DISASM_WEBHOOK_ALLOWED_HOSTS": "127.0.0.1",
+        "DISASM_WEBHOOK_RETRY_SCHEDULE_S": "0.5,0.5,1,1,2,2,2,3,3,3,5,5,5,5,5,5,5,5",
+        "DISASM_WEBHOOK_LEASE_S": "3",
+        "DISASM_WEBHOOK_SEND_INTERVAL_S": "0.2",
+        "DISASM_WEBHOOK_DISABLE_AFTER": "50",
     }
     svc = Service(env=env, workdir=workdir)
     try:
