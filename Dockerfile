@@ -17,6 +17,7 @@ COPY planning_core ./planning_core
 COPY app ./app
 COPY worker ./worker
 COPY disasm_cli ./disasm_cli
+COPY disasm_client ./disasm_client
 COPY migrations ./migrations
 COPY alembic.ini ./
 RUN pip install .

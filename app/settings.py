@@ -211,7 +211,10 @@ class Settings(BaseSettings):
         "a row failed every attempt; any successful attempt resets the count.",
     )
     webhook_send_interval_s: float = Field(
-        0.5, gt=0, description="How often each worker's webhook sender looks for due deliveries (s)."
+        0.25,
+        gt=0,
+        description="How often each worker's webhook sender looks for due deliveries (s): the "
+        "delivery delay's floor (one indexed query per pass).",
     )
     webhook_lease_s: float = Field(
         60.0,

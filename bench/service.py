@@ -17,6 +17,13 @@ about 1 ms of CPU a request, more than the server, and would measure itself.
     python bench/service.py --status-only     # that burst alone (200 queued jobs, no workers)
     python bench/service.py --api-processes 2 # two API server processes
     python bench/service.py --status-only --server uvicorn   # the same app under uvicorn
+
+Webhooks (issue 14): unless ``--no-webhooks``, a subscription of every event to a receiver in
+this process (loopback; each message's signature verified) is made before the jobs are
+submitted; after the run the benchmark waits for the outbox to drain and prints the events
+received, lost (in the outbox but never received; sequence gaps), unsigned, duplicated, and
+p50 / p99 of the delivery delay: receipt minus the event's timestamp (set in the transaction
+of the state change).
 Needs PostgreSQL (``DISASM_TEST_DATABASE_URL``, default postgres@127.0.0.1:5432) and
 redis-server on PATH when it starts the stack itself.
 """
@@ -110,6 +117,7 @@ class Stack:
             "DISASM_LOG_LEVEL": "WARNING",
             # a load test of one tenant: lift the per-tenant quota of open jobs (default 20)
             "DISASM_MAX_OPEN_JOBS_PER_TENANT": "100000",
+            "DISASM_WEBHOOK_ALLOWED_HOSTS": "127.0.0.1",  # the benchmark's receiver
         }
         if server == "granian":  # the deployment's command (Dockerfile, docker-compose)
             self.env["DISASM_API_PROCESSES"] = str(api_processes)
@@ -145,6 +153,8 @@ class Stack:
                 [sys.executable, "-c", "from worker.main import run_worker; run_worker(concurrency=1)"],
                 f"worker{i}",
             )
+        if workers:  # a worker is up (its heartbeat counts, its webhook sender runs) before timing
+            wait_http(self.url + "/readyz")
 
     def _spawn(self, cmd: list[str], name: str) -> None:
         log = open(self.workdir / f"{name}.log", "ab")  # noqa: SIM115 - lives as long as the process
@@ -176,6 +186,16 @@ class Stack:
             "jobs with >1 result row": sum(1 for _, n in results if n > 1),
             "jobs run more than once": sum(1 for _, n in claims if n > 1),
         }
+
+    def outbox_ids(self) -> dict[str, str]:
+        """webhook-id -> state of every delivery in the outbox."""
+        from app.db.models import WebhookDelivery
+
+        eng = create_engine(self.db_url)
+        with eng.connect() as c:
+            rows = c.execute(select(WebhookDelivery.id, WebhookDelivery.state)).all()
+        eng.dispose()
+        return {str(i): str(s) for i, s in rows}
 
     def close(self) -> None:
         for p in reversed(self.procs):
@@ -333,6 +353,93 @@ def submit_queued(url: str, key: str, assembly_id: str, n: int) -> list[str]:
     return ids
 
 
+class BenchReceiver:
+    """Webhook receiver on loopback: verifies each signature, records first arrivals."""
+
+    def __init__(self) -> None:
+        import threading
+        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+        from app.webhooks.signing import SignatureError, verify
+
+        self.secret = ""
+        self.first: dict[str, tuple[float, dict[str, Any]]] = {}
+        self.posts = 0
+        self.unsigned = 0
+        lock = threading.Lock()
+        me = self
+
+        class Handler(BaseHTTPRequestHandler):
+            protocol_version = "HTTP/1.1"
+
+            def do_POST(self) -> None:
+                body = self.rfile.read(int(self.headers.get("content-length", "0")))
+                at = time.time()
+                headers = {k.lower(): v for k, v in self.headers.items()}
+                try:
+                    msg_id = verify(me.secret, headers, body)
+                    ok = True
+                except SignatureError:
+                    ok = False
+                with lock:
+                    me.posts += 1
+                    if not ok:
+                        me.unsigned += 1
+                    elif msg_id not in me.first:
+                        me.first[msg_id] = (at, json.loads(body))
+                self.send_response(204 if ok else 400)
+                self.send_header("content-length", "0")
+                self.end_headers()
+
+            def log_message(self, *args: Any) -> None:
+                return
+
+        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/hook"
+
+    def subscribe(self, url: str, key: str) -> str:
+        r = httpx.post(url + "/v1/webhooks", json={"url": self.url}, headers={"X-API-Key": key}, timeout=30)
+        r.raise_for_status()
+        self.secret = r.json()["secret"]
+        return str(r.json()["id"])
+
+    def delays(self) -> list[float]:
+        from datetime import datetime
+
+        return [at - datetime.fromisoformat(b["timestamp"]).timestamp() for at, b in self.first.values()]
+
+    def gaps(self) -> int:
+        """Events missing by sequence (per job, 1..n without a hole, ending in a final state)."""
+        seqs: dict[str, list[int]] = {}
+        ends: set[str] = set()
+        for _, b in self.first.values():
+            seqs.setdefault(b["data"]["job_id"], []).append(int(b["data"]["sequence"]))
+            if b["type"] in ("job.succeeded", "job.failed", "job.cancelled"):
+                ends.add(b["data"]["job_id"])
+        holes = sum(max(s) - len(set(s)) for s in seqs.values())
+        return holes + sum(1 for j in seqs if j not in ends)
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def wait_outbox(stack: Stack | None, receiver: BenchReceiver, timeout: float = 120) -> dict[str, str]:
+    """Wait until every outbox delivery is received (or ``timeout``); returns the outbox."""
+    deadline = time.monotonic() + timeout
+    outbox: dict[str, str] = {}
+    while time.monotonic() < deadline:
+        if stack is None:
+            time.sleep(5)  # no database to read: a short grace period
+            return {}
+        outbox = stack.outbox_ids()
+        if outbox and set(outbox) <= set(receiver.first):
+            return outbox
+        time.sleep(0.5)
+    return outbox
+
+
 def pct(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values) * 1000.0, q)) if values else float("nan")
 
@@ -353,6 +460,7 @@ def main() -> None:
         help="granian: `disasm api` as deployed; uvicorn: the same app under uvicorn, for comparison",
     )
     ap.add_argument("--status-only", action="store_true", help="only the idle status burst")
+    ap.add_argument("--no-webhooks", action="store_true", help="no webhook subscription and row")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="disasm-bench-") as tmp:
@@ -363,12 +471,18 @@ def main() -> None:
             url = args.url or stack.url  # type: ignore[union-attr]
             key = args.api_key or stack.api_key  # type: ignore[union-attr]
             assembly_id = upload_fig3(url, key, workdir)
+            receiver = None if args.status_only or args.no_webhooks else BenchReceiver()
+            if receiver is not None:
+                receiver.subscribe(url, key)
+            outbox: dict[str, str] = {}
             if args.status_only:
                 burst_ids = submit_queued(url, key, assembly_id, args.burst)
                 res = None
             else:
                 res = asyncio.run(run(url, key, assembly_id, args.jobs, args.timeout))
                 burst_ids = (res["job_ids"] * args.burst)[: args.burst]
+                if receiver is not None:
+                    outbox = wait_outbox(stack, receiver)
             # uvloop for the measuring client too: the default loop's own time per request
             # would be counted in every latency
             burst = uvloop.run(status_burst(url, key, burst_ids))
@@ -415,6 +529,7 @@ def main() -> None:
         ("first submit -> last job done s", round(res["total_s"], 1)),
         ("jobs per minute", round(60.0 * succeeded / res["total_s"], 1) if res["total_s"] else 0),
         *integrity.items(),
+        *webhook_rows(receiver, outbox),
         *burst_rows,
     ]
     width = max(len(k) for k, _ in rows)
@@ -423,6 +538,25 @@ def main() -> None:
         print(f"  {k:<{width}}  {v}")
     if res["errors"] or burst["errors"]:
         print("errors:", json.dumps((res["errors"] + burst["errors"])[:10]))
+
+
+def webhook_rows(receiver: BenchReceiver | None, outbox: dict[str, str]) -> list[tuple[str, Any]]:
+    if receiver is None:
+        return []
+    receiver.close()
+    delays = receiver.delays()
+    lost = len(set(outbox) - set(receiver.first)) + receiver.gaps()
+    return [
+        ("webhook events received (distinct webhook-id)", len(receiver.first)),
+        ("webhook events in the outbox", len(outbox) if outbox else "n/a (--url)"),
+        ("webhook events lost", lost),
+        (
+            "webhook posts unsigned / duplicated",
+            f"{receiver.unsigned} / {receiver.posts - len(receiver.first)}",
+        ),
+        ("webhook delay p50 ms (state change -> received)", round(pct(delays, 50), 1)),
+        ("webhook delay p99 ms", round(pct(delays, 99), 1)),
+    ]
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 from service_support import REPO, free_port, poll_job
+from webhook_receiver import Receiver
 
 from planning_core.samples import export_zip, fig3_example
 
@@ -33,7 +34,9 @@ def test_serve_runs_api_and_worker_without_external_services(tmp_path: Path) -> 
         "PYTHONPATH": str(REPO),
         "DISASM_DATA_DIR": str(tmp_path / "data"),
         "DISASM_API_KEY": KEY,
+        "DISASM_WEBHOOK_ALLOWED_HOSTS": "127.0.0.1",
     }
+    receiver = Receiver().start()  # webhooks in the embedded mode too (issue 14)
     log = (tmp_path / "serve.log").open("wb")
     proc = subprocess.Popen(
         [sys.executable, "-c", f"from app.serve import run_server; run_server('127.0.0.1', {port})"],
@@ -58,6 +61,8 @@ def test_serve_runs_api_and_worker_without_external_services(tmp_path: Path) -> 
             with z.open("rb") as fh:
                 asm = c.post("/v1/assemblies", files={"file": (z.name, fh)})
             assert asm.status_code == 201, asm.text
+            hook = c.post("/v1/webhooks", json={"url": receiver.url}).json()
+            receiver.secret = hook["secret"]
             job = c.post("/v1/jobs", json={"assembly_id": asm.json()["id"], "options": FIG3_OPTIONS})
             assert job.status_code == 202
             body = poll_job(c, job.json()["id"], {"succeeded", "failed", "cancelled"}, 120)
@@ -65,12 +70,24 @@ def test_serve_runs_api_and_worker_without_external_services(tmp_path: Path) -> 
                 f"{body['error']}\n{(tmp_path / 'serve.log').read_text()[-3000:]}"
             )
             assert c.get(f"/v1/jobs/{body['id']}/schedule").json()["tasks"]
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and "job.succeeded" not in [
+                m.body["type"] for m in receiver.snapshot()
+            ]:
+                time.sleep(0.2)
+            types = [
+                m.body["type"]
+                for m in sorted(receiver.unique().values(), key=lambda m: m.body["data"]["sequence"])
+            ]
+            assert types[0] == "job.queued" and types[-1] == "job.succeeded", types
+            assert receiver.unsigned == []
         assert (tmp_path / "data" / "disasm.db").is_file()  # SQLite in the data directory
         children = subprocess.run(
             ["pgrep", "-P", str(proc.pid)], capture_output=True, text=True
         ).stdout.split()
         assert children, "run_server started no worker subprocess"
     finally:
+        receiver.stop()
         proc.terminate()  # like ^C / a service manager stopping the main process
         try:
             proc.wait(timeout=30)
