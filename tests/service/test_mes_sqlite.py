@@ -365,3 +365,28 @@ def test_planned_start_needs_a_zone(env: tuple[TestClient, ServiceContext, str],
     assert ok.status_code == 202 and ok.json()["planned_start"].startswith("2026-03-02T07:30:00")
     client.delete(f"/v1/jobs/{ok.json()['id']}")
     assert datetime.fromisoformat(ok.json()["planned_start"]).utcoffset() == timedelta(0)
+
+
+def test_a_sender_that_dies_after_taking_a_delivery_leaves_it_to_another(
+    env: tuple[TestClient, ServiceContext, str], receiver: Receiver, planned: dict[str, Any], asm_id: str
+) -> None:
+    """At least once: a sender killed between taking a delivery (its lease) and recording the
+    attempt does not lose it; once the lease ran out, another sender posts it, same webhook-id."""
+    from app.webhooks.sender import _take
+
+    client, ctx, _ = env
+    settings = ctx.settings.model_copy(update={"webhook_lease_s": 0.5})
+    r = client.post("/v1/jobs", json={"assembly_id": asm_id})
+    client.delete(f"/v1/jobs/{r.json()['id']}")
+    taken = _take(ctx.sessions, settings)  # ... and this sender dies here
+    ids = {t.id for t in taken}
+    assert ids, "nothing was due"
+    with httpx.Client(timeout=5) as http:
+        assert not send_due(ctx.sessions, settings, http)  # leased: no other sender posts it yet
+        time.sleep(0.6)
+        _drain(ctx, http)
+    wh = planned["webhook"]["id"]
+    log = client.get(f"/v1/webhooks/{wh}/deliveries", params={"job_id": r.json()["id"]}).json()["items"]
+    mine = [d for d in log if d["id"] in ids]
+    assert mine and all(d["state"] == "delivered" and d["attempts"] == 1 for d in mine)
+    assert ids <= set(receiver.unique())
