@@ -8,5 +8,5 @@ bash scripts/ensure-services.sh
 . .venv/bin/activate
 ruff check .
 ruff format --check .
-mypy planning_core disasm_cli app worker
+mypy planning_core disasm_cli disasm_client app worker
 python -m pytest -q -p no:cacheprovider --durations=15 "$@"
