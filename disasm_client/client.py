@@ -17,6 +17,7 @@ __all__ = ["ROUTES", "ApiError", "DisasmClient"]
 
 ROUTES: tuple[tuple[str, str], ...] = (
     ("post", "/v1/assemblies"),
+    ("get", "/v1/assemblies"),
     ("get", "/v1/assemblies/{assembly_id}"),
     ("post", "/v1/jobs"),
     ("get", "/v1/jobs"),
@@ -125,6 +126,11 @@ class DisasmClient:
 
     def get_assembly(self, assembly_id: str) -> Assembly:
         return Assembly.model_validate(self._call("GET", f"/v1/assemblies/{assembly_id}").json())
+
+    def find_assembly(self, external_id: str) -> Assembly | None:
+        """The tenant's assembly with this ``external_id`` (None: none has it)."""
+        page = self._call("GET", "/v1/assemblies", params={"external_id": external_id, "limit": 1}).json()
+        return Assembly.model_validate(page["items"][0]) if page["items"] else None
 
     # ------------------------------------------------------------------ jobs
     def submit_job(

@@ -97,6 +97,14 @@ class Assembly(_Model):
     external_id: str | None = None
 
 
+class AssemblyPage(_Model):
+    COMPONENT = "AssemblyPage"
+    items: list[Assembly]
+    total: int
+    limit: int
+    offset: int
+
+
 class Webhook(_Model):
     COMPONENT = "WebhookOut"
     id: str
@@ -146,6 +154,7 @@ MODELS: tuple[type[_Model], ...] = (
     Job,
     JobPage,
     Assembly,
+    AssemblyPage,
     Webhook,
     WebhookCreated,
     Attempt,

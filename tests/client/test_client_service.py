@@ -71,6 +71,8 @@ def test_upload_submit_wait_download(
     with DisasmClient(url, api_key=KEY, sleep=sleep) as api:
         asm = api.upload_assembly(zipped, {"units": "mm", "up_axis": "-y"}, external_id="PRODUCT-C1")
         assert asm.external_id == "PRODUCT-C1" and len(asm.parts) > 0
+        found = api.find_assembly("PRODUCT-C1")
+        assert found is not None and found.id == asm.id and api.find_assembly("PRODUCT-none") is None
         job = api.submit_job(
             asm.id, options=OPTIONS, external_id="WO-C1", priority=2, planned_start="2026-03-02T06:00:00Z"
         )

@@ -147,6 +147,10 @@ def test_assembly_external_id_is_unique_per_tenant(
         "/v1/assemblies", files={"file": ("y.zip", ylimit_zip)}, data=fields, headers={"X-API-Key": key_b}
     )
     assert b.status_code == 201, b.text  # unique per tenant, not globally
+    page = client.get("/v1/assemblies", params={"external_id": "PRODUCT-7"}).json()
+    assert [a["id"] for a in page["items"]] == [r.json()["id"]] and page["total"] == 1
+    assert client.get("/v1/assemblies", params={"external_id": "PRODUCT-8"}).json()["total"] == 0
+    assert client.get("/v1/assemblies").json()["total"] >= 2
 
 
 def test_priority_orders_the_queue_after_fairness(
