@@ -201,7 +201,7 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         order,
         structure.tools,
         structure.centroids,
-        reachable=plan.reachable,
+        reachable=_assignable(plan),
         n_arms=len(plan.cell.arms),
         initial_tools=_initial_tools(plan),
         setups=_setups(plan),
@@ -217,6 +217,26 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         cancel=cancel,
     )
     _separate_supported(plan, ctx)
+
+
+def _assignable(plan: Plan) -> Any:
+    """Which arm may take which part in the arm assignment: the reachability matrix, except
+    that a part it finds no arm for goes to the arms that have its tool (ours, issue 11).
+
+    The pre-check is conservative: it plans against every part still present but the part's
+    blockers, while at the part's turn in the sequence many have left. Such a step used to go
+    to any arm, and an arm without the tool cannot even try (measured: the condenser's
+    M5X20_bolt_001 with the paper's cell, seed 1, given to the suction arm, kept the motor and
+    five other parts in place; the driver arm plans it once the parts around it are out).
+    """
+    if plan.reachable is None:
+        return None
+    reach = np.array(plan.reachable, dtype=bool, copy=True)
+    cell = _cell_runtime(plan)
+    kinds = plan.structure_done.tools
+    for p in np.flatnonzero(~reach.any(axis=1)):
+        reach[p] = [bool(cell.tools_for(a, kinds[p])) for a in range(reach.shape[1])]
+    return reach
 
 
 def _separate_supported(plan: Plan, ctx: Any) -> None:

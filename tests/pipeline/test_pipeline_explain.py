@@ -55,3 +55,25 @@ def test_no_arm_can_do_it_names_each_arms_reason() -> None:
         "no arm can do it: kr16_a: stage: fastener head faces no camera; kr16_b: tool: no driver"
     )
     assert second.reason == no_tool  # another arm could: the allocation's choice, said as it is
+
+
+def test_a_step_no_arm_reaches_goes_to_an_arm_with_its_tool() -> None:
+    from planning_core.levels import _assignable
+
+    asm = fig3_example()
+    s = analyze(asm)
+    p = Plan(assembly=asm, cell=paper_cell(False), options=PlanOptions(), structure=s)
+    p.reachable = np.ones((s.n, 2), dtype=bool)
+    driver = next(i for i in range(s.n) if s.tools[i] is Tool.DRIVER)
+    suction = [i for i in range(s.n) if s.tools[i] is Tool.SUCTION]
+    p.reachable[driver] = False  # the pre-check found no arm: kr16_a has the drivers
+    p.reachable[driver - 1 if driver else driver + 1, 0] = False  # a reachable row stays as it is
+    for i in suction:
+        p.reachable[i] = False
+    reach = _assignable(p)
+    assert reach[driver].tolist() == [True, False]
+    other = driver - 1 if driver else driver + 1
+    assert reach[other].tolist() == p.reachable[other].tolist()
+    for i in suction:  # kr16_b holds the suction cup
+        assert reach[i].tolist() == [False, True]
+    assert not p.reachable[driver].any()  # the plan's own matrix is untouched
