@@ -19,6 +19,11 @@ DOCS_CSP = (
     b"connect-src 'self'; frame-ancestors 'none'"
 )
 DOCS_PATHS = ("/docs", "/redoc")
+# the browser UI (app.ui): its own scripts, styles and API calls, nothing from elsewhere
+UI_CSP = (
+    b"default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; "
+    b"connect-src 'self'; font-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'"
+)
 
 
 def security_headers(csp: bytes = STRICT_CSP) -> list[tuple[bytes, bytes]]:
@@ -38,7 +43,13 @@ class SecurityHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        csp = DOCS_CSP if str(scope.get("path", "")).startswith(DOCS_PATHS) else STRICT_CSP
+        path = str(scope.get("path", ""))
+        if path.startswith(DOCS_PATHS):
+            csp = DOCS_CSP
+        elif path == "/ui" or path.startswith("/ui/"):
+            csp = UI_CSP
+        else:
+            csp = STRICT_CSP
 
         async def with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":

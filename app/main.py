@@ -14,7 +14,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from app import metrics as metrics_mod
-from app import problems
+from app import problems, ui
 from app.api import health
 from app.api.v1 import router as v1_router
 from app.auth import ensure_first_tenant
@@ -100,4 +100,5 @@ def create_app(settings: Settings | None = None, context: ServiceContext | None 
     app.add_middleware(SecurityHeaders)  # added last: outermost, so the 413s above get the headers too
     app.include_router(health.router)
     app.include_router(v1_router)
+    ui.install(app)
     return app

@@ -2,9 +2,11 @@
 
 from fastapi import APIRouter
 
-from app.api.v1 import assemblies, cells, jobs
+from app.api.v1 import assemblies, assembly_list, cells, jobs, scenes
 
 router = APIRouter(prefix="/v1")
 router.include_router(assemblies.router)
 router.include_router(cells.router)
 router.include_router(jobs.router)
+router.include_router(assembly_list.router)
+router.include_router(scenes.router)

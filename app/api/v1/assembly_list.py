@@ -1,0 +1,56 @@
+"""``GET /v1/assemblies``: the tenant's assemblies, newest first (the UI's list)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Query
+from sqlalchemy import func, select
+
+from app.api.v1.common import problems
+from app.auth import Ctx, TenantId
+from app.db.models import AssemblyRow
+from app.problems import ProblemError, ProblemItem
+from app.schemas.assembly_list import AssemblyBrief, AssemblyPage
+
+router = APIRouter(prefix="/assemblies", tags=["assemblies"])
+
+
+@router.get("", response_model=AssemblyPage, responses=problems(), summary="List the tenant's assemblies")
+def list_assemblies(
+    ctx: Ctx,
+    tenant: TenantId,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> AssemblyPage:
+    if limit > ctx.settings.page_size_max:
+        raise ProblemError(
+            422,
+            "page-too-large",
+            f"limit may be at most {ctx.settings.page_size_max}.",
+            [ProblemItem(field="limit", code="page-too-large", message="too large")],
+        )
+    with ctx.sessions() as s:
+        q = (
+            select(AssemblyRow)
+            .where(AssemblyRow.tenant_id == tenant)
+            .order_by(AssemblyRow.created_at.desc(), AssemblyRow.id)
+            .limit(limit)
+            .offset(offset)
+        )
+        rows = list(s.scalars(q))
+        total = s.scalar(select(func.count()).select_from(AssemblyRow).where(AssemblyRow.tenant_id == tenant))
+        items = [
+            AssemblyBrief(
+                id=r.id,
+                name=r.name,
+                file_name=r.file_name,
+                parts=len(r.summary["parts"]),
+                base=r.summary["base"],
+                targets=r.summary["targets"],
+                created_at=r.created_at,
+                updated_at=r.updated_at,
+            )
+            for r in rows
+        ]
+    return AssemblyPage(items=items, total=int(total or 0), limit=limit, offset=offset)

@@ -1,0 +1,183 @@
+"""Inputs of the glTF exports (:mod:`app.scene_export`), computed in the import process pool.
+
+Reading the CAD file and building the cell's arm models are CPU work (seconds on a large
+product), so the routes run :func:`model_in_pool` / :func:`animation_in_pool` in the API's
+import pool like an upload, and only bytes or an error dict cross the process boundary.
+The assembly is read exactly as the worker reads it (:func:`app.importer.load_for_planning`);
+the product poses and the tool paths repeat what the planner did (``product_on_stage`` of the
+imported pose and of each re-fixture's remaining parts; forward kinematics of the planned
+joint trajectories with the tool's TCP).
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.importer import limits_from, load_for_planning
+from app.scene_export import (
+    PartMesh,
+    ProductPose,
+    ToolPath,
+    animation_glb,
+    model_glb,
+    timeline_from_plan,
+)
+from planning_core.assembly.model import Assembly
+from planning_core.errors import InputError
+
+
+def part_meshes(assembly: Assembly) -> list[PartMesh]:
+    return [
+        PartMesh(
+            index=p.index,
+            name=p.name,
+            subassembly=p.subassembly,
+            kind=p.label.kind.value,
+            tool=p.label.tool.value,
+            fastener_type=p.label.fastener_type.value if p.label.fastener_type else None,
+            vertices=np.asarray(p.mesh.vertices, dtype=float),
+            faces=np.asarray(p.mesh.faces, dtype=np.int64),
+        )
+        for p in assembly.parts
+    ]
+
+
+def _load(blob: str, file_name: str, manifest: Any, overrides: Any, limits: tuple[int, int, int]) -> Assembly:
+    with tempfile.TemporaryDirectory(prefix="disasm-scene-") as tmp:
+        link = Path(tmp) / (Path(file_name).name or "upload.bin")
+        link.symlink_to(blob)
+        try:
+            return load_for_planning(link, manifest, overrides or {}, limits_from(*limits))
+        except InputError as err:
+            raise err.without_prefix(str(tmp) + "/") from None
+
+
+def model_in_pool(
+    blob: str, file_name: str, manifest: Any, overrides: Any, limits: tuple[int, int, int]
+) -> dict[str, Any]:
+    """Process-pool entry point: ``{"glb": bytes}`` or ``{"error": InputError.to_dict()}``."""
+    try:
+        assembly = _load(blob, file_name, manifest, overrides, limits)
+    except InputError as err:
+        return {"error": err.to_dict()}
+    return {"glb": model_glb(assembly.name, part_meshes(assembly))}
+
+
+def part_index_by_plan_name(plan: dict[str, Any], assembly: Assembly) -> dict[str, list[int]]:
+    """Plan part name -> imported part indices it moves (a unit moves all its members)."""
+    out = {p.name: [p.index] for p in assembly.parts}
+    for u in plan.get("units") or []:
+        out[u["name"]] = [out[n][0] for n in u["member_names"] if n in out]
+    return out
+
+
+def product_poses(plan: dict[str, Any], assembly: Assembly, cell: Any) -> list[ProductPose]:
+    """The product on the stage (assembly frame -> stage frame at angle 0): the imported pose,
+    then each re-fixture's pose, centred on its remaining parts as the planner placed it."""
+    from planning_core.cell import product_on_stage
+
+    first = cell if cell.product_pose is not None else product_on_stage(cell, assembly.bounds)
+    assert first.product_pose is not None
+    poses = [ProductPose(0.0, 0.0, first.product_pose.matrix())]
+    phases = plan.get("fixture_phases") or []
+    if not phases or cell.product_pose is not None:
+        return poses
+    refix = sorted(
+        (t for t in (plan.get("schedule") or {}).get("tasks", []) if t["kind"] == "refixture"),
+        key=lambda t: t["start_s"],
+    )
+    for ph, task in zip(phases, refix, strict=False):
+        R = np.asarray(ph["rotation"], dtype=float)
+        present = [i for i in ph["parts"] if 0 <= i < len(assembly.parts)] or range(len(assembly.parts))
+        pts = np.vstack([np.asarray(assembly.parts[i].mesh.vertices) for i in present]) @ R.T
+        bounds = np.array([pts.min(axis=0), pts.max(axis=0)])
+        placed = product_on_stage(cell.model_copy(update={"product_pose": None}), bounds)
+        assert placed.product_pose is not None
+        T = np.eye(4)
+        T[:3, :3] = R
+        matrix = placed.product_pose.matrix() @ T
+        poses.append(ProductPose(float(task["start_s"]), float(task["end_s"]), matrix))
+    return poses
+
+
+def tool_paths(plan: dict[str, Any], cell: Any) -> list[ToolPath]:
+    """Per arm, the TCP (cell frame) along every planned trajectory, in schedule time."""
+    from planning_core.cell import Cell
+
+    built = Cell.build(cell, check_reachability=False)
+    starts = {
+        t["job"]: float(t["start_s"])
+        for t in (plan.get("schedule") or {}).get("tasks", [])
+        if t["kind"] == "disassembly"
+    }
+    motions = list(plan.get("motions") or [])
+    for ph in plan.get("fixture_phases") or []:
+        motions += ph.get("motions") or []
+    per_arm: dict[int, list[tuple[float, np.ndarray]]] = {}
+    for m in motions:
+        traj = m.get("trajectory") or []
+        if m.get("reason") is not None or not traj or m["step"] not in starts or m["arm"] >= len(built.arms):
+            continue
+        arm = built.arms[m["arm"]]
+        q = np.array([w["q"] for w in traj], dtype=float)
+        flange = arm.fk(q)
+        tcp = built.tool_tcp(m["tool_name"]) if m.get("tool_name") else np.eye(4)
+        pos = (flange @ tcp)[:, :3, 3]
+        t0 = starts[m["step"]]
+        for w, p in zip(traj, pos, strict=True):
+            per_arm.setdefault(m["arm"], []).append((t0 + float(w["t_s"]), p))
+    out = []
+    for k in sorted(per_arm):
+        keys = sorted(per_arm[k], key=lambda x: x[0])
+        out.append(
+            ToolPath(
+                arm=built.arms[k].name,
+                times=np.array([t for t, _ in keys]),
+                positions=np.array([p for _, p in keys]),
+            )
+        )
+    return out
+
+
+def animation_in_pool(
+    blob: str,
+    file_name: str,
+    manifest: Any,
+    overrides: Any,
+    limits: tuple[int, int, int],
+    plan_json: str,
+    cell_config: dict[str, Any],
+) -> dict[str, Any]:
+    """Process-pool entry point: ``{"glb": bytes}`` or ``{"error": {...}}``."""
+    from planning_core.cell import load_cell
+
+    try:
+        assembly = _load(blob, file_name, manifest, overrides, limits)
+        plan = json.loads(plan_json)
+        cell = load_cell(cell_config)
+        if (plan.get("options") or {}).get("rotary_stage") is False:
+            cell.stage.enabled = False
+        timeline = timeline_from_plan(plan, part_index_by_plan_name(plan, assembly))
+        poses = product_poses(plan, assembly, cell)
+        paths = tool_paths(plan, cell)
+    except InputError as err:
+        return {"error": err.to_dict()}
+    except ValueError as err:
+        return {"error": {"code": "no-schedule", "message": str(err)}}
+    b = assembly.bounds
+    distance = max(0.05, float(np.linalg.norm(b[1] - b[0])) * 0.6)
+    glb = animation_glb(
+        assembly.name,
+        part_meshes(assembly),
+        timeline,
+        poses,
+        paths,
+        distance,
+        extras={"removal_distance_m": distance},
+    )
+    return {"glb": glb}

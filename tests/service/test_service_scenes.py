@@ -1,0 +1,110 @@
+"""glTF exports against the real service: ``GET /v1/assemblies/{id}/model.glb`` and
+``GET /v1/jobs/{id}/animation.glb`` loaded back with pygltflib and trimesh (node count = parts,
+sub-assembly tree kept, animation length = makespan), ``GET /v1/assemblies`` (the UI's list)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pygltflib
+import pytest
+import trimesh
+from service_support import API_KEY_A, AS1_OPTIONS, Service, poll_job
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def client(service: Service) -> Iterator[httpx.Client]:
+    with httpx.Client(base_url=service.base_url, headers={"X-API-Key": API_KEY_A}, timeout=120) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def as1(client: httpx.Client, real_assemblies: Path) -> dict[str, Any]:
+    path = real_assemblies / "step_as1" / "as1-oc-214.stp"
+    with path.open("rb") as fh:
+        r = client.post("/v1/assemblies", files={"file": (path.name, fh)})
+    assert r.status_code == 201, r.text
+    return r.json()  # type: ignore[no-any-return]
+
+
+def part_nodes(g: pygltflib.GLTF2) -> list[Any]:
+    return [n for n in g.nodes if n.mesh is not None and "part" in (n.extras or {})]
+
+
+def tree_paths(tree: dict[str, Any]) -> set[str]:
+    out = {tree["path"]} if tree["path"] else set()
+    for c in tree["children"]:
+        out |= tree_paths(c)
+    return out
+
+
+def test_model_glb_has_every_part_as_a_named_node_in_its_subassembly(
+    client: httpx.Client, as1: dict[str, Any]
+) -> None:
+    r = client.get(f"/v1/assemblies/{as1['id']}/model.glb")
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"] == "model/gltf-binary" and r.content[:4] == b"glTF"
+    g = pygltflib.GLTF2.load_from_bytes(r.content)
+    nodes = part_nodes(g)
+    assert len(nodes) == len(as1["parts"]) == 18
+    assert sorted(n.name for n in nodes) == sorted(p["name"] for p in as1["parts"])
+    groups = {(n.extras or {}).get("subassembly") for n in g.nodes if n.mesh is None} - {None}
+    assert groups == tree_paths(as1["subassemblies"])
+    kinds = {p["name"]: p["label"]["kind"] for p in as1["parts"]}
+    assert all(n.extras["kind"] == kinds[n.name] for n in nodes)
+    scene = trimesh.load(io.BytesIO(r.content), file_type="glb")
+    assert len(scene.graph.nodes_geometry) == 18
+    assert 0.05 < float(max(scene.extents)) < 1.0  # metres, not millimetres
+    again = client.get(f"/v1/assemblies/{as1['id']}/model.glb", headers={"If-None-Match": r.headers["etag"]})
+    assert again.status_code == 304 and again.content == b""
+    missing = client.get("/v1/assemblies/asm_nope/model.glb")
+    assert missing.status_code == 404 and missing.json()["detail"] == "No assembly with id 'asm_nope'."
+
+
+def test_assembly_list(client: httpx.Client, as1: dict[str, Any]) -> None:
+    r = client.get("/v1/assemblies", params={"limit": 10})
+    assert r.status_code == 200, r.text
+    mine = [a for a in r.json()["items"] if a["id"] == as1["id"]]
+    assert mine and mine[0]["parts"] == 18 and mine[0]["base"] == as1["base"]
+    assert client.get("/v1/assemblies", params={"limit": 100000}).status_code == 422
+    assert httpx.get(str(client.base_url) + "/v1/assemblies").status_code == 401
+
+
+def test_animation_glb_length_is_the_makespan(
+    service: Service, client: httpx.Client, as1: dict[str, Any]
+) -> None:
+    r = client.post("/v1/jobs", json={"assembly_id": as1["id"], "options": AS1_OPTIONS})
+    assert r.status_code == 202, r.text
+    job = r.json()["id"]
+    early = client.get(f"/v1/jobs/{job}/animation.glb")
+    assert early.status_code == 409 and "not ready" in early.json()["detail"]
+    worker = service.start_worker()
+    try:
+        body = poll_job(client, job, {"succeeded", "failed"}, 150, service)
+    finally:
+        service.stop_worker(worker)
+    assert body["status"] == "succeeded", body["error"]
+    plan = client.get(f"/v1/jobs/{job}/plan").json()
+    makespan = plan["schedule"]["makespan_s"]
+    r = client.get(f"/v1/jobs/{job}/animation.glb")
+    assert r.status_code == 200, r.text
+    g = pygltflib.GLTF2.load_from_bytes(r.content)
+    assert len(part_nodes(g)) == len(as1["parts"])
+    (anim,) = g.animations
+    inputs = [g.accessors[s.input] for s in anim.samplers]
+    assert max(a.max[0] for a in inputs) == pytest.approx(makespan, abs=1e-3)
+    removed = {st["name"] for st in plan["sequence"]}
+    for ph in plan["fixture_phases"]:
+        removed |= {st["name"] for st in ph["sequence"]}
+    animated = {g.nodes[c.target.node].name for c in anim.channels if c.target.path == "scale"}
+    assert removed and animated == removed  # every removed part leaves, nothing else does
+    tcp = [n.name for n in g.nodes if n.name.startswith("tcp:")]
+    assert tcp, "no tool path"
+    scene = trimesh.load(io.BytesIO(r.content), file_type="glb")
+    assert len([n for n in scene.graph.nodes_geometry if not n.startswith("tcp:")]) == len(as1["parts"])
