@@ -26,3 +26,9 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
   touch "$stamp"
 fi
+# The browser UI at /ui (needs npm; DISASM_SKIP_UI=1 leaves it out, /ui then says so).
+if [ "${DISASM_SKIP_UI:-0}" = "1" ]; then
+  echo "DISASM_SKIP_UI=1: the browser UI (/ui) is not built" >&2
+else
+  bash scripts/build-ui.sh
+fi

@@ -5,6 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/bootstrap.sh
 bash scripts/ensure-services.sh
+bash scripts/ensure-browser.sh
 . .venv/bin/activate
 ruff check .
 ruff format --check .
