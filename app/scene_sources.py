@@ -31,7 +31,28 @@ from planning_core.assembly.model import Assembly
 from planning_core.errors import InputError
 
 
-def part_meshes(assembly: Assembly) -> list[PartMesh]:
+def relations(assembly: Assembly) -> list[dict[str, Any]]:
+    """Per part: the parts it touches, the fasteners that fix it and the parts it fixes (the
+    structure level's contact and connection relations, default options), by name."""
+    from planning_core.structure.analyze import analyze
+
+    s = analyze(assembly)
+    names = [p.name for p in assembly.parts]
+    contact = np.asarray(s.contact, dtype=bool)
+    conn = np.asarray(s.connection, dtype=bool)
+    out = []
+    for i in range(len(names)):
+        out.append(
+            {
+                "contacts": [names[j] for j in np.flatnonzero(contact[i]) if j != i],
+                "fastened_by": [names[f] for f in np.flatnonzero(conn[:, i]) if f != i],
+                "fastens": [names[j] for j in np.flatnonzero(conn[i]) if j != i],
+            }
+        )
+    return out
+
+
+def part_meshes(assembly: Assembly, extras: list[dict[str, Any]] | None = None) -> list[PartMesh]:
     return [
         PartMesh(
             index=p.index,
@@ -42,6 +63,7 @@ def part_meshes(assembly: Assembly) -> list[PartMesh]:
             fastener_type=p.label.fastener_type.value if p.label.fastener_type else None,
             vertices=np.asarray(p.mesh.vertices, dtype=float),
             faces=np.asarray(p.mesh.faces, dtype=np.int64),
+            extras=extras[p.index] if extras else {},
         )
         for p in assembly.parts
     ]
@@ -65,7 +87,11 @@ def model_in_pool(
         assembly = _load(blob, file_name, manifest, overrides, limits)
     except InputError as err:
         return {"error": err.to_dict()}
-    return {"glb": model_glb(assembly.name, part_meshes(assembly))}
+    try:
+        rel = relations(assembly)
+    except InputError as err:  # e.g. a single part: the model is still worth showing
+        rel = [{"relations": f"not analysed: {err}"} for _ in assembly.parts]
+    return {"glb": model_glb(assembly.name, part_meshes(assembly, rel))}
 
 
 def part_index_by_plan_name(plan: dict[str, Any], assembly: Assembly) -> dict[str, list[int]]:

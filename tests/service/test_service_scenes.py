@@ -58,6 +58,11 @@ def test_model_glb_has_every_part_as_a_named_node_in_its_subassembly(
     assert groups == tree_paths(as1["subassemblies"])
     kinds = {p["name"]: p["label"]["kind"] for p in as1["parts"]}
     assert all(n.extras["kind"] == kinds[n.name] for n in nodes)
+    # relations for the part details: the rod's end nut fixes the rod and touches it
+    nut = next(n for n in nodes if n.name == "nut_2")
+    assert "rod_1" in nut.extras["fastens"] and "rod_1" in nut.extras["contacts"]
+    rod = next(n for n in nodes if n.name == "rod_1")
+    assert "nut_2" in rod.extras["fastened_by"]
     scene = trimesh.load(io.BytesIO(r.content), file_type="glb")
     assert len(scene.graph.nodes_geometry) == 18
     assert 0.05 < float(max(scene.extents)) < 1.0  # metres, not millimetres

@@ -65,8 +65,9 @@ def client(service: Service) -> Iterator[httpx.Client]:
 @pytest.fixture
 def page(tmp_path: Path) -> Iterator[Any]:
     exe = browser_or_fail()
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import expect, sync_playwright
 
+    expect.set_options(timeout=30_000)  # a shared 2-core machine: imports take seconds
     SHOTS.mkdir(parents=True, exist_ok=True)
     with sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(
@@ -124,7 +125,7 @@ def test_ui_plans_step_as1_end_to_end(
     page.keyboard.type(API_KEY_A)
     page.keyboard.press("Enter")
     expect(page.locator("#upload-form")).to_be_visible()
-    page.locator(".message .close").first.click()
+    expect(page.locator(".message")).to_have_count(0)  # messages belong to the view they came with
     assert page.evaluate("() => sessionStorage.getItem('disasm.apiKey')") == API_KEY_A
     page.screenshot(path=str(SHOTS / "01-signed-in.png"))
 
@@ -139,6 +140,7 @@ def test_ui_plans_step_as1_end_to_end(
     expect(page.locator("#part-name")).to_have_text("nut_2")
     expect(page.locator("#part-kind")).to_contain_text("fastener")
     expect(page.locator("#viewer")).to_have_attribute("data-selected-part", "nut_2")
+    expect(page.locator("#part-fastens")).to_contain_text("rod_1")  # what it fixes, from model.glb
     page.screenshot(path=str(SHOTS / "02-assembly.png"))
     assert unlabelled_controls(page) == []
 
@@ -220,4 +222,16 @@ def test_ui_plans_step_as1_end_to_end(
     page.set_viewport_size({"width": 1920, "height": 1080})
     page.wait_for_timeout(300)
     page.screenshot(path=str(SHOTS / "07-plan-1920.png"))
+    page.set_viewport_size({"width": 1280, "height": 800})
+
+    # ---- back to the assembly: make the rod a target from its details (PATCH), shown at once
+    asm_id = client.get(f"/v1/jobs/{job_id}").json()["assembly_id"]
+    page.locator(f'#assembly-list a[data-id="{asm_id}"]').click()
+    expect(page.locator("#viewer .loading")).to_be_hidden(timeout=60_000)
+    page.select_option("#part-select", "rod_1")
+    page.check("#edit-target")
+    page.click("#edit-save")
+    expect(page.locator(".message.info")).to_contain_text("Saved rod_1")
+    expect(page.locator("#assembly-meta")).to_contain_text("targets rod_1")
+    assert client.get(f"/v1/assemblies/{asm_id}").json()["targets"] == ["rod_1"]
     assert errors == [], errors

@@ -277,9 +277,10 @@ async function showAssembly(main, id) {
     if (!part) return;
     viewer.select(name);
     partSelect.value = name;
-    showPart(details, asm, part, async (patch) => {
+    showPart(details, asm, part, viewer.parts.get(name)?.userData || {}, async (patch) => {
       asm = await api(`/v1/assemblies/${id}`, { method: "PATCH", json: patch });
       message(`Saved ${name}.`, "info");
+      renderAsm();
       await loadModel();
       choose(name);
     });
@@ -292,18 +293,23 @@ async function showAssembly(main, id) {
       loading.hidden = true;
     }
   };
+  const renderAsm = () => {
+    title.textContent = asm.name;
+    $("assembly-meta").textContent = ` ${asm.parts.length} parts · base ${asm.base} · ${asm.targets.length ? "targets " + asm.targets.join(", ") : "full disassembly"}`;
+    const chosen = partSelect.value;
+    partSelect.replaceChildren(
+      h("option", { value: "" }, "— choose a part —"),
+      ...asm.parts.map((p) => h("option", { value: p.name }, `${p.name} (${p.label.kind})`)),
+    );
+    partSelect.value = chosen;
+  };
   asm = await api(`/v1/assemblies/${id}`);
-  title.textContent = asm.name;
-  $("assembly-meta").textContent = ` ${asm.parts.length} parts · base ${asm.base} · ${asm.targets.length ? "targets " + asm.targets.join(", ") : "full disassembly"}`;
-  partSelect.replaceChildren(
-    h("option", { value: "" }, "— choose a part —"),
-    ...asm.parts.map((p) => h("option", { value: p.name }, `${p.name} (${p.label.kind})`)),
-  );
+  renderAsm();
   partSelect.addEventListener("change", () => choose(partSelect.value));
   await loadModel();
 }
 
-function showPart(details, asm, part, save) {
+function showPart(details, asm, part, rel, save) {
   const isTarget = asm.targets.includes(part.name);
   const kind = h("select", { id: "edit-kind" }, ...["regular", "fastener", "base"].map((k) => h("option", { value: k, selected: k === part.label.kind }, k)));
   const tool = h("select", { id: "edit-tool" }, ...["gripper", "suction", "driver"].map((k) => h("option", { value: k, selected: k === part.label.tool }, k)));
@@ -341,6 +347,9 @@ function showPart(details, asm, part, save) {
       h("dt", {}, "Sub-assembly"), h("dd", {}, part.subassembly || "(top level)"),
       h("dt", {}, "Label"), h("dd", {}, `${part.label.source}: ${part.label.reason}`),
       h("dt", {}, "Size"), h("dd", {}, `${size} mm, ${part.faces} triangles`),
+      h("dt", {}, "Fastened by"), h("dd", { id: "part-fastened-by" }, (rel.fastened_by || []).join(", ") || "nothing"),
+      h("dt", {}, "Fastens"), h("dd", { id: "part-fastens" }, (rel.fastens || []).join(", ") || "nothing"),
+      h("dt", {}, "Contacts"), h("dd", { id: "part-contacts" }, (rel.contacts || []).join(", ") || rel.relations || "none"),
     ),
     form,
   );
