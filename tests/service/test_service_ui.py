@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +63,15 @@ def client(service: Service) -> Iterator[httpx.Client]:
 
 
 @pytest.fixture
+def start_worker(service: Service) -> Iterator[Callable[[], None]]:
+    """Starts a worker when called; it is stopped after the test (other modules need none)."""
+    started: list[Any] = []
+    yield lambda: started.append(service.start_worker())
+    for proc in started:
+        service.stop_worker(proc)
+
+
+@pytest.fixture
 def page(tmp_path: Path) -> Iterator[Any]:
     exe = browser_or_fail()
     from playwright.sync_api import expect, sync_playwright
@@ -104,7 +113,11 @@ def unlabelled_controls(page: Any) -> list[str]:
 
 
 def test_ui_plans_step_as1_end_to_end(
-    service: Service, client: httpx.Client, page: Any, real_assemblies: Path
+    service: Service,
+    client: httpx.Client,
+    page: Any,
+    real_assemblies: Path,
+    start_worker: Callable[[], None],
 ) -> None:
     from playwright.sync_api import expect
 
@@ -161,14 +174,12 @@ def test_ui_plans_step_as1_end_to_end(
     job_id = page.url.rsplit("/", 1)[-1]
     assert job_id.startswith("job_")
     expect(page.locator(f'#job-list li[data-id="{job_id}"]')).to_be_visible()
-    worker = service.start_worker()
-    try:
-        expect(page.locator(f'#job-list li[data-id="{job_id}"] .badge')).to_have_text(
-            "succeeded", timeout=JOB_TIMEOUT_MS
-        )
-        expect(page.locator("#viewer")).to_have_attribute("data-duration", re.compile(r"\d"), timeout=60_000)
-    finally:
-        service.stop_worker(worker)
+    expect(page.locator(f'#job-list li[data-id="{job_id}"] .badge')).to_have_text("queued")
+    start_worker()
+    expect(page.locator(f'#job-list li[data-id="{job_id}"] .badge')).to_have_text(
+        "succeeded", timeout=JOB_TIMEOUT_MS
+    )
+    expect(page.locator("#viewer")).to_have_attribute("data-duration", re.compile(r"\d"), timeout=60_000)
     plan = client.get(f"/v1/jobs/{job_id}/plan").json()
     tasks = plan["schedule"]["tasks"]
     makespan = plan["schedule"]["makespan_s"]
@@ -198,9 +209,13 @@ def test_ui_plans_step_as1_end_to_end(
     expect(page.locator(".gantt-bar.selected")).to_have_attribute("data-task", ordered[1]["id"])
 
     # ---- playback reaches the makespan
-    page.select_option("#speed", "128")
+    page.locator("#scrub").fill("0")
+    expect(page.locator("#time")).to_contain_text("0.0 s /")
+    page.select_option("#speed", "1")
     page.click("#play")
     expect(page.locator("#play")).to_have_attribute("aria-pressed", "true")
+    expect(page.locator("#play")).to_have_text("Pause")
+    page.select_option("#speed", "128")  # read every frame: the rest plays in well under a second
     expect(page.locator("#play")).to_have_attribute("aria-pressed", "false", timeout=60_000)
     assert float(page.get_attribute("#time", "data-time") or -1) == pytest.approx(makespan, abs=1e-6)
     expect(page.locator("#time")).to_contain_text(f"{makespan:.1f} s / {makespan:.1f} s")
@@ -218,10 +233,33 @@ def test_ui_plans_step_as1_end_to_end(
     page.screenshot(path=str(SHOTS / "06-left-in-place.png"))
     assert unlabelled_controls(page) == []
 
+    # ---- with vs without the rotary stage: the UI submits the other variant, then both side by
+    # side (without the stage no nut of step_as1 faces a camera: that job fails at the motion level)
+    page.click("#compare-run")
+    expect(page.locator(".message.info")).to_contain_text("Submitted job")
+    other = client.get("/v1/jobs", params={"limit": 1}).json()["items"][0]
+    assert other["id"] != job_id and other["options"]["rotary_stage"] is False
+    expect(page.locator(f'#job-list li[data-id="{other["id"]}"] .badge')).to_have_text(
+        re.compile("succeeded|failed"), timeout=JOB_TIMEOUT_MS
+    )
+    page.click("#compare-open")  # the compare box filled in when that job ended
+    expect(page.locator("#compare-grid section")).to_have_count(2)
+    other_plan = client.get(f"/v1/jobs/{other['id']}/plan").json()
+    other_sched = other_plan["schedule"]
+    expect(page.locator("#compare-grid .cmp-makespan")).to_have_text(
+        [f"{makespan:.1f} s", f"{other_sched['makespan_s']:.1f} s" if other_sched else "no schedule"]
+    )
+    expect(page.locator("#compare-grid .gantt")).to_have_count(2 if other_sched else 1)
+    if other_plan["failure"]:
+        expect(page.locator("#compare-grid .reason")).to_contain_text(other_plan["failure"]["reason"][:40])
+    page.screenshot(path=str(SHOTS / "07-compare.png"))
+
     # ---- a large screen
+    page.locator(f'#job-list li[data-id="{job_id}"] a').click()
+    expect(page.locator("#viewer")).to_have_attribute("data-duration", re.compile(r"\d"), timeout=60_000)
     page.set_viewport_size({"width": 1920, "height": 1080})
     page.wait_for_timeout(300)
-    page.screenshot(path=str(SHOTS / "07-plan-1920.png"))
+    page.screenshot(path=str(SHOTS / "08-plan-1920.png"))
     page.set_viewport_size({"width": 1280, "height": 800})
 
     # ---- back to the assembly: make the rod a target from its details (PATCH), shown at once

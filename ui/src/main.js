@@ -232,6 +232,7 @@ function route() {
   main.replaceChildren();
   if (kind === "assembly" && id) showAssembly(main, id).catch(report);
   else if (kind === "job" && id) showJob(main, id).catch(report);
+  else if (kind === "compare" && id) showCompare(main, id, location.hash.split("/")[3]).catch(report);
   else showHome(main);
 }
 window.addEventListener("hashchange", route);
@@ -646,15 +647,30 @@ async function showPlan(body, job) {
 }
 
 function compareBox(plan, job) {
-  // With vs without the rotary stage: the sibling job of the same assembly and options on the
-  // other cell variant, side by side; or a button that plans it.
+  // With vs without the rotary stage: the sibling job (same assembly, cell and options, the
+  // other stage variant) side by side; a button plans it when there is none, and the box fills
+  // in by itself when that job ends.
   const stage = plan.cell.rotary_stage;
   const other = stage ? "without" : "with";
   const box = h("section", { class: "compare", id: "compare" }, h("h3", {}, "Compare with / without the rotary stage"));
-  const sibling = state.jobs.find(
-    (j) => j.id !== job.id && j.assembly_id === job.assembly_id && j.status === "succeeded" && j.options && j.options.rotary_stage === (stage ? false : null) && (j.options.seed === job.options.seed),
-  );
-  if (!sibling) {
+  const same = (o) => JSON.stringify({ ...o, rotary_stage: null });
+  const isSibling = (j) =>
+    j.id !== job.id && j.assembly_id === job.assembly_id && j.cell_id === job.cell_id &&
+    (j.options.rotary_stage === false) === stage && same(j.options) === same(job.options);
+  const body = h("div");
+  box.append(body);
+  let shownFor = undefined;
+  const fill = (jobs) => {
+    const ended = jobs.find((j) => isSibling(j) && (j.status === "succeeded" || j.status === "failed"));
+    const open = jobs.find((j) => isSibling(j) && OPEN.has(j.status));
+    const key = ended ? ended.id : open ? `open:${open.id}` : null;
+    if (key === shownFor) return;
+    shownFor = key;
+    if (ended) return showTable(ended);
+    if (open) {
+      body.replaceChildren(h("p", { class: "muted", role: "status" }, h("span", { class: "spinner", "aria-hidden": "true" }), ` planning ${other} the stage (job ${open.id})…`));
+      return;
+    }
     const button = h("button", { type: "button", id: "compare-run" }, `Plan the same ${other} the stage`);
     button.addEventListener("click", () =>
       busy(button, "Submitting…", async () => {
@@ -668,25 +684,66 @@ function compareBox(plan, job) {
         }
       }),
     );
-    box.append(button);
-    return box;
-  }
-  const table = h("table", { class: "compare-table" });
-  box.append(table);
-  api(`/v1/jobs/${sibling.id}/plan`)
-    .then((p2) => {
-      const row = (label, f) => h("tr", {}, h("th", { scope: "row" }, label), h("td", {}, f(plan)), h("td", {}, f(p2)));
-      const cov = (p) => (p.coverage ? `${p.coverage.planned}/${p.coverage.parts}` : "—");
-      table.append(
-        h("tr", {}, h("th", {}), h("th", { scope: "col" }, stage ? "with stage" : "without"), h("th", { scope: "col" }, h("a", { href: `#/job/${sibling.id}` }, stage ? "without" : "with stage"))),
-        row("Makespan", (p) => (p.schedule ? `${p.schedule.makespan_s.toFixed(1)} s` : "—")),
-        row("Planned", cov),
-        row("Tool changes", (p) => (p.schedule ? String(p.schedule.tool_changes) : "—")),
-        row("Stage turns", (p) => (p.schedule ? String(p.schedule.pose_adjustments) : "—")),
-      );
-    })
-    .catch(report);
+    body.replaceChildren(button);
+  };
+  const showTable = (sibling) => {
+    const table = h("table", { class: "compare-table" });
+    const [withStage, without] = stage ? [job.id, sibling.id] : [sibling.id, job.id];
+    body.replaceChildren(table, h("a", { href: `#/compare/${withStage}/${without}`, id: "compare-open" }, "Both schedules side by side"));
+    api(`/v1/jobs/${sibling.id}/plan`)
+      .then((p2) => {
+        const row = (label, f) => h("tr", {}, h("th", { scope: "row" }, label), h("td", {}, f(plan)), h("td", {}, f(p2)));
+        const cov = (p) => (p.coverage ? `${p.coverage.planned}/${p.coverage.parts}` : p.failure ? `failed at ${p.failure.level}` : "—");
+        table.append(
+          h("tr", {}, h("th", {}), h("th", { scope: "col" }, stage ? "with stage" : "without"), h("th", { scope: "col" }, h("a", { href: `#/job/${sibling.id}` }, stage ? "without" : "with stage"))),
+          row("Makespan", (p) => (p.schedule ? `${p.schedule.makespan_s.toFixed(1)} s` : "—")),
+          row("Planned", cov),
+          row("Tool changes", (p) => (p.schedule ? String(p.schedule.tool_changes) : "—")),
+          row("Stage turns", (p) => (p.schedule ? String(p.schedule.pose_adjustments) : "—")),
+        );
+      })
+      .catch(report);
+  };
+  fill(state.jobs);
+  poller.listeners.add(fill);
+  state.cleanup.push(() => poller.listeners.delete(fill));
   return box;
+}
+
+async function showCompare(main, a, b) {
+  // The same assembly and options planned with and without the rotary stage, side by side.
+  main.append(h("div", { class: "view-head" }, h("h2", {}, "With and without the rotary stage")));
+  const grid = h("div", { class: "compare-grid", id: "compare-grid" });
+  main.append(grid);
+  const plans = await Promise.all([a, b].map((id) => api(`/v1/jobs/${id}/plan`)));
+  plans.forEach((plan, i) => {
+    const id = [a, b][i];
+    const sched = plan.schedule;
+    const cov = plan.coverage;
+    const ganttBox = h("div", { class: "gantt-box", "aria-label": `Gantt chart of job ${id}` });
+    grid.append(
+      h(
+        "section",
+        { class: "card", "aria-label": plan.cell.rotary_stage ? "with the stage" : "without the stage" },
+        h("h3", {}, h("a", { href: `#/job/${id}` }, plan.cell.rotary_stage ? "With the rotary stage" : "Without the rotary stage")),
+        h(
+          "dl",
+          { class: "facts" },
+          h("dt", {}, "Makespan"), h("dd", { class: "cmp-makespan" }, sched ? `${sched.makespan_s.toFixed(1)} s` : "no schedule"),
+          plan.failure ? [h("dt", {}, "Failed"), h("dd", { class: "reason" }, `${plan.failure.level}: ${plan.failure.reason}`)] : null,
+          h("dt", {}, "Planned"), h("dd", {}, cov ? `${cov.planned} of ${cov.parts} parts` : "—"),
+          h("dt", {}, "Changes"), h("dd", {}, sched ? `${sched.tool_changes} tool changes, ${sched.pose_adjustments} stage turns` : "—"),
+          h("dt", {}, "Not planned"), h("dd", {}, cov ? cov.not_planned.map((x) => x.name).join(", ") || "none" : "—"),
+        ),
+        ganttBox,
+      ),
+    );
+    if (sched) {
+      const gantt = new Gantt(ganttBox, { onSelect: (t) => gantt.select(t.id) });
+      state.cleanup.push(() => gantt.dispose());
+      gantt.render(sched);
+    }
+  });
 }
 
 // ----------------------------------------------------------------------------- start
