@@ -10,7 +10,8 @@ into the other (-90 deg about x), so every node below keeps the service's coordi
   +z up) -> ``stage`` (turns about z as the schedule's pose adjustments do) -> ``product``
   (the assembly frame placed on the fixture; re-poses at each re-fixture) -> the same
   sub-assembly / part nodes as the model; beside the stage one ``tcp:<arm>`` marker per arm
-  following the tool centre point of the planned trajectories (cell frame). One animation,
+  following the tool centre point of the planned trajectories (cell frame), and the arms'
+  links ``arm:<arm>/<link>`` moving with them (forward kinematics). One animation,
   ``disassembly``, in schedule time: its length is the makespan.
 
 Inputs are plain data (numpy arrays, the plan JSON as a dict): no planning, web or database
@@ -39,6 +40,7 @@ KIND_RGBA: dict[str, tuple[float, float, float, float]] = {
     "regular": (0.72, 0.74, 0.78, 1.0),
 }
 TCP_RGBA = (0.85, 0.10, 0.45, 1.0)
+ARM_RGBA = (0.96, 0.62, 0.12, 0.35)  # see-through: the product stays visible behind the arms
 EPS_S = 1e-3  # a STEP key just after a change (glTF times must strictly increase)
 MAX_TURN_KEY_RAD = math.pi / 3  # a stage turn is keyed every 60 deg: slerp takes the short way
 
@@ -96,6 +98,18 @@ class ToolPath:
     arm: str
     times: np.ndarray
     positions: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArmMotion:
+    """One arm's links along its planned trajectories: ``meshes`` (vertices, faces) per link in
+    the link frame, ``poses`` (N, L, 4, 4) cell frame at ``times`` (s, increasing)."""
+
+    arm: str
+    links: list[str]
+    meshes: list[tuple[np.ndarray, np.ndarray]]
+    times: np.ndarray
+    poses: np.ndarray
 
 
 @dataclass
@@ -303,6 +317,35 @@ def _marker(size_m: float) -> tuple[np.ndarray, np.ndarray]:
     return v, f
 
 
+def _arm_channels(b: GlbBuilder, root: int, arm: ArmMotion, material: int, makespan: float) -> list[Channel]:
+    """A node per link under the cell root, keyed at every trajectory sample."""
+    out: list[Channel] = []
+    for k, (link, (v, f)) in enumerate(zip(arm.links, arm.meshes, strict=True)):
+        poses = np.asarray(arm.poses[:, k], dtype=float)
+        quats: list[Any] = []
+        for T in poses:
+            q = np.asarray(quat_from_matrix(T[:3, :3]))
+            if quats and float(np.dot(q, quats[-1])) < 0:
+                q = -q  # keep consecutive keys in one hemisphere: slerp takes the short way
+            quats.append(list(q))
+        p0, q0 = poses[0, :3, 3], quats[0]
+        node = b.node(
+            Node(
+                name=f"arm:{arm.arm}/{link}",
+                mesh=b.mesh(f"arm:{arm.arm}/{link}", v, f, material),
+                translation=(float(p0[0]), float(p0[1]), float(p0[2])),
+                rotation=(float(q0[0]), float(q0[1]), float(q0[2]), float(q0[3])),
+                extras={"arm": arm.arm, "link": link},
+            ),
+            parent=root,
+        )
+        if makespan > 0:
+            t1, tv = _strict(list(arm.times), [list(p[:3, 3]) for p in poses], makespan)
+            t2, rv = _strict(list(arm.times), quats, makespan)
+            out += [Channel(node, "translation", t1, tv), Channel(node, "rotation", t2, rv)]
+    return out
+
+
 def animation_glb(
     name: str,
     parts: list[PartMesh],
@@ -311,6 +354,7 @@ def animation_glb(
     tool_paths: list[ToolPath],
     distance_m: float,
     extras: dict[str, Any] | None = None,
+    arms: list[ArmMotion] | None = None,
 ) -> bytes:
     """The disassembly as an animated GLB (see the module docstring for the node tree).
     ``poses``: at least the first product pose; ``distance_m``: how far a part travels along its
@@ -368,5 +412,10 @@ def animation_glb(
         if makespan > 0:
             t, v = _strict(list(path.times), [list(p) for p in path.positions], makespan)
             channels.append(Channel(node, "translation", t, v))
+    if arms:
+        arm_mat = b.material(Material("arm", ARM_RGBA))
+        for arm in arms:
+            if len(arm.times):
+                channels += _arm_channels(b, root, arm, arm_mat, makespan)
     b.animation("disassembly", channels)
     return b.to_bytes()

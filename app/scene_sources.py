@@ -20,6 +20,7 @@ import numpy as np
 
 from app.importer import limits_from, load_for_planning
 from app.scene_export import (
+    ArmMotion,
     PartMesh,
     ProductPose,
     ToolPath,
@@ -131,8 +132,9 @@ def product_poses(plan: dict[str, Any], assembly: Assembly, cell: Any) -> list[P
     return poses
 
 
-def tool_paths(plan: dict[str, Any], cell: Any) -> list[ToolPath]:
-    """Per arm, the TCP (cell frame) along every planned trajectory, in schedule time."""
+def tool_paths(plan: dict[str, Any], cell: Any) -> tuple[list[ToolPath], list[ArmMotion]]:
+    """Per arm, the TCP and the links (cell frame) along every planned trajectory, in schedule
+    time; an arm stands at its home pose until its first trajectory."""
     from planning_core.cell import Cell
 
     built = Cell.build(cell, check_reachability=False)
@@ -145,6 +147,7 @@ def tool_paths(plan: dict[str, Any], cell: Any) -> list[ToolPath]:
     for ph in plan.get("fixture_phases") or []:
         motions += ph.get("motions") or []
     per_arm: dict[int, list[tuple[float, np.ndarray]]] = {}
+    per_arm_q: dict[int, list[tuple[float, np.ndarray]]] = {}
     for m in motions:
         traj = m.get("trajectory") or []
         if m.get("reason") is not None or not traj or m["step"] not in starts or m["arm"] >= len(built.arms):
@@ -155,8 +158,24 @@ def tool_paths(plan: dict[str, Any], cell: Any) -> list[ToolPath]:
         tcp = built.tool_tcp(m["tool_name"]) if m.get("tool_name") else np.eye(4)
         pos = (flange @ tcp)[:, :3, 3]
         t0 = starts[m["step"]]
-        for w, p in zip(traj, pos, strict=True):
+        for w, p, qi in zip(traj, pos, q, strict=True):
             per_arm.setdefault(m["arm"], []).append((t0 + float(w["t_s"]), p))
+            per_arm_q.setdefault(m["arm"], []).append((t0 + float(w["t_s"]), qi))
+    arms = []
+    for k, arm in enumerate(built.arms):
+        keys = sorted(per_arm_q.get(k, []), key=lambda x: x[0])
+        if not keys or keys[0][0] > 0:
+            keys.insert(0, (0.0, np.asarray(arm.home_q, dtype=float)))
+        qs = np.array([qi for _, qi in keys])
+        arms.append(
+            ArmMotion(
+                arm=arm.name,
+                links=list(arm.collision_link_names),
+                meshes=[(np.asarray(m.vertices), np.asarray(m.faces)) for m in arm.robot.collision_meshes],
+                times=np.array([t for t, _ in keys]),
+                poses=arm.link_poses_batch(qs),
+            )
+        )
     out = []
     for k in sorted(per_arm):
         keys = sorted(per_arm[k], key=lambda x: x[0])
@@ -167,7 +186,7 @@ def tool_paths(plan: dict[str, Any], cell: Any) -> list[ToolPath]:
                 positions=np.array([p for _, p in keys]),
             )
         )
-    return out
+    return out, arms
 
 
 def animation_in_pool(
@@ -190,7 +209,7 @@ def animation_in_pool(
             cell.stage.enabled = False
         timeline = timeline_from_plan(plan, part_index_by_plan_name(plan, assembly))
         poses = product_poses(plan, assembly, cell)
-        paths = tool_paths(plan, cell)
+        paths, arms = tool_paths(plan, cell)
     except InputError as err:
         return {"error": err.to_dict()}
     except ValueError as err:
@@ -205,5 +224,6 @@ def animation_in_pool(
         paths,
         distance,
         extras={"removal_distance_m": distance},
+        arms=arms,
     )
     return {"glb": glb}

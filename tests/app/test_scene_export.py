@@ -11,7 +11,15 @@ import pytest
 import trimesh
 
 from app.gltf import Channel, GlbBuilder, Node, quat_about_z, quat_from_matrix
-from app.scene_export import PartMesh, ProductPose, ToolPath, animation_glb, model_glb, timeline_from_plan
+from app.scene_export import (
+    ArmMotion,
+    PartMesh,
+    ProductPose,
+    ToolPath,
+    animation_glb,
+    model_glb,
+    timeline_from_plan,
+)
 
 
 def box(lo: list[float], hi: list[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -37,7 +45,7 @@ def load(data: bytes) -> pygltflib.GLTF2:
 
 
 def mesh_nodes(g: pygltflib.GLTF2) -> list[Any]:
-    return [n for n in g.nodes if n.mesh is not None and not (n.extras or {}).get("tcp")]
+    return [n for n in g.nodes if n.mesh is not None and "part" in (n.extras or {})]
 
 
 def test_model_parts_are_named_nodes_under_their_subassemblies() -> None:
@@ -129,7 +137,12 @@ def test_animation_length_is_the_makespan_and_parts_leave_along_their_direction(
     pose = np.eye(4)
     pose[:3, 3] = [-0.1, -0.05, 0.08]
     path = ToolPath("arm_a", np.array([2.0, 8.0]), np.array([[0.5, 0, 0.3], [0.4, 0, 0.2]]))
-    data = animation_glb("demo", ps, tl, [ProductPose(0.0, 0.0, pose)], [path], distance_m=0.3)
+    turned = np.eye(4)
+    turned[:2, :2] = [[0, -1], [1, 0]]  # 90 deg about z
+    turned[:3, 3] = [0.3, 0.0, 0.5]
+    link = box([0, 0, 0], [0.1, 0.1, 0.4])
+    arm = ArmMotion("arm_a", ["link_1"], [link], np.array([2.0, 8.0]), np.array([[np.eye(4)], [turned]]))
+    data = animation_glb("demo", ps, tl, [ProductPose(0.0, 0.0, pose)], [path], distance_m=0.3, arms=[arm])
     g = load(data)
     assert len(mesh_nodes(g)) == len(ps)
     assert len(g.animations) == 1 and g.animations[0].name == "disassembly"
@@ -146,8 +159,12 @@ def test_animation_length_is_the_makespan_and_parts_leave_along_their_direction(
     assert len(t) >= 4  # 180 deg keyed every 60 deg, slerp cannot take the other way round
     t, v, _ = sample(g, names["tcp:arm_a"], "translation")
     assert np.allclose(v[np.searchsorted(t, 8.0)], [0.4, 0, 0.2])
+    t, v, _ = sample(g, names["arm:arm_a/link_1"], "rotation")
+    assert np.allclose(v[0], [0, 0, 0, 1]) and np.allclose(np.abs(v[-1]), np.abs(quat_about_z(np.pi / 2)))
+    t, v, _ = sample(g, names["arm:arm_a/link_1"], "translation")
+    assert np.allclose(v[-1], [0.3, 0.0, 0.5]) and t[-1] == pytest.approx(20.0)
     scene = trimesh.load(io.BytesIO(data), file_type="glb")
-    assert len([n for n in scene.graph.nodes_geometry if not n.startswith("tcp")]) == len(ps)
+    assert len([n for n in scene.graph.nodes_geometry if not n.startswith(("tcp:", "arm:"))]) == len(ps)
 
 
 def test_builder_refuses_times_that_do_not_increase() -> None:

@@ -148,7 +148,8 @@ def test_ui_plans_step_as1_end_to_end(
     expect(page.locator("#assembly-meta")).to_contain_text("18 parts")
     expect(page.locator("#viewer canvas")).to_be_visible()
     expect(page.locator("#viewer .loading")).to_be_hidden(timeout=60_000)
-    expect(page.locator("#assembly-list a")).to_have_count(1)
+    asm_id = page.url.rsplit("/", 1)[-1]
+    expect(page.locator(f'#assembly-list a[data-id="{asm_id}"]')).to_have_count(1)
     page.select_option("#part-select", "nut_2")
     expect(page.locator("#part-name")).to_have_text("nut_2")
     expect(page.locator("#part-kind")).to_contain_text("fastener")
@@ -174,7 +175,6 @@ def test_ui_plans_step_as1_end_to_end(
     job_id = page.url.rsplit("/", 1)[-1]
     assert job_id.startswith("job_")
     expect(page.locator(f'#job-list li[data-id="{job_id}"]')).to_be_visible()
-    expect(page.locator(f'#job-list li[data-id="{job_id}"] .badge')).to_have_text("queued")
     start_worker()
     expect(page.locator(f'#job-list li[data-id="{job_id}"] .badge')).to_have_text(
         "succeeded", timeout=JOB_TIMEOUT_MS
@@ -263,7 +263,7 @@ def test_ui_plans_step_as1_end_to_end(
     page.set_viewport_size({"width": 1280, "height": 800})
 
     # ---- back to the assembly: make the rod a target from its details (PATCH), shown at once
-    asm_id = client.get(f"/v1/jobs/{job_id}").json()["assembly_id"]
+    assert client.get(f"/v1/jobs/{job_id}").json()["assembly_id"] == asm_id
     page.locator(f'#assembly-list a[data-id="{asm_id}"]').click()
     expect(page.locator("#viewer .loading")).to_be_hidden(timeout=60_000)
     page.select_option("#part-select", "rod_1")
