@@ -175,6 +175,10 @@ def test_ui_plans_step_as1_end_to_end(
     job_id = page.url.rsplit("/", 1)[-1]
     assert job_id.startswith("job_")
     expect(page.locator(f'#job-list li[data-id="{job_id}"]')).to_be_visible()
+    # cancel from the job list: a second job, still queued (no worker yet), is cancelled at once
+    spare = client.post("/v1/jobs", json={"assembly_id": asm_id, "options": AS1_OPTIONS}).json()["id"]
+    page.locator(f'#job-list li[data-id="{spare}"] button', has_text="Cancel").click()
+    expect(page.locator(f'#job-list li[data-id="{spare}"] .badge')).to_have_text("cancelled")
     start_worker()
     expect(page.locator(f'#job-list li[data-id="{job_id}"] .badge')).to_have_text(
         "succeeded", timeout=JOB_TIMEOUT_MS
@@ -189,6 +193,10 @@ def test_ui_plans_step_as1_end_to_end(
 
     # ---- the Gantt: one bar per schedule task; a bar selects its step and its part in 3D
     expect(page.locator("#gantt .gantt-bar")).to_have_count(len(tasks))
+    # the sequence level's front: one line per member over its four objectives, the chosen one
+    expect(page.locator("#pareto polyline")).to_have_count(len(plan["pareto_front"]) + 1)
+    objectives = ["difficulty", "efficiency", "priority", "allocation"]
+    expect(page.locator("#pareto .pareto-label")).to_have_text(objectives)
     dis = [t for t in tasks if t["kind"] == "disassembly"]
     assert dis
     bar = page.locator(f'.gantt-bar[data-task="{dis[-1]["id"]}"]')
@@ -220,6 +228,9 @@ def test_ui_plans_step_as1_end_to_end(
     assert float(page.get_attribute("#time", "data-time") or -1) == pytest.approx(makespan, abs=1e-6)
     expect(page.locator("#time")).to_contain_text(f"{makespan:.1f} s / {makespan:.1f} s")
     page.screenshot(path=str(SHOTS / "05-playback-end.png"))
+    page.click("#frame-toggle")
+    expect(page.locator("#frame-toggle")).to_have_text("Show the product")
+    page.screenshot(path=str(SHOTS / "05b-whole-cell.png"))
 
     # ---- parts left in place: highlighted in 3D, listed with their reason
     not_planned = plan["coverage"]["not_planned"]

@@ -507,6 +507,8 @@ async function showPlan(body, job) {
     h("dt", {}, "Cell"), h("dd", {}, `${plan.cell.name} (${plan.cell.rotary_stage ? "with" : "without"} rotary stage)`),
   );
   const download = h("button", { type: "button", id: "download-animation" }, "Download animated glTF");
+  let whole = false;
+  const framing = h("button", { type: "button", id: "frame-toggle", class: "secondary" }, "Show the whole cell");
   const panel = h(
     "aside",
     { class: "panel", "aria-label": "Plan details" },
@@ -528,6 +530,7 @@ async function showPlan(body, job) {
     "div",
     { class: "controls", role: "toolbar", "aria-label": "Playback" },
     play,
+    framing,
     h("label", { for: "scrub", class: "sr-only" }, "Schedule time"),
     scrub,
     time,
@@ -579,6 +582,11 @@ async function showPlan(body, job) {
     raf = requestAnimationFrame(frame);
   });
   scrub.addEventListener("input", () => setTime(Number(scrub.value)));
+  framing.addEventListener("click", () => {
+    whole = !whole;
+    viewer.frame(whole);
+    framing.textContent = whole ? "Show the product" : "Show the whole cell";
+  });
   state.cleanup.push(pause);
 
   function showStep(task) {

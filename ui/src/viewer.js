@@ -109,9 +109,10 @@ export class Viewer {
     }
   }
 
-  frame() {
+  frame(whole = false) {
+    // the product (default) or everything in the file: the cell's arms and tool paths too
     const box = new THREE.Box3();
-    for (const mesh of this.parts.values()) box.expandByObject(mesh);
+    if (!whole) for (const mesh of this.parts.values()) box.expandByObject(mesh);
     if (box.isEmpty()) box.setFromObject(this.root);
     const size = box.getSize(new THREE.Vector3()).length() || 1;
     const centre = box.getCenter(new THREE.Vector3());
