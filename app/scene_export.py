@@ -41,6 +41,7 @@ KIND_RGBA: dict[str, tuple[float, float, float, float]] = {
 }
 TCP_RGBA = (0.85, 0.10, 0.45, 1.0)
 ARM_RGBA = (0.96, 0.62, 0.12, 0.35)  # see-through: the product stays visible behind the arms
+STAGE_RGBA = (0.55, 0.58, 0.62, 1.0)
 EPS_S = 1e-3  # a STEP key just after a change (glTF times must strictly increase)
 MAX_TURN_KEY_RAD = math.pi / 3  # a stage turn is keyed every 60 deg: slerp takes the short way
 
@@ -355,10 +356,12 @@ def animation_glb(
     distance_m: float,
     extras: dict[str, Any] | None = None,
     arms: list[ArmMotion] | None = None,
+    stage_meshes: list[tuple[str, np.ndarray, np.ndarray]] | None = None,
 ) -> bytes:
     """The disassembly as an animated GLB (see the module docstring for the node tree).
     ``poses``: at least the first product pose; ``distance_m``: how far a part travels along its
-    removal direction before it disappears."""
+    removal direction before it disappears; ``stage_meshes``: (name, vertices, faces) in the
+    stage frame (the stage body, the fixture), drawn turning with the stage."""
     if not poses:
         raise ValueError("at least one product pose is needed")
     makespan = float(timeline.makespan_s)
@@ -374,6 +377,10 @@ def animation_glb(
     )
     root = b.node(Node(name="cell", rotation=Z_UP_TO_Y_UP, extras={"frame": "cell (+z up)", "units": "m"}))
     stage = b.node(Node(name="stage", rotation=quat_about_z(timeline.initial_angle_rad)), parent=root)
+    if stage_meshes:
+        stage_mat = b.material(Material("stage", STAGE_RGBA))
+        for mesh_name, v, f in stage_meshes:
+            b.node(Node(name=mesh_name, mesh=b.mesh(mesh_name, v, f, stage_mat)), parent=stage)
     m0 = np.asarray(poses[0].matrix, dtype=float)
     product = b.node(
         Node(

@@ -189,6 +189,26 @@ def tool_paths(plan: dict[str, Any], cell: Any) -> tuple[list[ToolPath], list[Ar
     return out, arms
 
 
+def stage_meshes(cell: Any, assembly: Assembly) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The stage body (below z = 0) and the fixture pedestal on its axis, stage frame: octagonal
+    prisms, so that a turn of the stage shows."""
+    import trimesh
+
+    from planning_core.cell import product_on_stage
+
+    placed = cell if cell.product_pose is not None else product_on_stage(cell, assembly.bounds)
+    st = placed.stage
+    out = []
+    body = trimesh.creation.cylinder(radius=st.radius_m, height=st.height_m, sections=8)
+    body.apply_translation([0.0, 0.0, -st.height_m / 2])
+    out.append(("stage body", np.asarray(body.vertices), np.asarray(body.faces)))
+    if st.fixture_height_m > 0 and st.fixture_radius_m:
+        ped = trimesh.creation.cylinder(radius=st.fixture_radius_m, height=st.fixture_height_m, sections=8)
+        ped.apply_translation([0.0, 0.0, st.fixture_height_m / 2])
+        out.append(("fixture", np.asarray(ped.vertices), np.asarray(ped.faces)))
+    return out
+
+
 def animation_in_pool(
     blob: str,
     file_name: str,
@@ -210,6 +230,7 @@ def animation_in_pool(
         timeline = timeline_from_plan(plan, part_index_by_plan_name(plan, assembly))
         poses = product_poses(plan, assembly, cell)
         paths, arms = tool_paths(plan, cell)
+        fixture = stage_meshes(cell, assembly)
     except InputError as err:
         return {"error": err.to_dict()}
     except ValueError as err:
@@ -225,5 +246,6 @@ def animation_in_pool(
         distance,
         extras={"removal_distance_m": distance},
         arms=arms,
+        stage_meshes=fixture,
     )
     return {"glb": glb}

@@ -25,7 +25,7 @@ from app.problems import ProblemError, ProblemItem
 
 log = logging.getLogger(__name__)
 GLB = "model/gltf-binary"
-EXPORT_VERSION = "3"  # bump when the exported scene changes: ETags then change too
+EXPORT_VERSION = "4"  # bump when the exported scene changes: ETags then change too
 CACHE_BYTES = 64 * 2**20
 
 _cache: OrderedDict[str, bytes] = OrderedDict()

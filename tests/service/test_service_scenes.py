@@ -112,7 +112,9 @@ def test_animation_glb_length_is_the_makespan(
     tcp = [n.name for n in g.nodes if n.name.startswith("tcp:")]
     assert tcp, "no tool path"
     scene = trimesh.load(io.BytesIO(r.content), file_type="glb")
-    mesh_nodes = [n for n in scene.graph.nodes_geometry if not n.startswith(("tcp:", "arm:"))]
+    stage = next(n for n in g.nodes if n.name == "stage")
+    assert {g.nodes[c].name for c in stage.children} >= {"stage body", "fixture", "product"}
+    mesh_nodes = [n for n in scene.graph.nodes_geometry if n in {p["name"] for p in as1["parts"]}]
     assert len(mesh_nodes) == len(as1["parts"])
     links = [n for n in g.nodes if (n.extras or {}).get("link")]
     assert {n.extras["arm"] for n in links} == {"kr16_a", "kr16_b"}  # the arms move too

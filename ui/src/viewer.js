@@ -119,7 +119,9 @@ export class Viewer {
     this.controls.target.copy(centre);
     this.camera.near = size / 200;
     this.camera.far = size * 50;
-    this.camera.position.copy(centre).add(new THREE.Vector3(0.9, 0.7, 1.1).multiplyScalar(size));
+    // the whole cell's box is mostly empty air around the arms: come closer than for the product
+    const distance = size * (whole ? 0.6 : 1);
+    this.camera.position.copy(centre).add(new THREE.Vector3(0.9, 0.7, 1.1).multiplyScalar(distance));
     this.camera.updateProjectionMatrix();
     this.controls.update();
     this.render();

@@ -31,7 +31,9 @@ _GLB: dict[int | str, dict[str, Any]] = {
     summary="The assembly as binary glTF: parts as named nodes under their sub-assembly nodes",
     description="Metres, assembly frame (+z up) under a root node `assembly` that turns it to glTF's "
     "+y up. Each part node is named as the part and carries `extras` {part, name, kind, tool, "
-    "subassembly, fastener_type}; materials colour parts by kind (fastener, base, regular).",
+    "subassembly, fastener_type, contacts, fastened_by, fastens} (the relations by part name, from "
+    "the structure analysis with default options); materials colour parts by kind (fastener, base, "
+    "regular).",
 )
 def assembly_model(ctx: Ctx, tenant: TenantId, assembly_id: str, request: Request) -> Response:
     with ctx.sessions() as s:
@@ -51,8 +53,9 @@ def assembly_model(ctx: Ctx, tenant: TenantId, assembly_id: str, request: Reques
     description="Metres, cell frame (+z up) under a root node `cell` turned to glTF's +y up: node "
     "`stage` turns with the schedule's pose adjustments, `product` holds the part nodes (as in "
     "model.glb), each planned part moving along its removal direction during its disassembly task "
-    "and then hidden (scale 0), and `tcp:<arm>` markers follow each arm's tool centre point (forward "
-    "kinematics of the planned trajectories). One animation `disassembly` in schedule seconds.",
+    "and then hidden (scale 0), `tcp:<arm>` markers follow each arm's tool centre point and "
+    "`arm:<arm>/<link>` nodes the arms' links (forward kinematics of the planned trajectories). One "
+    "animation `disassembly` in schedule seconds: its length is the makespan.",
 )
 def job_animation(ctx: Ctx, tenant: TenantId, job_id: str, request: Request) -> Response:
     with ctx.sessions() as s:
