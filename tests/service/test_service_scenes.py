@@ -5,6 +5,9 @@ sub-assembly tree kept, animation length = makespan), ``GET /v1/assemblies`` (th
 from __future__ import annotations
 
 import io
+import json
+import shutil
+import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -13,7 +16,7 @@ import httpx
 import pygltflib
 import pytest
 import trimesh
-from service_support import API_KEY_A, AS1_OPTIONS, Service, poll_job
+from service_support import API_KEY_A, AS1_OPTIONS, REPO, Service, poll_job
 
 pytestmark = pytest.mark.integration
 
@@ -33,6 +36,26 @@ def as1(client: httpx.Client, real_assemblies: Path) -> dict[str, Any]:
     return r.json()  # type: ignore[no-any-return]
 
 
+def khronos_validate(data: bytes, tmp_path: Path) -> dict[str, Any]:
+    """The Khronos glTF validator's report (ui/tools/validate-gltf.mjs; installed by npm ci)."""
+    node = shutil.which("node")
+    if node is None or not (REPO / "ui" / "node_modules" / "gltf-validator").is_dir():
+        pytest.fail(
+            "the glTF validator needs Node.js and ui/node_modules (scripts/build-ui.sh)", pytrace=False
+        )
+    path = tmp_path / "export.glb"
+    path.write_bytes(data)
+    run = subprocess.run(
+        [node, str(REPO / "ui" / "tools" / "validate-gltf.mjs"), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=REPO / "ui",
+    )
+    assert run.stdout.strip(), run.stderr
+    return json.loads(run.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+
 def part_nodes(g: pygltflib.GLTF2) -> list[Any]:
     return [n for n in g.nodes if n.mesh is not None and "part" in (n.extras or {})]
 
@@ -45,7 +68,7 @@ def tree_paths(tree: dict[str, Any]) -> set[str]:
 
 
 def test_model_glb_has_every_part_as_a_named_node_in_its_subassembly(
-    client: httpx.Client, as1: dict[str, Any]
+    client: httpx.Client, as1: dict[str, Any], tmp_path: Path
 ) -> None:
     r = client.get(f"/v1/assemblies/{as1['id']}/model.glb")
     assert r.status_code == 200, r.text
@@ -65,6 +88,8 @@ def test_model_glb_has_every_part_as_a_named_node_in_its_subassembly(
     assert "nut_2" in rod.extras["fastened_by"]
     scene = trimesh.load(io.BytesIO(r.content), file_type="glb")
     assert len(scene.graph.nodes_geometry) == 18
+    report = khronos_validate(r.content, tmp_path)
+    assert (report["errors"], report["warnings"]) == (0, 0), report
     assert 0.05 < float(max(scene.extents)) < 1.0  # metres, not millimetres
     again = client.get(f"/v1/assemblies/{as1['id']}/model.glb", headers={"If-None-Match": r.headers["etag"]})
     assert again.status_code == 304 and again.content == b""
@@ -82,7 +107,7 @@ def test_assembly_list(client: httpx.Client, as1: dict[str, Any]) -> None:
 
 
 def test_animation_glb_length_is_the_makespan(
-    service: Service, client: httpx.Client, as1: dict[str, Any]
+    service: Service, client: httpx.Client, as1: dict[str, Any], tmp_path: Path
 ) -> None:
     r = client.post("/v1/jobs", json={"assembly_id": as1["id"], "options": AS1_OPTIONS})
     assert r.status_code == 202, r.text
@@ -116,5 +141,7 @@ def test_animation_glb_length_is_the_makespan(
     assert {g.nodes[c].name for c in stage.children} >= {"stage body", "fixture", "product"}
     mesh_nodes = [n for n in scene.graph.nodes_geometry if n in {p["name"] for p in as1["parts"]}]
     assert len(mesh_nodes) == len(as1["parts"])
+    report = khronos_validate(r.content, tmp_path)  # what any glTF viewer reads
+    assert (report["errors"], report["warnings"], report["animations"]) == (0, 0, 1), report
     links = [n for n in g.nodes if (n.extras or {}).get("link")]
     assert {n.extras["arm"] for n in links} == {"kr16_a", "kr16_b"}  # the arms move too
