@@ -13,12 +13,14 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pygltflib
 import pytest
 import trimesh
 from service_support import API_KEY_A, AS1_OPTIONS, REPO, Service, poll_job
 
 pytestmark = pytest.mark.integration
+AS1_PATH = Path("examples/assemblies/step_as1/as1-oc-214.stp")
 
 
 @pytest.fixture(scope="module")
@@ -134,6 +136,20 @@ def test_animation_glb_length_is_the_makespan(
         removed |= {st["name"] for st in ph["sequence"]}
     animated = {g.nodes[c.target.node].name for c in anim.channels if c.target.path == "scale"}
     assert removed and animated == removed  # every removed part leaves, nothing else does
+    # every pose of the product (the imported one, each re-fixture's) stands centred on the fixture
+    from app.scene_sources import _load, product_poses
+    from planning_core.cell import default_cell
+
+    st = default_cell().stage
+    asm = _load(str(REPO / AS1_PATH), AS1_PATH.name, None, {}, (2000, 3_000_000, 200 * 2**20))
+    poses = product_poses(plan, asm, default_cell())
+    assert len(poses) == 1 + len(plan["fixture_phases"])
+    for ph, pose in zip([None, *plan["fixture_phases"]], poses, strict=True):
+        present = ph["parts"] if ph else range(len(asm.parts))
+        pts = np.vstack([asm.parts[i].mesh.vertices for i in present])
+        world = pts @ pose.matrix[:3, :3].T + pose.matrix[:3, 3]
+        assert world[:, 2].min() == pytest.approx(st.fixture_height_m, abs=1e-6)
+        assert np.allclose((world.min(axis=0) + world.max(axis=0))[:2] / 2, 0, atol=1e-6)
     tcp = [n.name for n in g.nodes if n.name.startswith("tcp:")]
     assert tcp, "no tool path"
     scene = trimesh.load(io.BytesIO(r.content), file_type="glb")
