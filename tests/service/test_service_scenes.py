@@ -103,7 +103,7 @@ def test_assembly_list(client: httpx.Client, as1: dict[str, Any]) -> None:
     r = client.get("/v1/assemblies", params={"limit": 10})
     assert r.status_code == 200, r.text
     mine = [a for a in r.json()["items"] if a["id"] == as1["id"]]
-    assert mine and mine[0]["parts"] == 18 and mine[0]["base"] == as1["base"]
+    assert mine and len(mine[0]["parts"]) == 18 and mine[0]["base"] == as1["base"]
     assert client.get("/v1/assemblies", params={"limit": 100000}).status_code == 422
     assert httpx.get(str(client.base_url) + "/v1/assemblies").status_code == 401
 

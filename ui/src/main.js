@@ -122,7 +122,7 @@ async function refreshAssemblies() {
   const list = $("assembly-list");
   list.replaceChildren(
     ...state.assemblies.map((a) =>
-      h("li", {}, h("a", { href: `#/assembly/${a.id}`, "data-id": a.id }, a.name), h("span", { class: "muted" }, ` ${a.parts} parts`)),
+      h("li", {}, h("a", { href: `#/assembly/${a.id}`, "data-id": a.id }, a.name), h("span", { class: "muted" }, ` ${Array.isArray(a.parts) ? a.parts.length : a.parts} parts`)),
     ),
   );
   if (!state.assemblies.length) list.append(h("li", { class: "muted" }, "No assemblies yet: upload one."));

@@ -1,4 +1,8 @@
-"""``GET /v1/assemblies``: the tenant's assemblies, newest first (the UI's list)."""
+"""``GET /v1/assemblies``: the tenant's assemblies, newest first (the UI's list).
+
+The same contract as main's ``app/api/v1/assembly_lookup.py`` (issue 14: items are
+``AssemblyOut``, ``limit`` / ``offset`` paging), so that on a merge that module replaces this
+one and the UI keeps working (it adds the ``external_id`` filter)."""
 
 from __future__ import annotations
 
@@ -11,7 +15,8 @@ from app.api.v1.common import problems
 from app.auth import Ctx, TenantId
 from app.db.models import AssemblyRow
 from app.problems import ProblemError, ProblemItem
-from app.schemas.assembly_list import AssemblyBrief, AssemblyPage
+from app.schemas.assembly_list import AssemblyPage
+from app.services import assemblies as service
 
 router = APIRouter(prefix="/assemblies", tags=["assemblies"])
 
@@ -38,19 +43,6 @@ def list_assemblies(
             .limit(limit)
             .offset(offset)
         )
-        rows = list(s.scalars(q))
+        items = [service.to_out(r) for r in s.scalars(q)]
         total = s.scalar(select(func.count()).select_from(AssemblyRow).where(AssemblyRow.tenant_id == tenant))
-        items = [
-            AssemblyBrief(
-                id=r.id,
-                name=r.name,
-                file_name=r.file_name,
-                parts=len(r.summary["parts"]),
-                base=r.summary["base"],
-                targets=r.summary["targets"],
-                created_at=r.created_at,
-                updated_at=r.updated_at,
-            )
-            for r in rows
-        ]
     return AssemblyPage(items=items, total=int(total or 0), limit=limit, offset=offset)
