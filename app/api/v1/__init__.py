@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from app.api.v1 import assemblies, assembly_lookup, cells, jobs, schedule_exports, webhooks
+from app.api.v1 import assemblies, assembly_lookup, cells, jobs, scenes, schedule_exports, webhooks
 
 router = APIRouter(prefix="/v1")
 router.include_router(assemblies.router)
@@ -11,3 +11,4 @@ router.include_router(cells.router)
 router.include_router(jobs.router)
 router.include_router(schedule_exports.router)
 router.include_router(webhooks.router)
+router.include_router(scenes.router)
