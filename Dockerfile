@@ -1,4 +1,14 @@
 # disasm service image: the API and the workers run the same image with different commands.
+
+# The browser UI (/ui): built from ui/package-lock.json in a Node stage; only the static files
+# reach the final image (vite writes them to ../app/ui_dist, see ui/vite.config.js).
+FROM node:20.19-bookworm-slim AS ui
+WORKDIR /src/ui
+COPY ui/package.json ui/package-lock.json ./
+RUN npm ci --no-audit --no-fund --loglevel=error
+COPY ui ./
+RUN npm run build
+
 FROM python:3.11-slim-bookworm
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -15,6 +25,7 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY planning_core ./planning_core
 COPY app ./app
+COPY --from=ui /src/app/ui_dist ./app/ui_dist
 COPY worker ./worker
 COPY disasm_cli ./disasm_cli
 COPY disasm_client ./disasm_client
