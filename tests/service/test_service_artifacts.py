@@ -57,6 +57,9 @@ def test_dockerfile_copies_what_the_services_import() -> None:
     text = (REPO / "Dockerfile").read_text()
     for part in ("planning_core", "app", "worker", "migrations", "alembic.ini"):
         assert f"COPY {part}" in text, part
+    # the browser UI is built from the lock file in the image, not taken from the build context
+    assert "npm ci" in text and "COPY --from=ui /src/app/ui_dist ./app/ui_dist" in text
+    assert "app/ui_dist" in (REPO / ".dockerignore").read_text().split()
 
 
 def test_every_setting_is_documented() -> None:
