@@ -16,6 +16,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from planning_core.rotations import quat_xyzw
+
 FLOAT = 5126
 UINT32 = 5125
 ARRAY_BUFFER = 34962
@@ -213,24 +215,8 @@ def quat_about_z(angle_rad: float) -> tuple[float, float, float, float]:
 
 
 def quat_from_matrix(R: np.ndarray) -> tuple[float, float, float, float]:
-    """xyzw unit quaternion of a 3x3 rotation (Shepperd's method)."""
-    m = np.asarray(R, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = np.sqrt(tr + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
-    else:
-        s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    q = np.array([x, y, z, w])
-    q /= np.linalg.norm(q)
-    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+    """xyzw unit quaternion of a 3x3 rotation (glTF's order)."""
+    return quat_xyzw(R)
 
 
 # glTF is +y up; the service's frames are +z up: a root rotation of -90 deg about x maps

@@ -42,6 +42,7 @@ from planning_core.cell.analytic_ik import AnalyticIK, build_analytic_ik
 from planning_core.cell.kinematics import ChainStep, chain_frames, dls_ik, rotation_error
 from planning_core.cell.urdf_builtin import UrdfSource, resolve_urdf
 from planning_core.errors import InputError
+from planning_core.rotations import quat_xyzw
 
 log = logging.getLogger(__name__)
 
@@ -127,7 +128,7 @@ class RobotModel:
         import pytracik
 
         x, y, z = target[:3, 3]
-        qx, qy, qz, qw = _quat_xyzw(target[:3, :3])
+        qx, qy, qz, qw = quat_xyzw(target[:3, :3])
         with self._lock:  # the solver object is not re-entrant
             out = np.asarray(
                 pytracik.ik(self._tracik, np.asarray(seed, dtype=float), x, y, z, qx, qy, qz, qw)
@@ -224,26 +225,6 @@ class RobotModel:
             return []
         Q = np.clip(np.asarray(found), self.lower, self.upper)
         return list(self._verified(Q, target))
-
-
-def _quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
-    m = R
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = np.sqrt(tr + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
-    else:
-        s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    n = float(np.sqrt(w * w + x * x + y * y + z * z))
-    return float(x / n), float(y / n), float(z / n), float(w / n)
 
 
 def _link_mesh(link: yourdfpy.Link) -> trimesh.Trimesh | None:
