@@ -30,7 +30,7 @@ import numpy as np
 from planning_core.assembly.model import Tool
 from planning_core.cell.config import CellConfig, ToolConfig
 from planning_core.cell.robot import RobotModel, load_robot
-from planning_core.collision import fcl_transform
+from planning_core.collision import fcl_transform, posed_object
 from planning_core.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -498,7 +498,7 @@ def _tool_reach(config: CellConfig, name: str) -> float:
 
 
 def _box_object(extents: np.ndarray, T: np.ndarray) -> fcl.CollisionObject:
-    return fcl.CollisionObject(fcl.Box(*[float(e) for e in extents]), fcl_transform(T))
+    return posed_object(fcl.Box(*[float(e) for e in extents]), T)
 
 
 def _translation(xyz: np.ndarray) -> np.ndarray:
@@ -542,9 +542,9 @@ def _static_objects(
     objs.append(
         (
             "stage",
-            fcl.CollisionObject(
+            posed_object(
                 fcl.Cylinder(st.radius_m, st.height_m),
-                fcl_transform(_translation(np.array([0, 0, -st.height_m / 2]))),
+                _translation(np.array([0, 0, -st.height_m / 2])),
             ),
         )
     )
@@ -554,9 +554,9 @@ def _static_objects(
         objs.append(
             (
                 "fixture",
-                fcl.CollisionObject(
+                posed_object(
                     fcl.Cylinder(r_fix, st.fixture_height_m),
-                    fcl_transform(_translation(np.array([0, 0, st.fixture_height_m / 2]))),
+                    _translation(np.array([0, 0, st.fixture_height_m / 2])),
                 ),
             )
         )
@@ -565,9 +565,9 @@ def _static_objects(
         objs.append(
             (
                 "stage_column",
-                fcl.CollisionObject(
+                posed_object(
                     fcl.Cylinder(0.6 * st.radius_m, col_h),
-                    fcl_transform(_translation(np.array([0, 0, floor_top + col_h / 2]))),
+                    _translation(np.array([0, 0, floor_top + col_h / 2])),
                 ),
             )
         )
@@ -595,9 +595,9 @@ def _static_objects(
             objs.append(
                 (
                     f"camera_post.{cam.name}",
-                    fcl.CollisionObject(
+                    posed_object(
                         fcl.Cylinder(0.03, h),
-                        fcl_transform(_translation(np.array([T[0, 3], T[1, 3], floor_top + h / 2]))),
+                        _translation(np.array([T[0, 3], T[1, 3], floor_top + h / 2])),
                     ),
                 )
             )

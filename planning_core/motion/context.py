@@ -263,7 +263,11 @@ class MotionContext:
         if carried is not None:
             part, in_flange = carried
             c = Carried(
-                part=part, geometry=self.parts.bvh(part), in_flange=in_flange, sphere=self.parts.sphere(part)
+                part=part,
+                geometry=self.parts.bvh(part),
+                in_flange=in_flange,
+                sphere=self.parts.sphere(part),
+                box=self.parts.box(part),
             )
         worked = carried[0] if carried is not None else part
         spec = self.tool(tool, worked, fitting)

@@ -47,6 +47,7 @@ why the carried part is checked against its neighbours from the first millimetre
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -56,7 +57,17 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
-from planning_core.collision import fcl_transform
+from planning_core.collision import (
+    BOUNDS_EPS_M,
+    KDOP_AXES,
+    LocalBox,
+    PosedObject,
+    box_of_geometry,
+    box_of_points,
+    fcl_transform,
+    posed_object,
+)
+from planning_core.motion.scene_fast import MovingBoxes, WorldIndex, object_bounds, overlap
 
 if TYPE_CHECKING:
     from planning_core.assembly.model import Assembly
@@ -77,17 +88,72 @@ def mesh_bvh(mesh: trimesh.Trimesh) -> fcl.BVHModel:
     return m
 
 
+BOUNDS_CACHE = 32
+"""Product poses whose part bounds :class:`PartGeometries` keeps (angles x offsets of a run)."""
+
+
+def hull_points(points: FloatArray) -> FloatArray:
+    """The vertices of the convex hull of ``points`` (all of them when qhull cannot build a
+    3-D hull, e.g. for a flat part): the same extreme projections, fewer points."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return np.asarray(points[ConvexHull(points).vertices], dtype=float)
+    except (QhullError, ValueError):
+        return np.asarray(points, dtype=float)
+
+
 class PartGeometries:
-    """BVHs of the parts of an assembly (assembly frame), built lazily and cached."""
+    """BVHs of the parts of an assembly (assembly frame), built lazily and cached, and the
+    parts' conservative bounds for the fast collision path (:mod:`.scene_fast`)."""
 
     def __init__(self, assembly: Assembly) -> None:
         self.assembly = assembly
         self._bvh: dict[int, fcl.BVHModel] = {}
+        self._hulls: list[FloatArray] | None = None
+        self._boxes: dict[int, LocalBox] = {}
+        self._bounds: dict[bytes, FloatArray] = {}
 
     def bvh(self, part: int) -> fcl.BVHModel:
         if part not in self._bvh:
             self._bvh[part] = mesh_bvh(self.assembly.parts[part].mesh)
         return self._bvh[part]
+
+    @property
+    def hulls(self) -> list[FloatArray]:
+        """Convex-hull vertices of every part (assembly frame)."""
+        if self._hulls is None:
+            self._hulls = [hull_points(np.asarray(p.mesh.vertices, dtype=float)) for p in self.assembly.parts]
+        return self._hulls
+
+    def box(self, part: int) -> LocalBox:
+        """An oriented box containing the part (assembly frame)."""
+        if part not in self._boxes:
+            self._boxes[part] = box_of_points(self.hulls[part])
+        return self._boxes[part]
+
+    def bounds_at(self, T: FloatArray) -> FloatArray:
+        """(parts, 2, 13) k-DOP bounds of every part placed by the product transform ``T``
+        (cell frame), one matrix product for all parts; cached per pose."""
+        key = np.asarray(T, dtype=float).tobytes()
+        hit = self._bounds.get(key)
+        if hit is not None:
+            return hit
+        hulls = self.hulls
+        pts = np.vstack(hulls)
+        starts = np.cumsum([0] + [len(h) for h in hulls[:-1]])
+        proj = pts @ (T[:3, :3].T @ KDOP_AXES.T) + T[:3, 3] @ KDOP_AXES.T
+        out = np.stack(
+            [
+                np.minimum.reduceat(proj, starts, axis=0) - BOUNDS_EPS_M,
+                np.maximum.reduceat(proj, starts, axis=0) + BOUNDS_EPS_M,
+            ],
+            axis=1,
+        )
+        if len(self._bounds) >= BOUNDS_CACHE:
+            self._bounds.pop(next(iter(self._bounds)))
+        self._bounds[key] = out
+        return out
 
     def sphere(self, part: int) -> tuple[FloatArray, float]:
         """A bounding sphere of the part (centre in the assembly frame, radius + 1 mm)."""
@@ -96,6 +162,18 @@ class PartGeometries:
 
 
 _REQUEST = fcl.CollisionRequest()
+_RESULT = fcl.CollisionResult()  # the fast path's: only the returned count is read
+
+
+def _collide(o1: fcl.CollisionObject, o2: fcl.CollisionObject) -> bool:
+    """``fcl.collide`` with the reference's request; resets the shared result on a hit (it
+    would otherwise accumulate contacts)."""
+    if fcl.collide(o1, o2, _REQUEST, _RESULT) > 0:
+        _RESULT.contacts.clear()
+        _RESULT.cost_sources.clear()
+        _RESULT.is_collision = False
+        return True
+    return False
 
 
 class _HitData:
@@ -131,6 +209,14 @@ class CollisionWorld:
         if objects:
             self.manager.registerObjects(objects)
         self.manager.setup()
+        self._index: WorldIndex | None = None
+
+    @property
+    def index(self) -> WorldIndex:
+        """The objects' bounds for the fast path (built on first use; the world is fixed)."""
+        if self._index is None:
+            self._index = WorldIndex(object_bounds(self.objects))
+        return self._index
 
     def collides(self, obj: fcl.CollisionObject) -> bool:
         if not self.objects:
@@ -154,9 +240,16 @@ class CollisionWorld:
 def product_objects(
     parts: PartGeometries, indices: list[int] | npt.NDArray[np.int_], product_T: FloatArray
 ) -> list[fcl.CollisionObject]:
-    """Collision objects of the given parts placed by the product transform (cell frame)."""
+    """Collision objects of the given parts placed by the product transform (cell frame),
+    with their bounds (:class:`~planning_core.collision.PosedObject`)."""
     tf = fcl_transform(product_T)
-    return [fcl.CollisionObject(parts.bvh(int(i)), tf) for i in indices]
+    bounds = parts.bounds_at(product_T)
+    out: list[fcl.CollisionObject] = []
+    for i in indices:
+        o = PosedObject(parts.bvh(int(i)), tf)
+        o.bounds = bounds[int(i)]
+        out.append(o)
+    return out
 
 
 TIP_MARGIN_M = 0.0005
@@ -187,6 +280,7 @@ class ToolSpec:
     extra: tuple[tuple[fcl.CollisionGeometry, FloatArray], ...] = ()
     radii: tuple[float, ...] = ()  # bounding-sphere radius of each piece about its pose
     labels: tuple[str, ...] = ()  # what each piece is (failure reasons name it)
+    boxes: tuple[LocalBox | None, ...] = ()  # a box containing each piece (fast path)
 
     @staticmethod
     def of(
@@ -215,6 +309,7 @@ class ToolSpec:
             tcp = np.asarray(cell.tool_tcp(name))
         grown: list[tuple[fcl.CollisionGeometry, FloatArray]] = []
         radii: list[float] = []
+        boxes: list[LocalBox | None] = []
         for k, (geom, pose) in enumerate(pieces):
             # the tip works in contact with the head it engages, next to what the fastener
             # holds: it gets at most TIP_MARGIN_M of planning clearance, the body the full one
@@ -226,11 +321,13 @@ class ToolSpec:
                 tube = trimesh.creation.annulus(tip_bore_m, r_out, geom.lz, sections=24)
                 radii.append(float(np.hypot(r_out, geom.lz / 2)) + 1e-3)
                 grown.append((mesh_bvh(tube), np.asarray(pose)))
+                boxes.append(box_of_points(np.asarray(tube.vertices, dtype=float)))
                 continue
             elif m > 0:
                 geom = fcl.Cylinder(geom.radius + m, geom.lz)
             radii.append(piece_radius(geom))
             grown.append((geom, np.asarray(pose)))
+            boxes.append(box_of_geometry(geom))
         if fitting is not None:
             from planning_core.cell.config import BitConfig
 
@@ -251,6 +348,7 @@ class ToolSpec:
             extra=tuple(grown[1:]),
             radii=tuple(radii),
             labels=tuple(labels[: len(grown)]),
+            boxes=tuple(boxes),
         )
 
     @property
@@ -299,13 +397,9 @@ def inflated_convex(mesh: trimesh.Trimesh, margin: float) -> fcl.Convex:
     ``margin`` of it along those directions) with at most 26 faces, so GJK on it is several
     times faster than on a URDF link hull of a few hundred vertices.
     """
-    from scipy.spatial import ConvexHull, HalfspaceIntersection
+    from scipy.spatial import ConvexHull
 
-    v = np.asarray(mesh.vertices, dtype=float)
-    offsets = (v @ KDOP_DIRECTIONS.T).max(axis=0) + margin
-    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))  # strictly inside the polytope
-    halfspaces = np.hstack([KDOP_DIRECTIONS, -offsets[:, None]])
-    pts = HalfspaceIntersection(halfspaces, centre).intersections
+    pts = kdop_vertices(mesh, margin)
     hull = ConvexHull(pts)
     tri = hull.simplices.copy()
     # orient every facet outward (qhull's simplices are unordered; its equations point out)
@@ -314,6 +408,28 @@ def inflated_convex(mesh: trimesh.Trimesh, margin: float) -> fcl.Convex:
     tri[flip] = tri[flip][:, ::-1]
     faces = np.hstack([np.full((len(tri), 1), 3), tri]).ravel()
     return fcl.Convex(np.ascontiguousarray(pts, dtype=float), len(tri), faces)
+
+
+def kdop_vertices(mesh: trimesh.Trimesh, margin: float) -> FloatArray:
+    """The vertices of the 26-DOP of :func:`inflated_convex` (it is their convex hull)."""
+    from scipy.spatial import HalfspaceIntersection
+
+    v = np.asarray(mesh.vertices, dtype=float)
+    offsets = (v @ KDOP_DIRECTIONS.T).max(axis=0) + margin
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))  # strictly inside the polytope
+    halfspaces = np.hstack([KDOP_DIRECTIONS, -offsets[:, None]])
+    return np.asarray(HalfspaceIntersection(halfspaces, centre).intersections, dtype=float)
+
+
+def _link_points(arm: ArmModel, margin: float) -> list[FloatArray | None]:
+    """Points whose hull contains each link geometry of :func:`_link_geometries` (None when
+    the link meshes are unknown): the 26-DOP's vertices, or the nominal hull's."""
+    meshes = getattr(getattr(arm, "robot", None), "collision_meshes", None)
+    if meshes is None or len(meshes) != len(arm.collision_geometries):
+        return [None] * len(arm.collision_geometries)
+    if margin <= 0:
+        return [np.asarray(m.vertices, dtype=float) for m in meshes]
+    return [kdop_vertices(m, margin) for m in meshes]
 
 
 def _link_geometries(arm: ArmModel, margin: float) -> list[fcl.CollisionGeometry]:
@@ -417,6 +533,11 @@ class ArmCollider:
         # the tool / carried part are checked against the links not carrying them
         self.tool_check_links = [i for i in range(len(self.objects)) if i not in flange]
         self.self_pairs: list[tuple[int, int]] = list(getattr(arm, "self_collision_pairs", []))
+        # boxes containing the (grown) links, and the nominal links' points for frozen copies
+        self.boxes: list[LocalBox | None] = [
+            None if p is None else box_of_points(p) for p in _link_points(arm, margin)
+        ]
+        self._nominal_points = _link_points(arm, 0.0)
 
     def pose_links(self, link_poses: FloatArray | list[FloatArray]) -> None:
         for o, T in zip(self.objects, link_poses, strict=True):
@@ -426,8 +547,8 @@ class ArmCollider:
         """Independent copies of all link objects at ``q`` (nominal geometry, another arm's world)."""
         poses = self.arm.link_poses(np.asarray(q, dtype=float))
         return [
-            fcl.CollisionObject(g, fcl_transform(T))
-            for g, T in zip(self.arm.collision_geometries, poses, strict=True)
+            posed_object(g, T, pts) if pts is not None else fcl.CollisionObject(g, fcl_transform(T))
+            for g, T, pts in zip(self.arm.collision_geometries, poses, self._nominal_points, strict=True)
         ]
 
 
@@ -439,6 +560,7 @@ class Carried:
     geometry: fcl.BVHModel
     in_flange: FloatArray  # 4x4: flange frame -> assembly frame of the product at the grasp
     sphere: tuple[FloatArray, float] = (np.zeros(3), float("inf"))  # bounding sphere, assembly frame
+    box: LocalBox | None = None  # a box containing the part, assembly frame (fast path)
 
 
 @dataclass
@@ -468,6 +590,12 @@ def _van_der_corput(n: int) -> npt.NDArray[np.int_]:
             f *= 0.5
         keys.append(x)
     return np.argsort(keys, kind="stable")
+
+
+FAST_CHECK = True
+"""Scenes decide validity with :meth:`TaskScene._check_fast` (False: the reference path)."""
+FAST_FIRST_CHUNK = 8
+FAST_CHUNK_GROWTH = 4
 
 
 class TaskScene:
@@ -531,6 +659,22 @@ class TaskScene:
             tool.radii if len(tool.radii) == len(tool.pieces) else [piece_radius(g) for g, _ in tool.pieces]
         )
         self._carried_sphere = carried.sphere if carried is not None else (np.zeros(3), float("inf"))
+        # the fast path's movers: every link, the tool pieces, the carried part (in this order)
+        self.fast = FAST_CHECK
+        n_links, n_tool = len(collider.objects), len(self.tool_objs)
+        tool_boxes: Sequence[LocalBox | None] = (
+            tool.boxes if len(tool.boxes) == len(tool.pieces) else [None] * len(tool.pieces)
+        )
+        self._movers: list[fcl.CollisionObject] = [*collider.objects, *self.tool_objs]
+        boxes = [*collider.boxes, *tool_boxes]
+        if self.carried_obj is not None:
+            self._movers.append(self.carried_obj)
+            boxes.append(carried.box if carried is not None else None)
+        self._boxes = MovingBoxes(boxes)  # with the carried part (when carrying)
+        self._boxes_free = MovingBoxes(boxes[: n_links + n_tool])
+        self._n_links, self._n_tool = n_links, n_tool
+        # movers checked against the world (the reference's robot manager)
+        self._robot_movers = np.asarray([*collider.moving, *range(n_links, n_links + n_tool)], dtype=np.intp)
 
     # ------------------------------------------------------------------------------------
     def valid(
@@ -582,6 +726,135 @@ class TaskScene:
         ignore_neighbours: bool,
         ignore_static: bool,
     ) -> bool:
+        """All configurations valid? (flange (N, 4, 4), link poses (N, L, 4, 4), in the order
+        they are decided; counts one check per configuration decided)."""
+        if self.fast:
+            return self._check_fast(flange, poses, carrying, ignore_neighbours, ignore_static)
+        return self._check_reference(flange, poses, carrying, ignore_neighbours, ignore_static)
+
+    def _check_fast(
+        self,
+        flange: FloatArray,
+        poses: FloatArray,
+        carrying: bool,
+        ignore_neighbours: bool,
+        ignore_static: bool,
+    ) -> bool:
+        """:meth:`_check_reference`'s verdict and check count, with the narrow phase only on
+        the pairs whose bounds overlap (:mod:`planning_core.motion.scene_fast`). The batch is
+        pre-tested in growing chunks: an invalid batch is usually decided within its first
+        few configurations (bisection order), and the rest need no bounds then."""
+        w = self.worlds
+        carry = carrying and self.carried_obj is not None and self.carried is not None
+        carried_world = (
+            ((w.sliding_no_static if ignore_static else w.sliding) if ignore_neighbours else w.world)
+            or w.world
+            if carry
+            else None
+        )
+        n, s, size = len(flange), 0, FAST_FIRST_CHUNK
+        while s < n:
+            e = min(n, s + size)
+            if not self._chunk_valid(flange[s:e], poses[s:e], carried_world):
+                return False
+            s, size = e, size * FAST_CHUNK_GROWTH
+        return True
+
+    def _chunk_valid(
+        self, flange: FloatArray, poses: FloatArray, carried_world: CollisionWorld | None
+    ) -> bool:
+        """One chunk of :meth:`_check_fast` (``carried_world``: None when not carrying)."""
+        col = self.collider
+        n = len(flange)
+        n_links = self._n_links
+        tool_T = np.einsum("nij,kjl->nkil", flange, self._tool_poses)  # (N, K, 4, 4)
+        centres = np.einsum("nlij,lj->nli", poses[:, :, :3, :3], col.sphere_c) + poses[:, :, :3, 3]
+        parts = [poses, tool_T]
+        if carried_world is not None:
+            assert self.carried is not None
+            carried_T = flange @ self.carried.in_flange
+            parts.append(carried_T[:, None])
+        movers_T = np.concatenate(parts, axis=1)  # (N, M, 4, 4)
+        m_all = movers_T.shape[1]
+        lo, hi = (self._boxes if carried_world is not None else self._boxes_free).bounds(movers_T)
+        # candidate pairs (configuration, first object, second object) over a table of the
+        # movers followed by the world's objects (and the carried part's world's); every
+        # category keeps the reference's argument order
+        world = self.worlds.world
+        table: list[fcl.CollisionObject] = list(self._movers[:m_all]) + world.objects
+        rm = self._robot_movers
+        qi, wi = world.index.query(lo[:, rm].reshape(-1, lo.shape[2]), hi[:, rm].reshape(-1, hi.shape[2]))
+        cfg = [qi // len(rm)]
+        first = [rm[qi % len(rm)]]
+        second = [wi + m_all]
+        # mover-mover pairs: the reference's sphere pre-tests, then the bounds on the few left
+        if len(self._pi):
+            pi, pj = self._pi, self._pj
+            k, p = np.nonzero(np.linalg.norm(centres[:, pi] - centres[:, pj], axis=2) <= self._pr)
+            a, b = pi[p], pj[p]
+            keep = overlap(lo[k, a], hi[k, a], lo[k, b], hi[k, b])
+            cfg.append(k[keep])
+            first.append(a[keep])
+            second.append(b[keep])
+        links = self.tool_links
+        if len(links):
+            c_tool = tool_T[:, :, :3, 3]  # (N, K, 3)
+            k, li, ti = np.nonzero(
+                np.linalg.norm(centres[:, links][:, :, None] - c_tool[:, None], axis=3)
+                <= col.sphere_r[links][:, None] + self._tool_r[None]
+            )  # (N, L, K)
+            a, b = ti + n_links, links[li]
+            keep = overlap(lo[k, a], hi[k, a], lo[k, b], hi[k, b])
+            cfg.append(k[keep])
+            first.append(a[keep])
+            second.append(b[keep])
+        if carried_world is not None:
+            c = m_all - 1
+            off = len(table)
+            table += carried_world.objects
+            k, wj = carried_world.index.query(lo[:, c], hi[:, c])
+            cfg.append(k)
+            first.append(wj + off)  # the world's object first, as in the manager's callback
+            second.append(np.full(len(k), c, dtype=np.intp))
+            if len(links):
+                c_loc, r_c = self._carried_sphere
+                c_car = np.einsum("nij,j->ni", carried_T[:, :3, :3], c_loc) + carried_T[:, :3, 3]
+                k, li = np.nonzero(
+                    np.linalg.norm(centres[:, links] - c_car[:, None], axis=2) <= col.sphere_r[links] + r_c
+                )
+                b = links[li]
+                keep = overlap(lo[k, c], hi[k, c], lo[k, b], hi[k, b])
+                cfg.append(k[keep])
+                first.append(np.full(int(keep.sum()), c, dtype=np.intp))
+                second.append(b[keep])
+        k_all = np.concatenate(cfg)
+        order = np.argsort(k_all, kind="stable")
+        a_all = np.concatenate(first)[order].tolist()
+        b_all = np.concatenate(second)[order].tolist()
+        bounds = np.searchsorted(k_all[order], np.arange(n + 1)).tolist()
+        for j in range(n):
+            self.checks += 1
+            self.counter[0] += 1
+            s, e = bounds[j], bounds[j + 1]
+            if s == e:
+                continue
+            for m in {x for x in (*a_all[s:e], *b_all[s:e]) if x < m_all}:
+                set_pose(table[m], movers_T[j, m])
+            for i in range(s, e):
+                if _collide(table[a_all[i]], table[b_all[i]]):
+                    return False
+        return True
+
+    def _check_reference(
+        self,
+        flange: FloatArray,
+        poses: FloatArray,
+        carrying: bool,
+        ignore_neighbours: bool,
+        ignore_static: bool,
+    ) -> bool:
+        """The plain check: every moving object posed, fcl's broad phase with one Python
+        callback per overlapping pair (kept as the fast path's reference)."""
         col = self.collider
         objs = col.objects
         w = self.worlds
