@@ -75,6 +75,7 @@ if TYPE_CHECKING:
     from planning_core.cell.runtime import ArmModel, Cell
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
 
 
 def mesh_bvh(mesh: trimesh.Trimesh) -> fcl.BVHModel:
@@ -595,6 +596,7 @@ def _van_der_corput(n: int) -> npt.NDArray[np.int_]:
 FAST_CHECK = True
 """Scenes decide validity with :meth:`TaskScene._check_fast` (False: the reference path)."""
 FAST_FIRST_CHUNK = 8
+FAST_MIN_BATCH = 8
 FAST_CHUNK_GROWTH = 4
 
 
@@ -661,6 +663,7 @@ class TaskScene:
         self._carried_sphere = carried.sphere if carried is not None else (np.zeros(3), float("inf"))
         # the fast path's movers: every link, the tool pieces, the carried part (in this order)
         self.fast = FAST_CHECK
+        self.fast_always = False  # the fast path also for short batches (tests)
         n_links, n_tool = len(collider.objects), len(self.tool_objs)
         tool_boxes: Sequence[LocalBox | None] = (
             tool.boxes if len(tool.boxes) == len(tool.pieces) else [None] * len(tool.pieces)
@@ -728,7 +731,9 @@ class TaskScene:
     ) -> bool:
         """All configurations valid? (flange (N, 4, 4), link poses (N, L, 4, 4), in the order
         they are decided; counts one check per configuration decided)."""
-        if self.fast:
+        # a short batch is cheaper the plain way (the fast path's numpy set-up costs about
+        # as much as the reference's checks of a handful of configurations): same verdicts
+        if self.fast and (len(flange) >= FAST_MIN_BATCH or self.fast_always):
             return self._check_fast(flange, poses, carrying, ignore_neighbours, ignore_static)
         return self._check_reference(flange, poses, carrying, ignore_neighbours, ignore_static)
 
@@ -776,26 +781,29 @@ class TaskScene:
             parts.append(carried_T[:, None])
         movers_T = np.concatenate(parts, axis=1)  # (N, M, 4, 4)
         m_all = movers_T.shape[1]
-        lo, hi = (self._boxes if carried_world is not None else self._boxes_free).bounds(movers_T)
+        boxes = self._boxes if carried_world is not None else self._boxes_free
+        lo, hi, box_c, box_R = boxes.bounds(movers_T)
         # candidate pairs (configuration, first object, second object) over a table of the
         # movers followed by the world's objects (and the carried part's world's); every
         # category keeps the reference's argument order
         world = self.worlds.world
         table: list[fcl.CollisionObject] = list(self._movers[:m_all]) + world.objects
         rm = self._robot_movers
-        qi, wi = world.index.query(lo[:, rm].reshape(-1, lo.shape[2]), hi[:, rm].reshape(-1, hi.shape[2]))
-        cfg = [qi // len(rm)]
-        first = [rm[qi % len(rm)]]
+        k, mi, wi = world.index.query_swept(lo[:, rm], hi[:, rm])
+        cfg = [k]
+        first = [rm[mi]]
         second = [wi + m_all]
-        # mover-mover pairs: the reference's sphere pre-tests, then the bounds on the few left
+        # mover-mover pairs: the reference's sphere pre-tests, then the bounds and the boxes
+        # on the few left (one pass for the three kinds)
+        mk: list[IntArray] = []
+        ma: list[IntArray] = []
+        mb: list[IntArray] = []
         if len(self._pi):
             pi, pj = self._pi, self._pj
             k, p = np.nonzero(np.linalg.norm(centres[:, pi] - centres[:, pj], axis=2) <= self._pr)
-            a, b = pi[p], pj[p]
-            keep = overlap(lo[k, a], hi[k, a], lo[k, b], hi[k, b])
-            cfg.append(k[keep])
-            first.append(a[keep])
-            second.append(b[keep])
+            mk.append(k)
+            ma.append(pi[p])
+            mb.append(pj[p])
         links = self.tool_links
         if len(links):
             c_tool = tool_T[:, :, :3, 3]  # (N, K, 3)
@@ -803,16 +811,14 @@ class TaskScene:
                 np.linalg.norm(centres[:, links][:, :, None] - c_tool[:, None], axis=3)
                 <= col.sphere_r[links][:, None] + self._tool_r[None]
             )  # (N, L, K)
-            a, b = ti + n_links, links[li]
-            keep = overlap(lo[k, a], hi[k, a], lo[k, b], hi[k, b])
-            cfg.append(k[keep])
-            first.append(a[keep])
-            second.append(b[keep])
+            mk.append(k)
+            ma.append(ti + n_links)
+            mb.append(links[li])
         if carried_world is not None:
             c = m_all - 1
             off = len(table)
             table += carried_world.objects
-            k, wj = carried_world.index.query(lo[:, c], hi[:, c])
+            k, _, wj = carried_world.index.query_swept(lo[:, c : c + 1], hi[:, c : c + 1])
             cfg.append(k)
             first.append(wj + off)  # the world's object first, as in the manager's callback
             second.append(np.full(len(k), c, dtype=np.intp))
@@ -822,11 +828,16 @@ class TaskScene:
                 k, li = np.nonzero(
                     np.linalg.norm(centres[:, links] - c_car[:, None], axis=2) <= col.sphere_r[links] + r_c
                 )
-                b = links[li]
-                keep = overlap(lo[k, c], hi[k, c], lo[k, b], hi[k, b])
-                cfg.append(k[keep])
-                first.append(np.full(int(keep.sum()), c, dtype=np.intp))
-                second.append(b[keep])
+                mk.append(k)
+                ma.append(np.full(len(k), c, dtype=np.intp))
+                mb.append(links[li])
+        if mk:
+            k, a, b = np.concatenate(mk), np.concatenate(ma), np.concatenate(mb)
+            keep = overlap(lo[k, a], hi[k, a], lo[k, b], hi[k, b])
+            keep[keep] = ~boxes.separated(box_c, box_R, k[keep], a[keep], b[keep])
+            cfg.append(k[keep])
+            first.append(a[keep])
+            second.append(b[keep])
         k_all = np.concatenate(cfg)
         order = np.argsort(k_all, kind="stable")
         a_all = np.concatenate(first)[order].tolist()

@@ -40,7 +40,10 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int_]
 BoolArray = npt.NDArray[np.bool_]
 
-LEAF_SIZE = 8
+LEAF_SIZE = 4
+_I1 = np.array([1, 2, 0])  # (i + 1) % 3
+_I2 = np.array([2, 0, 1])  # (i + 2) % 3
+BIG_OBJECT_M = 0.25
 D = len(KDOP_AXES)
 
 
@@ -62,8 +65,9 @@ class MovingBoxes:
             if b is not None:
                 self.centre[i], self.axes[i], self.half[i] = b.centre, b.axes, b.half
 
-    def bounds(self, T: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(lo, hi) of shape (N, M, 13) for poses ``T`` of shape (N, M, 4, 4)."""
+    def bounds(self, T: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(lo, hi) of shape (N, M, 13) for poses ``T`` of shape (N, M, 4, 4), and the boxes in
+        the cell frame: centres (N, M, 3) and axes (N, M, 3, 3, columns)."""
         n, m = T.shape[0], T.shape[1]
         R, t = T[:, :, :3, :3], T[:, :, :3, 3]
         # box axes in the cell frame (R @ axes) element-wise: numpy's matmul loops over tiny
@@ -79,7 +83,32 @@ class MovingBoxes:
         if not self.known.all():
             lo[:, ~self.known] = -np.inf
             hi[:, ~self.known] = np.inf
-        return lo, hi
+        return lo, hi, c, RA
+
+    def separated(self, c: FloatArray, RA: FloatArray, k: IntArray, a: IntArray, b: IntArray) -> BoolArray:
+        """Whether the boxes of movers ``a[i]`` and ``b[i]`` at configuration ``k[i]`` are
+        apart (the separating-axis test of two oriented boxes, 15 axes, every bound grown by
+        ``BOUNDS_EPS_M`` and every |cosine| by 1e-9: conservative); False for unknown boxes."""
+        if len(k) == 0:
+            return np.zeros(0, dtype=bool)
+        A, B = RA[k, a], RA[k, b]  # (P, 3, 3), columns are the axes
+        ea, eb = self.half[a] + BOUNDS_EPS_M, self.half[b] + BOUNDS_EPS_M
+        Rm = np.einsum("pki,pkj->pij", A, B)  # A_i . B_j
+        Ra = np.abs(Rm) + 1e-9
+        t = np.einsum("pki,pk->pi", A, c[k, b] - c[k, a])  # centre offset in A's frame
+        sep = np.any(np.abs(t) > ea + np.einsum("pij,pj->pi", Ra, eb), axis=1)
+        tb = np.einsum("pi,pij->pj", t, Rm)
+        sep |= np.any(np.abs(tb) > np.einsum("pi,pij->pj", ea, Ra) + eb, axis=1)
+        # the nine axes A_i x B_j at once (rows i, columns j)
+        lhs = np.abs(t[:, _I2, None] * Rm[:, _I1, :] - t[:, _I1, None] * Rm[:, _I2, :])
+        rhs = (
+            ea[:, _I1, None] * Ra[:, _I2, :]
+            + ea[:, _I2, None] * Ra[:, _I1, :]
+            + eb[:, None, _I1] * Ra[:, :, _I2]
+            + eb[:, None, _I2] * Ra[:, :, _I1]
+        )
+        sep |= np.any(lhs > rhs, axis=(1, 2))
+        return sep & self.known[a] & self.known[b]
 
 
 class WorldIndex:
@@ -113,6 +142,23 @@ class WorldIndex:
         a, b = np.nonzero(overlap(lo[qi, None], hi[qi, None], self.lo[mem], self.hi[mem]))
         return qi[a], mem[a, b]
 
+    def query_swept(self, lo: FloatArray, hi: FloatArray) -> tuple[IntArray, IntArray, IntArray]:
+        """Triples (configuration, mover, world object) whose bounds overlap, for the bounds
+        (N, M, 13) of M movers at N configurations, in configuration order.
+
+        The configurations of a batch lie on one joint-space segment, so each mover stays in
+        a small region: the index is queried once per mover with the union of its bounds
+        over the batch, and each configuration is then tested against those few objects."""
+        n, m = lo.shape[0], lo.shape[1]
+        empty = np.zeros(0, dtype=np.intp)
+        if self.size == 0 or n == 0 or m == 0:
+            return empty, empty, empty
+        mi, wi = self.query(lo.min(axis=0), hi.max(axis=0))
+        if len(mi) == 0:
+            return empty, empty, empty
+        k, c = np.nonzero(overlap(lo[:, mi], hi[:, mi], self.lo[wi][None], self.hi[wi][None]))  # (N, C)
+        return k, mi[c], wi[c]
+
 
 def _leaves(lo: FloatArray, hi: FloatArray) -> list[IntArray]:
     """Object indices in groups of at most ``LEAF_SIZE``, split recursively at the median of
@@ -122,6 +168,12 @@ def _leaves(lo: FloatArray, hi: FloatArray) -> list[IntArray]:
     inf_ids = np.flatnonzero(~finite)
     for s in range(0, len(inf_ids), LEAF_SIZE):
         out.append(inf_ids[s : s + LEAF_SIZE])
+    # a large object (the floor, the stage, a rack) in a leaf would make the leaf's bounds
+    # large and every query overlap it: such objects get leaves of their own
+    extent = np.where(finite[:, None], hi[:, :3] - lo[:, :3], 0.0).max(axis=1)
+    big = finite & (extent > BIG_OBJECT_M)
+    out.extend(np.array([i]) for i in np.flatnonzero(big))
+    finite &= ~big
     centre = 0.5 * (lo[:, :3] + hi[:, :3])
 
     def split(ids: IntArray) -> None:

@@ -116,11 +116,11 @@ def _scenes(
 
 
 def _verdicts(scene: TaskScene, Q: np.ndarray, flags: dict[str, bool], fast: bool) -> list[bool]:
-    scene.fast = fast
+    scene.fast = scene.fast_always = fast  # one configuration at a time, on either path
     try:
         return [scene.valid(q, **flags) for q in Q]
     finally:
-        scene.fast = True
+        scene.fast, scene.fast_always = True, False
 
 
 def _batch(scene: TaskScene, Q: np.ndarray, flags: dict[str, bool], fast: bool) -> tuple[bool, int]:
@@ -149,16 +149,29 @@ def test_fast_check_gives_the_reference_verdicts(context: MotionContext) -> None
     assert valid > 150 and invalid > 150
 
 
-def test_a_broken_fast_path_is_caught(context: MotionContext, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Boxes shrunk to 60 %: pairs that touch are skipped, and the comparison must notice."""
+@pytest.mark.parametrize("broken", ["bounds", "boxes"])
+def test_a_broken_fast_path_is_caught(
+    context: MotionContext, monkeypatch: pytest.MonkeyPatch, broken: str
+) -> None:
+    """Movers' k-DOP bounds shrunk to 60 % (world pairs that touch are skipped), or every box
+    pair declared apart (self, tool-link and carried-link pairs skipped): the comparison
+    must notice."""
     bounds = scene_fast.MovingBoxes.bounds
 
-    def shrunk(self: scene_fast.MovingBoxes, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = bounds(self, T)
+    def shrunk(self: scene_fast.MovingBoxes, T: np.ndarray) -> tuple[np.ndarray, ...]:
+        lo, hi, centre, axes = bounds(self, T)
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        return mid - 0.6 * half, mid + 0.6 * half
+        return mid - 0.6 * half, mid + 0.6 * half, centre, axes
 
-    monkeypatch.setattr(scene_fast.MovingBoxes, "bounds", shrunk)
+    def apart(
+        self: scene_fast.MovingBoxes, c: np.ndarray, RA: np.ndarray, k: np.ndarray, *_: object
+    ) -> np.ndarray:
+        return np.ones(len(k), dtype=bool)
+
+    if broken == "bounds":
+        monkeypatch.setattr(scene_fast.MovingBoxes, "bounds", shrunk)
+    else:
+        monkeypatch.setattr(scene_fast.MovingBoxes, "separated", apart)
     rng = np.random.default_rng(12)
     differ = False
     for scene, Q, flags in _scenes(context, rng):
