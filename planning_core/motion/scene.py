@@ -579,7 +579,23 @@ class SceneWorlds:
 
 
 def _van_der_corput(n: int) -> npt.NDArray[np.int_]:
-    """A permutation of range(n) that visits the middle first, then quarters... (bisection)."""
+    """A permutation of range(n) that visits the middle first, then quarters... (bisection);
+    cached per length (every segment check asks for one, in pure Python it costs ~0.3 ms)."""
+    hit = _VDC_CACHE.get(n)
+    if hit is None:
+        hit = _van_der_corput_uncached(n)
+        if n <= VDC_CACHE_MAX:  # bounded: at most ~16 MB over every length
+            hit.setflags(write=False)
+            _VDC_CACHE[n] = hit
+    return hit
+
+
+VDC_CACHE_MAX = 2048
+
+_VDC_CACHE: dict[int, npt.NDArray[np.int_]] = {}
+
+
+def _van_der_corput_uncached(n: int) -> npt.NDArray[np.int_]:
     if n <= 2:
         return np.arange(n)
     keys = []
@@ -596,7 +612,7 @@ def _van_der_corput(n: int) -> npt.NDArray[np.int_]:
 FAST_CHECK = True
 """Scenes decide validity with :meth:`TaskScene._check_fast` (False: the reference path)."""
 FAST_FIRST_CHUNK = 8
-FAST_MIN_BATCH = 8
+FAST_MIN_BATCH = 2
 FAST_CHUNK_GROWTH = 4
 
 
