@@ -124,14 +124,15 @@ def unbounded() -> FloatArray:
 
 class PosedObject(fcl.CollisionObject):
     """An fcl collision object at a fixed pose that also keeps its geometry and its k-DOP
-    bounds in the cell frame (``bounds``: (2, 13), :func:`points_bounds`; unbounded until
-    set). It behaves exactly like the plain object it extends; only the fast path reads the
-    extra attributes. Construct it with (geometry, transform) only: python-fcl's ``__cinit__``
-    sees every constructor argument."""
+    bounds in the cell frame (``bounds``: (2, 13), :func:`points_bounds`; None: unbounded).
+    It behaves exactly like the plain object it extends; only the fast path reads the extra
+    attributes. Construct it with (geometry, transform) only: python-fcl's ``__cinit__`` sees
+    every constructor argument."""
+
+    bounds: FloatArray | None = None
 
     def __init__(self, geom: fcl.CollisionGeometry, tf: fcl.Transform | None = None) -> None:
         self.geometry = geom
-        self.bounds = unbounded()
 
 
 def posed_object(geom: fcl.CollisionGeometry, T: FloatArray, points: FloatArray | None = None) -> PosedObject:

@@ -174,7 +174,8 @@ def _leaves(lo: FloatArray, hi: FloatArray) -> list[IntArray]:
     big = finite & (extent > BIG_OBJECT_M)
     out.extend(np.array([i]) for i in np.flatnonzero(big))
     finite &= ~big
-    centre = 0.5 * (lo[:, :3] + hi[:, :3])
+    centre = np.zeros((len(lo), 3))
+    centre[finite] = 0.5 * (lo[finite, :3] + hi[finite, :3])
 
     def split(ids: IntArray) -> None:
         if len(ids) <= LEAF_SIZE:
@@ -197,4 +198,5 @@ def object_bounds(objects: Sequence[fcl.CollisionObject]) -> FloatArray:
     own, unbounded for a plain fcl object (always handed to the narrow phase)."""
     if not objects:
         return np.zeros((0, 2, D))
-    return np.array([getattr(o, "bounds", None) if hasattr(o, "bounds") else unbounded() for o in objects])
+    none = unbounded()
+    return np.array([b if (b := getattr(o, "bounds", None)) is not None else none for o in objects])
