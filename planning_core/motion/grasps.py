@@ -155,8 +155,9 @@ def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> t
     return pts, np.asarray(mesh.face_normals)[faces]
 
 
-GRASP_FIRST_CHUNK = 16
-"""Grasp candidates tool-tested together first (then 4x more per chunk)."""
+def _collision_free(tcp: FloatArray, spec: ToolSpec, obstacles: list[CollisionWorld]) -> bool:
+    return not spec.collides_at_tcp(tcp, obstacles)
+
 
 HULL_CONTACT_TOL_M = 0.0015
 """A finger contact found on the convex hull of an open mesh must lie this close to the real
@@ -235,20 +236,13 @@ class AnalyticGraspSampler:
             )
         cands.sort(key=lambda g: -g.score)
         out: list[Grasp] = []
-        # the tool test over the candidates in score order, in growing chunks: usually the
-        # first few are free and the rest are never tested (the same ones as one by one)
-        start, size = 0, GRASP_FIRST_CHUNK
-        while start < len(cands) and len(out) < k:
-            chunk = cands[start : start + size]
-            hit = spec.collides_at_tcp_many(np.array([g.tcp for g in chunk]), obstacles)
-            for g, h in zip(chunk, hit.tolist(), strict=True):
-                if not h:
-                    # a pose of its own: the candidates' poses are views of one (N, 4, 4)
-                    # batch, which a kept grasp would otherwise hold on to
-                    out.append(replace(g, tcp=g.tcp.copy()))
-                    if len(out) >= k:
-                        break
-            start, size = start + len(chunk), size * 4
+        for g in cands:
+            if _collision_free(g.tcp, spec, obstacles):
+                # a pose of its own: the candidates' poses are views of one (N, 4, 4) batch,
+                # which a kept grasp would otherwise hold on to
+                out.append(replace(g, tcp=g.tcp.copy()))
+                if len(out) >= k:
+                    break
         if not cands:
             self.last_reason = none
         elif not out:

@@ -378,48 +378,6 @@ class ToolSpec:
         """Does any piece of the tool at ``tcp_pose`` hit anything in ``worlds``?"""
         return any(w.collides(o) for o in self.objects_at_tcp(tcp_pose) for w in worlds)
 
-    @cached_property
-    def _boxes(self) -> MovingBoxes | None:
-        return MovingBoxes(self.boxes) if len(self.boxes) == len(self.pieces) else None
-
-    def collides_at_tcp_many(
-        self, tcp_poses: FloatArray, worlds: list[CollisionWorld]
-    ) -> npt.NDArray[np.bool_]:
-        """:meth:`collides_at_tcp` of every pose of ``tcp_poses`` (N, 4, 4), with the same
-        answers: the pieces' bounds at all poses at once against the worlds' indexes
-        (:mod:`.scene_fast`), then, per pose with pairs left, the reference's objects
-        (:meth:`objects_at_tcp`) and fcl's narrow phase on those pairs only (world object
-        first, as in the broad-phase manager's callback)."""
-        tcps = np.asarray(tcp_poses, dtype=float).reshape(-1, 4, 4)
-        n = len(tcps)
-        out = np.zeros(n, dtype=bool)
-        boxes = self._boxes
-        if boxes is None:
-            out[:] = [self.collides_at_tcp(t, worlds) for t in tcps]
-            return out
-        if n == 0 or not any(w.objects for w in worlds):
-            return out
-        k = len(self.pieces)
-        flange = tcps @ self.tcp_inverse  # bounds only: the narrow phase poses its own objects
-        lo, hi, _, _ = boxes.bounds(np.einsum("nij,kjl->nkil", flange, self._piece_poses))
-        lo, hi = lo.reshape(n * k, -1), hi.reshape(n * k, -1)
-        pairs: list[list[tuple[fcl.CollisionObject, int]]] = [[] for _ in range(n)]
-        for w in worlds:
-            if not w.objects:
-                continue
-            q, o = w.index.query(lo, hi)
-            for qq, oo in zip(q.tolist(), o.tolist(), strict=True):
-                pairs[qq // k].append((w.objects[oo], qq % k))
-        for i in range(n):
-            if pairs[i]:
-                objs = self.objects_at_tcp(tcps[i])
-                out[i] = any(_collide(w_obj, objs[piece]) for w_obj, piece in pairs[i])
-        return out
-
-    @cached_property
-    def _piece_poses(self) -> FloatArray:
-        return np.asarray([P for _, P in self.pieces], dtype=float)  # (K, 4, 4), flange frame
-
 
 def _kdop_directions() -> FloatArray:
     """The 26 directions of the 3x3x3 cube (faces, edges, corners), unit length."""

@@ -22,7 +22,7 @@ from planning_core.assembly.model import Tool
 from planning_core.cell import Cell, default_cell, product_on_stage
 from planning_core.motion import MotionOptions, scene_fast
 from planning_core.motion.context import MotionContext
-from planning_core.motion.scene import TaskScene, ToolSpec
+from planning_core.motion.scene import TaskScene
 from planning_core.samples import generate_product
 from planning_core.structure import analyze
 
@@ -149,45 +149,6 @@ def test_fast_check_gives_the_reference_verdicts(context: MotionContext) -> None
     assert valid > 150 and invalid > 150
 
 
-def _tool_cases(ctx: MotionContext, rng: np.random.Generator) -> Iterator[tuple[ToolSpec, list, np.ndarray]]:
-    """(tool, worlds, TCP poses (N, 4, 4)) around the parts, every tool of the cell, each
-    sized for a random part (a driver's socket or tube fitted to a fastener head)."""
-    n, cell = ctx.structure.n, ctx.cell
-    for state in range(2):
-        present = rng.random(n) < (1.0, 0.4)[state]
-        present[ctx.structure.base] = True
-        remaining = [int(j) for j in np.flatnonzero(present)]
-        T = cell.product_transform(cell.allowed_angles[state % len(cell.allowed_angles)])
-        for tool in cell.config.tools:
-            part = int(rng.choice(remaining))
-            spec = ctx.tool(tool.name, part)
-            worlds = ctx.worlds([j for j in remaining if j != part], T, 0, None)
-            tcps = []
-            for p in rng.choice(remaining, size=min(len(remaining), 12), replace=False):
-                c = T[:3, :3] @ ctx.structure.centroids[int(p)] + T[:3, 3]
-                for _ in range(6):
-                    z = rng.normal(size=3)
-                    z /= np.linalg.norm(z)
-                    x = np.cross(z, rng.normal(size=3))
-                    x /= np.linalg.norm(x)
-                    tcp = np.eye(4)
-                    tcp[:3, 0], tcp[:3, 1], tcp[:3, 2] = x, np.cross(z, x), z
-                    tcp[:3, 3] = c + rng.uniform(-0.04, 0.04, size=3)
-                    tcps.append(tcp)
-            yield spec, [worlds.world, ctx.static], np.array(tcps)
-
-
-def test_batched_tool_test_gives_the_reference_answers(context: MotionContext) -> None:
-    rng = np.random.default_rng(5)
-    hits = total = 0
-    for spec, worlds, tcps in _tool_cases(context, rng):
-        ref = [spec.collides_at_tcp(t, worlds) for t in tcps]
-        assert spec.collides_at_tcp_many(tcps, worlds).tolist() == ref
-        hits += sum(ref)
-        total += len(ref)
-    assert 0.2 * total < hits < 0.8 * total
-
-
 @pytest.mark.parametrize("broken", ["bounds", "boxes"])
 def test_a_broken_fast_path_is_caught(
     context: MotionContext, monkeypatch: pytest.MonkeyPatch, broken: str
@@ -218,9 +179,3 @@ def test_a_broken_fast_path_is_caught(
             differ = True
             break
     assert differ
-    if broken == "bounds":  # the batched tool test uses the same bounds
-        assert any(
-            spec.collides_at_tcp_many(tcps, worlds).tolist()
-            != [spec.collides_at_tcp(t, worlds) for t in tcps]
-            for spec, worlds, tcps in _tool_cases(context, np.random.default_rng(5))
-        )
