@@ -5,7 +5,7 @@ collision path (:mod:`planning_core.motion.scene_fast`) uses to skip narrow-phas
 cannot touch: a 13-direction k-DOP (the intervals of an object's projections onto the three
 axes, the six face diagonals and the four body diagonals), computed from an oriented box or a
 point set that contains the object, and grown by ``BOUNDS_EPS_M``. python-fcl does not expose
-an object's geometry or its broad-phase box, so :class:`PosedObject` carries them.
+an object's geometry or its broad-phase box, so :class:`PosedObject` carries the bounds.
 """
 
 from __future__ import annotations
@@ -123,16 +123,12 @@ def unbounded() -> FloatArray:
 
 
 class PosedObject(fcl.CollisionObject):
-    """An fcl collision object at a fixed pose that also keeps its geometry and its k-DOP
-    bounds in the cell frame (``bounds``: (2, 13), :func:`points_bounds`; None: unbounded).
-    It behaves exactly like the plain object it extends; only the fast path reads the extra
-    attributes. Construct it with (geometry, transform) only: python-fcl's ``__cinit__`` sees
-    every constructor argument."""
+    """An fcl collision object at a fixed pose that also carries its k-DOP bounds in the cell
+    frame (``bounds``: (2, 13), :func:`points_bounds`; None: unbounded). It behaves exactly
+    like the plain object it extends; only the fast path reads ``bounds``. Construct it with
+    (geometry, transform) only: python-fcl's ``__cinit__`` sees every constructor argument."""
 
     bounds: FloatArray | None = None
-
-    def __init__(self, geom: fcl.CollisionGeometry, tf: fcl.Transform | None = None) -> None:
-        self.geometry = geom
 
 
 def posed_object(geom: fcl.CollisionGeometry, T: FloatArray, points: FloatArray | None = None) -> PosedObject:

@@ -43,6 +43,11 @@ Allowed contacts (documented exceptions, everything else is a collision):
 
 Meshes are BVH surfaces: a body fully inside another is not reported (python-fcl), which is
 why the carried part is checked against its neighbours from the first millimetres on.
+
+Two ways to decide a batch, with the same answers: ``TaskScene._check_reference`` (fcl's
+broad phase, one Python callback per overlapping pair) and ``TaskScene._check_fast`` (numpy
+pre-tests that only drop pairs fcl would find apart, then the same narrow-phase calls; see
+:mod:`planning_core.motion.scene_fast`). The fast one is used from two configurations on.
 """
 
 from __future__ import annotations
