@@ -100,11 +100,11 @@ class SequenceProblem:
         self.check_cancel = check_cancel
 
     def evaluate(self, genes: Sequence[object]) -> list[Member]:
-        out = []
-        for g in genes:
-            gch = np.asarray(g, dtype=np.int64)
-            out.append(Member(gch, self.evaluator(gch)))
-            self.check_cancel()
+        # one call per population (compiled, sequence/fast.py); a population then takes
+        # milliseconds, so cancellation is checked after it rather than per individual
+        chroms = [np.asarray(g, dtype=np.int64) for g in genes]
+        out = [Member(g, d) for g, d in zip(chroms, self.evaluator.evaluate_many(chroms), strict=True)]
+        self.check_cancel()
         return out
 
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +38,9 @@ from planning_core.sequence.feasibility import choose_directions, free_masks_of,
 from planning_core.sequence.options import AllocationEvaluator
 from planning_core.sequence.result import Objectives, RemovalStep
 from planning_core.sequence.state import SequenceModel
+
+if TYPE_CHECKING:
+    from planning_core.sequence.fast import FastEvaluator
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,7 @@ class OrderEvaluator:
         targets_only: bool = False,
         target_weights: dict[int, float] | None = None,
         cache_size: int = 200_000,
+        compiled: bool | None = None,
     ) -> None:
         self.model = model
         self.allocation = allocation
@@ -125,6 +130,12 @@ class OrderEvaluator:
         self.evaluations = 0
         self.n_movers = model.n_movers
         self._target_set = set(self.targets)
+        # the compiled path (sequence/fast.py) unless switched off; this class's own methods
+        # below stay the reference it is tested against. Imported here: fast.py needs Decoded,
+        # and a model that is never evaluated does not load numba.
+        from planning_core.sequence.fast import FastEvaluator, use_kernels
+
+        self._fast: FastEvaluator | None = FastEvaluator.build(self) if use_kernels(model, compiled) else None
 
     def prefix_length(self, perm: npt.NDArray[np.int64]) -> tuple[int, npt.NDArray[np.bool_]]:
         """(decoded prefix length, blocked (D, m)) of a chromosome."""
@@ -146,19 +157,45 @@ class OrderEvaluator:
                     L += 1
         return L, tr.blocked, tr.carried_after
 
+    @property
+    def compiled(self) -> bool:
+        return self._fast is not None
+
     def __call__(self, perm: Sequence[int] | npt.NDArray[np.int64]) -> Decoded:
         self.evaluations += 1
         arr = np.asarray(perm, dtype=np.int64)
-        L, blocked, holds = self.trace_prefix(arr)
-        key = arr[:L].tobytes()
+        if self._fast is not None:
+            return self._fast.evaluate([arr])[0]
+        return self.reference(arr)
+
+    def evaluate_many(self, perms: Sequence[npt.NDArray[np.int64]]) -> list[Decoded]:
+        """``[self(p) for p in perms]`` in one compiled call (a GA population)."""
+        self.evaluations += len(perms)
+        if self._fast is not None:
+            return self._fast.evaluate([np.asarray(p, dtype=np.int64) for p in perms])
+        return [self.reference(np.asarray(p, dtype=np.int64)) for p in perms]
+
+    def cached(self, key: bytes) -> Decoded | None:
+        """The cached decoding of the prefix ``key`` (its bytes), marked as recently used."""
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
-            return hit
-        dec = self.score_prefix(arr[:L], blocked[:, :L], holds[:L])
+        return hit
+
+    def store(self, key: bytes, dec: Decoded) -> None:
         self._cache[key] = dec
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
+
+    def reference(self, arr: npt.NDArray[np.int64]) -> Decoded:
+        """The pure Python/numpy decoding (the compiled path's reference; not counted)."""
+        L, blocked, holds = self.trace_prefix(arr)
+        key = arr[:L].tobytes()
+        hit = self.cached(key)
+        if hit is not None:
+            return hit
+        dec = self.score_prefix(arr[:L], blocked[:, :L], holds[:L])
+        self.store(key, dec)
         return dec
 
     def score_prefix(

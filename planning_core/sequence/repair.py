@@ -23,18 +23,31 @@ that of the plain decoder (``tests/sequence/test_sequence_repair.py`` compares t
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import numpy.typing as npt
 
+from planning_core.sequence.fast import use_kernels
 from planning_core.sequence.feasibility import trace_order
 from planning_core.sequence.state import SequenceModel, iter_bits
+
+if TYPE_CHECKING:
+    from planning_core.sequence.kernels import Packed
 
 
 class PriorityRepair:
     """``repair(child, rng) -> child'``; deterministic (``rng`` unused, Mutation signature)."""
 
-    def __init__(self, model: SequenceModel) -> None:
+    def __init__(self, model: SequenceModel, *, compiled: bool | None = None) -> None:
         self.model = model
+        # the compiled repair (kernels.repair) unless switched off (sequence/fast.py);
+        # :meth:`reference` is the Python original it is tested against
+        self._packed: Packed | None = None
+        if use_kernels(model, compiled):
+            from planning_core.sequence.kernels import pack
+
+            self._packed = pack(model)
         n = model.n
         affected = [0] * n
         for x in range(n):
@@ -51,6 +64,16 @@ class PriorityRepair:
     def __call__(
         self, child: npt.NDArray[np.int64], rng: np.random.Generator | None = None
     ) -> npt.NDArray[np.int64]:
+        if self._packed is not None:
+            from planning_core.sequence.kernels import repair
+
+            return repair(self._packed.bits, self._packed.meta, np.ascontiguousarray(child, dtype=np.int64))
+        return self.reference(child, rng)
+
+    def reference(
+        self, child: npt.NDArray[np.int64], rng: np.random.Generator | None = None
+    ) -> npt.NDArray[np.int64]:
+        """The repair in Python over int bitsets (the compiled path's reference)."""
         m = self.model
         child = np.asarray(child, dtype=np.int64)
         # the feasible, stable prefix is kept as is: start the priority decoding after it

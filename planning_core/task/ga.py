@@ -373,6 +373,12 @@ def make_allocation_evaluator(
     full = TaskContext.build(
         range(n_parts), part_tools, centroids, reachable, n_arms, initial_tools, setups, angle_masks, costs
     )
+    if method == "greedy":
+        # compiled (same results as greedy_scored, the reference); imported here so that
+        # importing the task level does not load numba
+        from planning_core.task.greedy_fast import GreedyAllocation
+
+        return GreedyAllocation(full)
     ga_options = options or INNER_GA_OPTIONS
 
     def evaluator(order: Sequence[int]) -> tuple[TaskObjectives, int]:
