@@ -27,15 +27,14 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 import planning_core
 from planning_core.samples import condenser_unit, television
-from planning_core.sequence import SequenceModel, SequenceOptions, plan_sequence
-from planning_core.sequence import nsga3
+from planning_core.sequence import SequenceModel, SequenceOptions, nsga3, plan_sequence
 from planning_core.sequence.objectives import OrderEvaluator, default_allocation
 from planning_core.sequence.repair import PriorityRepair
 from planning_core.structure import analyze
@@ -51,7 +50,7 @@ def record(s: StructureAnalysis, generations: int) -> tuple[list[Chrom], list[Ch
     orig_eval = nsga3.SequenceProblem.evaluate
     orig_repair = PriorityRepair.__call__
 
-    def evaluate(self: nsga3.SequenceProblem, genes: list[object]) -> list[nsga3.Member]:
+    def evaluate(self: nsga3.SequenceProblem, genes: Sequence[object]) -> list[nsga3.Member]:
         evaluated.extend(np.asarray(g, dtype=np.int64).copy() for g in genes)
         return orig_eval(self, genes)
 
@@ -63,7 +62,9 @@ def record(s: StructureAnalysis, generations: int) -> tuple[list[Chrom], list[Ch
     PriorityRepair.__call__ = repair  # type: ignore[method-assign]
     try:
         c0, w0 = time.process_time(), time.perf_counter()
-        plan_sequence(s, SequenceOptions(population=100, generations=generations, seed=0, polish_evaluations=0))
+        plan_sequence(
+            s, SequenceOptions(population=100, generations=generations, seed=0, polish_evaluations=0)
+        )
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     finally:
         nsga3.SequenceProblem.evaluate = orig_eval  # type: ignore[method-assign]
@@ -123,10 +124,11 @@ def main() -> None:
         ev = OrderEvaluator(model, default_allocation(model, None, 2), cache_size=0)
         r_eval = rate(ev, items, args.repeats)
         r_batch = batch_rate(ev, items, args.repeats)
-        rep = PriorityRepair(model)
-        r_rep = rate(lambda c: rep(c, None), kids, args.repeats)
+        r_rep = rate(PriorityRepair(model), kids, args.repeats)
         batch = f"{r_batch:>10.0f}" if r_batch is not None else f"{'-':>10}"
-        print(f"{name:<12}{s.n:>6}{len(items):>8}{r_eval:>10.0f}{batch}{r_rep:>10.0f}{cpu:>10.1f}{wall:>10.1f}")
+        print(
+            f"{name:<12}{s.n:>6}{len(items):>8}{r_eval:>10.0f}{batch}{r_rep:>10.0f}{cpu:>10.1f}{wall:>10.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -49,6 +49,6 @@ def _trailing_zeros_impl(x):  # type: ignore[no-untyped-def]  # numba matches th
     from numba.cpython.unsafe.numbers import trailing_zeros as cttz
 
     def impl(x):  # type: ignore[no-untyped-def]
-        return cttz(x)
+        return cttz(x)  # type: ignore[call-arg]  # an intrinsic: numba supplies the context
 
     return impl

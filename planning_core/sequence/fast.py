@@ -73,7 +73,11 @@ class FastEvaluator:
             return [d for p in perms for d in self.evaluate([p])]
         from planning_core.sequence.kernels import decode_batch
 
-        X = np.ascontiguousarray(np.stack(perms), dtype=np.int64) if m else np.zeros((len(perms), 0), np.int64)
+        X = (
+            np.ascontiguousarray(np.stack(perms), dtype=np.int64)
+            if m
+            else np.zeros((len(perms), 0), np.int64)
+        )
         P = len(X)
         width = max(m, 1)
         lengths = np.zeros(P, dtype=np.int64)
@@ -102,32 +106,35 @@ class FastEvaluator:
         )
         if self.greedy is not None:
             f_alloc, alloc_viol = self.greedy.batch(X, lengths)
+        # Python objects for the whole population at once (one tolist per array, not per row)
+        rows, dir_rows, hold_rows = X.tolist(), dirs.tolist(), holds.tolist()
+        obj_rows, viol_l, avail_l = obj.tolist(), viol.tolist(), avail.tolist()
+        if self.greedy is not None:
+            fa_l, av_l = f_alloc.tolist(), alloc_viol.tolist()
         out: list[Decoded] = []
-        for i in range(P):
-            L = int(lengths[i])
-            row = X[i, :L]
-            key = row.tobytes()
+        for i, L in enumerate(lengths.tolist()):
+            key = X[i, :L].tobytes()
             hit = ev.cached(key)
             if hit is not None:
                 out.append(hit)
                 continue
-            prefix = row.tolist()
+            prefix = rows[i][:L]
             if self.greedy is not None:
-                fa, av = float(f_alloc[i]), int(alloc_viol[i])
+                fa, av = fa_l[i], av_l[i]
             elif L == 0:
                 fa, av = 1.0, 0
             else:
                 task_obj, v = ev.allocation(prefix)
                 fa, av = min(1.0, max(0.0, task_obj.total / 3.0)), int(v)
-            o = obj[i].tolist()
+            o = obj_rows[i]
             dec = Decoded(
                 prefix=tuple(prefix),
-                directions=tuple(dirs[i, :L].tolist()),
+                directions=tuple(dir_rows[i][:L]),
                 objectives=(o[0], o[1], o[2], fa),
-                violations=int(viol[i]) + av,
-                available=bool(avail[i]),
+                violations=viol_l[i] + av,
+                available=avail_l[i],
                 allocation_violations=av,
-                holds=tuple(holds[i, :L].tolist()),
+                holds=tuple(hold_rows[i][:L]),
             )
             ev.store(key, dec)
             out.append(dec)

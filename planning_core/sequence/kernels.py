@@ -46,7 +46,6 @@ ZERO = np.uint64(0)
 M_N, M_W, M_D, M_BASE, M_SUPPORTABLE, M_MOVERS = 0, 1, 2, 3, 4, 5
 
 
-
 @dataclass(frozen=True)
 class Rows:
     """Row offsets of the relations in the packed bitset array ``B`` (n parts, D directions):
@@ -134,44 +133,59 @@ def pack(model: SequenceModel) -> Packed:
     B[rows.tied0 + 2] = words_of(model.supportable_bits, W)
     B[rows.tied0 + 3] = words_of(model.all_bits, W)
     meta = np.array([n, W, D, model.base, int(bool(model.supportable_bits)), model.n_movers], dtype=np.int64)
-    out = Packed(B, meta, np.asarray(model.dir_order, dtype=np.int64), np.asarray(model.tool_codes, dtype=np.int64))
+    out = Packed(
+        B, meta, np.asarray(model.dir_order, dtype=np.int64), np.asarray(model.tool_codes, dtype=np.int64)
+    )
     model.__dict__["_packed"] = out
     return out
 
 
 # ----- word-array primitives -----
+# Bitsets are rows of 2-D uint64 arrays addressed as (array, row): ``B`` (the model) and ``X``
+# (the kernel's scratch rows, X_* below). Taking a row as a 1-D view would cost a reference
+# count update per access, which dominated the run time; indexing A[r, w] does not.
+
+X_PRESENT, X_AFTER, X_BAD, X_FLO, X_NEAR, X_SEEN, X_FRONT, X_NXT = 0, 1, 2, 3, 4, 5, 6, 7
+X_AFTER2, X_TMP2, X_PENDING, X_KNOWN = 8, 9, 10, 11
+N_SCRATCH = 12
 
 
 @jit
-def _has(w: U64, j: int) -> bool:
-    return ((w[j >> 6] >> np.uint64(j & 63)) & ONE) != ZERO
+def _has(A: U64, r: int, j: int) -> bool:
+    return ((A[r, j >> 6] >> np.uint64(j & 63)) & ONE) != ZERO
 
 
 @jit
-def _clear(w: U64, j: int) -> None:
-    w[j >> 6] &= ~(ONE << np.uint64(j & 63))
+def _clear(A: U64, r: int, j: int) -> None:
+    A[r, j >> 6] &= ~(ONE << np.uint64(j & 63))
 
 
 @jit
-def _set(w: U64, j: int) -> None:
-    w[j >> 6] |= ONE << np.uint64(j & 63)
+def _set(A: U64, r: int, j: int) -> None:
+    A[r, j >> 6] |= ONE << np.uint64(j & 63)
 
 
 @jit
-def _meets(a: U64, b: U64) -> bool:
-    """a & b is not empty."""
-    for i in range(a.shape[0]):
-        if a[i] & b[i]:
+def _meets(A: U64, ra: int, C: U64, rc: int) -> bool:
+    """A[ra] & C[rc] is not empty."""
+    for w in range(A.shape[1]):  # noqa: SIM110  (no generators in nopython code)
+        if A[ra, w] & C[rc, w]:
             return True
     return False
 
 
 @jit
-def _popcount2(a: U64) -> int:
-    """min(popcount(a), 2)."""
+def _copy(X: U64, dst: int, A: U64, src: int) -> None:
+    for w in range(X.shape[1]):
+        X[dst, w] = A[src, w]
+
+
+@jit
+def _popcount2(X: U64, r: int) -> int:
+    """min(popcount(X[r]), 2)."""
     c = 0
-    for i in range(a.shape[0]):
-        x = a[i]
+    for w in range(X.shape[1]):
+        x = X[r, w]
         while x:
             c += 1
             if c >= 2:
@@ -181,23 +195,23 @@ def _popcount2(a: U64) -> int:
 
 
 @jit
-def _highest(a: U64) -> int:
-    """Index of the highest set bit (-1: empty)."""
-    for i in range(a.shape[0] - 1, -1, -1):
-        x = a[i]
+def _highest(X: U64, r: int) -> int:
+    """Index of the highest set bit of X[r] (-1: empty)."""
+    for w in range(X.shape[1] - 1, -1, -1):
+        x = X[r, w]
         if x:
             j = 0
             while x >> ONE:
                 x >>= ONE
                 j += 1
-            return i * 64 + j
+            return w * 64 + j
     return -1
 
 
 @jit
-def _any(a: U64) -> bool:
-    for i in range(a.shape[0]):
-        if a[i]:
+def _any(X: U64, r: int) -> bool:
+    for w in range(X.shape[1]):  # noqa: SIM110
+        if X[r, w]:
             return True
     return False
 
@@ -206,186 +220,176 @@ def _any(a: U64) -> bool:
 
 
 @jit
-def _fastener_free(B: U64, meta: I64, p: int, present: U64) -> bool:
-    n, D = meta[M_N], meta[M_D]
-    return not _meets(B[D * n + p], present)
+def _fastener_free(B: U64, meta: I64, p: int, X: U64, r: int) -> bool:
+    return not _meets(B, meta[M_D] * meta[M_N] + p, X, r)
 
 
 @jit
-def _free_mask(B: U64, meta: I64, p: int, present: U64) -> int:
-    """Bit d set when p can leave along d (the blocker rows have no diagonal, so ``present``
-    may still contain p)."""
+def _free_mask(B: U64, meta: I64, p: int, X: U64, r: int) -> int:
+    """Bit d set when p can leave along d from the parts X[r] (the blocker rows have no
+    diagonal, so X[r] may still contain p)."""
     n, D = meta[M_N], meta[M_D]
     out = 0
     for d in range(D):
-        if not _meets(B[d * n + p], present):
+        if not _meets(B, d * n + p, X, r):
             out |= 1 << d
     return out
 
 
 @jit
-def _unsupported_after(B: U64, meta: I64, p: int, after: U64, out: U64) -> None:
-    n, W, D, base = meta[M_N], meta[M_W], meta[M_D], meta[M_BASE]
-    held_by = B[(D + 3) * n + p]
-    held0 = B[(D + 5) * n + 1]
+def _unsupported_after(B: U64, meta: I64, p: int, X: U64, ra: int, ro: int) -> None:
+    """X[ro] = the guarded parts held by p that lose their last holder in X[ra]."""
+    n, D, base = meta[M_N], meta[M_D], meta[M_BASE]
+    held_by = (D + 3) * n + p
+    held0 = (D + 5) * n + 1
     hold0 = (D + 2) * n
-    for w in range(W):
-        out[w] = ZERO
-        cand = held_by[w] & after[w] & held0[w]
+    for w in range(X.shape[1]):
+        X[ro, w] = ZERO
+        cand = B[held_by, w] & X[ra, w] & B[held0, w]
         if w == base >> 6:
             cand &= ~(ONE << np.uint64(base & 63))
         while cand:
             tz = trailing_zeros(cand)
-            q = w * 64 + tz
-            if not _meets(B[hold0 + q], after):
-                out[w] |= ONE << np.uint64(tz)
+            if not _meets(B, hold0 + w * 64 + tz, X, ra):
+                X[ro, w] |= ONE << np.uint64(tz)
             cand &= cand - ONE
 
 
 @jit
-def _floating_in(B: U64, meta: I64, after: U64, out: U64, seen: U64, frontier: U64, nxt: U64) -> None:
-    """Guarded parts of ``after`` with no tie path to the base (BFS from the base)."""
-    n, W, D, base = meta[M_N], meta[M_W], meta[M_D], meta[M_BASE]
+def _floating_in(B: U64, meta: I64, X: U64, ra: int, ro: int) -> None:
+    """X[ro] = the guarded parts of X[ra] with no tie path to the base (BFS from the base)."""
+    n, D, base = meta[M_N], meta[M_D], meta[M_BASE]
+    W = X.shape[1]
     tie0 = (D + 1) * n
-    tied0 = B[(D + 5) * n]
+    tied0 = (D + 5) * n
     for w in range(W):
-        seen[w] = ZERO
-        frontier[w] = ZERO
-    _set(seen, base)
-    _set(frontier, base)
-    while _any(frontier):
+        X[X_SEEN, w] = ZERO
+        X[X_FRONT, w] = ZERO
+    _set(X, X_SEEN, base)
+    _set(X, X_FRONT, base)
+    while _any(X, X_FRONT):
         for w in range(W):
-            nxt[w] = ZERO
+            X[X_NXT, w] = ZERO
         for w in range(W):
-            f = frontier[w]
+            f = X[X_FRONT, w]
             while f:
                 j = w * 64 + trailing_zeros(f)
-                row = B[tie0 + j]
                 for v in range(W):
-                    nxt[v] |= row[v]
+                    X[X_NXT, v] |= B[tie0 + j, v]
                 f &= f - ONE
         for w in range(W):
-            x = nxt[w] & after[w] & ~seen[w]
-            seen[w] |= x
-            frontier[w] = x
+            x = X[X_NXT, w] & X[ra, w] & ~X[X_SEEN, w]
+            X[X_SEEN, w] |= x
+            X[X_FRONT, w] = x
     for w in range(W):
-        out[w] = after[w] & tied0[w] & ~seen[w]
-    _clear(out, base)
+        X[ro, w] = X[ra, w] & B[tied0, w] & ~X[X_SEEN, w]
+    _clear(X, ro, base)
 
 
 @jit
-def _floating_after(B: U64, meta: I64, p: int, after: U64, out: U64, work: U64) -> None:
-    """state.floating_after: the two-hop fast path, else the BFS (``work``: 4 rows)."""
-    n, W, D, base = meta[M_N], meta[M_W], meta[M_D], meta[M_BASE]
+def _floating_after(B: U64, meta: I64, p: int, X: U64, ra: int, ro: int) -> None:
+    """state.floating_after into X[ro]: the two-hop fast path, else the BFS."""
+    n, D, base = meta[M_N], meta[M_D], meta[M_BASE]
     tie0 = (D + 1) * n
-    tied0 = B[(D + 5) * n]
-    near = work[0]
-    tb = B[tie0 + base]
-    for w in range(W):
-        near[w] = tb[w] & after[w]
-        out[w] = ZERO
-    _set(near, base)
-    tp = B[tie0 + p]
-    for w in range(W):
-        nb = tp[w] & after[w] & tied0[w]
+    tied0 = (D + 5) * n
+    for w in range(X.shape[1]):
+        X[X_NEAR, w] = B[tie0 + base, w] & X[ra, w]
+        X[ro, w] = ZERO
+    _set(X, X_NEAR, base)
+    for w in range(X.shape[1]):
+        nb = B[tie0 + p, w] & X[ra, w] & B[tied0, w]
         if w == base >> 6:
             nb &= ~(ONE << np.uint64(base & 63))
         while nb:
             q = w * 64 + trailing_zeros(nb)
             nb &= nb - ONE
-            if not _has(near, q) and not _meets(B[tie0 + q], near):
-                _floating_in(B, meta, after, out, work[1], work[2], work[3])
+            if not _has(X, X_NEAR, q) and not _meets(B, tie0 + q, X, X_NEAR):
+                _floating_in(B, meta, X, ra, ro)
                 return
 
 
 @jit
-def _instability_after(B: U64, meta: I64, p: int, after: U64, out: U64, work: U64) -> None:
-    """unsupported | floating after removing p (``work``: 5 rows)."""
-    _unsupported_after(B, meta, p, after, out)
-    _floating_after(B, meta, p, after, work[0], work[1:])
-    for w in range(out.shape[0]):
-        out[w] |= work[0, w]
+def _instability_after(B: U64, meta: I64, p: int, X: U64, ra: int, ro: int) -> None:
+    """X[ro] = unsupported | floating after removing p (the parts left: X[ra])."""
+    _unsupported_after(B, meta, p, X, ra, ro)
+    _floating_after(B, meta, p, X, ra, X_FLO)
+    for w in range(X.shape[1]):
+        X[ro, w] |= X[X_FLO, w]
 
 
 @jit
-def _stable_after(B: U64, meta: I64, p: int, after: U64, work: U64) -> bool:
-    """``work``: 6 rows."""
-    _unsupported_after(B, meta, p, after, work[0])
-    if _any(work[0]):
+def _stable_after(B: U64, meta: I64, p: int, X: U64, ra: int) -> bool:
+    _unsupported_after(B, meta, p, X, ra, X_TMP2)
+    if _any(X, X_TMP2):
         return False
-    _floating_after(B, meta, p, after, work[0], work[1:])
-    return not _any(work[0])
+    _floating_after(B, meta, p, X, ra, X_TMP2)
+    return not _any(X, X_TMP2)
 
 
 @jit
-def _supported_pair(B: U64, meta: I64, p: int, present: U64, bad: U64, work: U64) -> int:
-    """state.supported_pair with ``bad`` = the instability of removing p (``work``: 8 rows)."""
-    n, W, D = meta[M_N], meta[M_W], meta[M_D]
+def _supported_pair(B: U64, meta: I64, p: int, X: U64, rp: int, rb: int) -> int:
+    """state.supported_pair of p from the parts X[rp], X[rb] = the instability of removing p."""
+    n, D = meta[M_N], meta[M_D]
     if not meta[M_SUPPORTABLE]:
         return -1
-    if _popcount2(bad) != 1:
+    if _popcount2(X, rb) != 1:
         return -1
-    q = _highest(bad)
-    if not _has(B[(D + 5) * n + 2], q):
+    q = _highest(X, rb)
+    if not _has(B, (D + 5) * n + 2, q):
         return -1
-    after = work[0]
-    for w in range(W):
-        after[w] = present[w]
-    _clear(after, p)
-    if not _fastener_free(B, meta, q, after) or not _free_mask(B, meta, q, after):
+    _copy(X, X_AFTER2, X, rp)
+    _clear(X, X_AFTER2, p)
+    if not _fastener_free(B, meta, q, X, X_AFTER2) or not _free_mask(B, meta, q, X, X_AFTER2):
         return -1
-    _clear(after, q)
-    return q if _stable_after(B, meta, q, after, work[1:]) else -1
+    _clear(X, X_AFTER2, q)
+    return q if _stable_after(B, meta, q, X, X_AFTER2) else -1
 
 
 # ----- decoding -----
 
 
 @jit
-def _decode(B: U64, meta: I64, perm: I64, masks: I64, holds: I64, work: U64) -> int:
+def _decode(B: U64, meta: I64, perm: I64, masks: I64, holds: I64, X: U64) -> int:
     """First failure of ``perm`` (``OrderTrace.first_failure``); fills the free-direction
-    masks and held parts of the steps before it (``work``: 9 rows)."""
-    n, W, D = meta[M_N], meta[M_W], meta[M_D]
+    masks and held parts of the steps before it."""
+    n, D = meta[M_N], meta[M_D]
+    W = X.shape[1]
     m = perm.shape[0]
-    present, after, bad = work[0], work[1], work[2]
-    allw = B[(D + 5) * n + 3]
-    supp = B[(D + 5) * n + 2]
-    for w in range(W):
-        present[w] = allw[w]
+    allw = (D + 5) * n + 3
+    supp = (D + 5) * n + 2
+    _copy(X, X_PRESENT, B, allw)
     prev_carried = False
     L = m
     for k in range(m):
         p = perm[k]
         holds[k] = -1
         for w in range(W):
-            after[w] = present[w]
-        _clear(after, p)
-        if _meets(B[D * n + p], after):
+            X[X_AFTER, w] = X[X_PRESENT, w]
+        _clear(X, X_AFTER, p)
+        if _meets(B, D * n + p, X, X_AFTER):
             L = k
             break
-        fm = _free_mask(B, meta, p, after)
+        fm = _free_mask(B, meta, p, X, X_AFTER)
         masks[k] = fm
         if fm == 0:
             L = k
             break
-        _instability_after(B, meta, p, after, bad, work[3:])
-        c = _popcount2(bad)
+        _instability_after(B, meta, p, X, X_AFTER, X_BAD)
+        c = _popcount2(X, X_BAD)
         if c:
             # a supported removal: one part left unstable, it can be held and leaves next,
             # and this step is not itself the carry-off of a held part
-            q = _highest(bad)
-            if c == 1 and meta[M_SUPPORTABLE] and not prev_carried and k + 1 < m and perm[k + 1] == q:
-                if _has(supp, q):
-                    holds[k] = q
-                    prev_carried = True
-                    for w in range(W):
-                        present[w] = after[w]
-                    continue
+            q = _highest(X, X_BAD)
+            carry = c == 1 and meta[M_SUPPORTABLE] and not prev_carried and k + 1 < m and perm[k + 1] == q
+            if carry and _has(B, supp, q):
+                holds[k] = q
+                prev_carried = True
+                _copy(X, X_PRESENT, X, X_AFTER)
+                continue
             L = k
             break
         prev_carried = False
-        for w in range(W):
-            present[w] = after[w]
+        _copy(X, X_PRESENT, X, X_AFTER)
     if L > 0 and holds[L - 1] >= 0:
         L -= 1
     return L
@@ -522,30 +526,24 @@ def _choose_directions(masks: I64, L: int, dir_order: I64, out: I64) -> int:
 
 
 @jit
-def _is_maximal(B: U64, meta: I64, perm: I64, L: int, work: U64) -> bool:
-    """OrderEvaluator.is_maximal of perm[:L] (``work``: 10 rows)."""
-    n, W, D, base = meta[M_N], meta[M_W], meta[M_D], meta[M_BASE]
-    present, after, bad = work[0], work[1], work[2]
-    allw = B[(D + 5) * n + 3]
-    for w in range(W):
-        present[w] = allw[w]
+def _is_maximal(B: U64, meta: I64, perm: I64, L: int, X: U64) -> bool:
+    """OrderEvaluator.is_maximal of perm[:L]."""
+    n, D, base = meta[M_N], meta[M_D], meta[M_BASE]
+    _copy(X, X_PRESENT, B, (D + 5) * n + 3)
     for k in range(L):
-        _clear(present, perm[k])
+        _clear(X, X_PRESENT, perm[k])
     for q in range(n):
-        if q == base or not _has(present, q):
+        if q == base or not _has(X, X_PRESENT, q):
             continue
-        if not _fastener_free(B, meta, q, present):
+        if not _fastener_free(B, meta, q, X, X_PRESENT) or not _free_mask(B, meta, q, X, X_PRESENT):
             continue
-        if not _free_mask(B, meta, q, present):
-            continue
-        for w in range(W):
-            after[w] = present[w]
-        _clear(after, q)
-        if _stable_after(B, meta, q, after, work[3:]):
+        _copy(X, X_AFTER, X, X_PRESENT)
+        _clear(X, X_AFTER, q)
+        if _stable_after(B, meta, q, X, X_AFTER):
             return False
         if meta[M_SUPPORTABLE]:
-            _instability_after(B, meta, q, after, bad, work[3:])
-            if _supported_pair(B, meta, q, present, bad, work[3:]) >= 0:
+            _instability_after(B, meta, q, X, X_AFTER, X_BAD)
+            if _supported_pair(B, meta, q, X, X_PRESENT, X_BAD) >= 0:
                 return False
     return True
 
@@ -584,7 +582,7 @@ def decode_batch(
     """
     n, W, D = meta[M_N], meta[M_W], meta[M_D]
     P, m = perms.shape
-    work = np.zeros((16, W), dtype=np.uint64)
+    work = np.zeros((N_SCRATCH, W), dtype=np.uint64)
     masks = np.zeros(max(m, 1), dtype=np.int64)
     pos = np.zeros(n, dtype=np.int64)
     deg = np.zeros(max(m, 1), dtype=np.float64)
@@ -670,7 +668,7 @@ def first_failure(B: U64, meta: I64, perm: I64) -> int:
     """``trace_order(model, perm).first_failure()``."""
     W = meta[M_W]
     m = perm.shape[0]
-    work = np.zeros((16, W), dtype=np.uint64)
+    work = np.zeros((N_SCRATCH, W), dtype=np.uint64)
     masks = np.zeros(max(m, 1), dtype=np.int64)
     holds = np.zeros(max(m, 1), dtype=np.int64)
     return _decode(B, meta, perm, masks, holds, work)
@@ -686,37 +684,35 @@ def repair(B: U64, meta: I64, child: I64) -> I64:
     n, W, D, base = meta[M_N], meta[M_W], meta[M_D], meta[M_BASE]
     supportable = meta[M_SUPPORTABLE] != 0
     m = child.shape[0]
-    work = np.zeros((16, W), dtype=np.uint64)
+    X = np.zeros((N_SCRATCH, W), dtype=np.uint64)
     masks = np.zeros(max(m, 1), dtype=np.int64)
     holds = np.zeros(max(m, 1), dtype=np.int64)
-    L = _decode(B, meta, child, masks, holds, work)
+    L = _decode(B, meta, child, masks, holds, X)
     out = child.copy()
-    if L == m:
+    if m <= L:  # feasible throughout: nothing to repair
         return out
-    present = np.zeros(W, dtype=np.uint64)
-    after = np.zeros(W, dtype=np.uint64)
-    bad = np.zeros(W, dtype=np.uint64)
-    pending = np.zeros(W, dtype=np.uint64)
-    allw = B[(D + 5) * n + 3]
-    for w in range(W):
-        present[w] = allw[w]
+    _copy(X, X_PRESENT, B, (D + 5) * n + 3)
     for k in range(L):
-        _clear(present, child[k])
+        _clear(X, X_PRESENT, child[k])
+    for w in range(W):
+        X[X_PENDING, w] = ZERO
     R = m - L
     rest = child[L:]
     rank = np.full(n, -1, dtype=np.int64)
     for r in range(R):
         rank[rest[r]] = r
+    # feas[r]: rest[r] is still to place and feasible now; pending: the parts of the rest
+    # not feasible yet (the only ones a removal can turn feasible)
     feas = np.zeros(R, dtype=np.bool_)
     placed = np.zeros(R, dtype=np.bool_)
     for r in range(R):
         x = rest[r]
-        if _fastener_free(B, meta, x, present) and _free_mask(B, meta, x, present):
+        if _fastener_free(B, meta, x, X, X_PRESENT) and _free_mask(B, meta, x, X, X_PRESENT):
             feas[r] = True
         elif x != base:
-            _set(pending, x)
+            _set(X, X_PENDING, x)
+    # part -> the parts its removal was last seen to leave unstable
     unstable = np.zeros((n, W), dtype=np.uint64)
-    known = np.zeros(W, dtype=np.uint64)
     n_out = L
     taken = np.zeros(2, dtype=np.int64)
     aff0 = (D + 4) * n
@@ -727,27 +723,27 @@ def repair(B: U64, meta: I64, child: I64) -> I64:
                 continue
             x = rest[r]
             # x was found unstable before: its culprits still present keep it unstable
+            # (instability only grows); with two of them no supported removal is possible
             for w in range(W):
-                known[w] = unstable[x, w] & present[w]
-            kc = _popcount2(known)
+                X[X_KNOWN, w] = unstable[x, w] & X[X_PRESENT, w]
+            kc = _popcount2(X, X_KNOWN)
             if kc and (not supportable or kc >= 2):
                 continue
-            for w in range(W):
-                after[w] = present[w]
-            _clear(after, x)
-            _unsupported_after(B, meta, x, after, bad)
-            if not _any(bad) or supportable:
-                _floating_after(B, meta, x, after, work[0], work[1:])
+            _copy(X, X_AFTER, X, X_PRESENT)
+            _clear(X, X_AFTER, x)
+            _unsupported_after(B, meta, x, X, X_AFTER, X_BAD)
+            if not _any(X, X_BAD) or supportable:
+                _floating_after(B, meta, x, X, X_AFTER, X_FLO)
                 for w in range(W):
-                    bad[w] |= work[0, w]
-            if not _any(bad):
+                    X[X_BAD, w] |= X[X_FLO, w]
+            if not _any(X, X_BAD):
                 pick = x
                 break
             for w in range(W):
-                unstable[x, w] = bad[w]
-            h = _supported_pair(B, meta, x, present, bad, work)
+                unstable[x, w] = X[X_BAD, w]
+            h = _supported_pair(B, meta, x, X, X_PRESENT, X_BAD)
             if h >= 0 and rank[h] >= 0 and not placed[rank[h]]:
-                pick, held = x, h
+                pick, held = x, h  # a supported removal: x, then the held part
                 break
         if pick < 0:
             break
@@ -760,23 +756,23 @@ def repair(B: U64, meta: I64, child: I64) -> I64:
             q = taken[t]
             out[n_out] = q
             n_out += 1
-            _clear(present, q)
+            _clear(X, X_PRESENT, q)
             placed[rank[q]] = True
             feas[rank[q]] = False
-            _clear(pending, q)
+            _clear(X, X_PENDING, q)
+        # feasibility only turns on as parts leave: re-test the pending parts q blocked or fixed
         for t in range(nt):
             q = taken[t]
-            aff = B[aff0 + q]
             for w in range(W):
-                todo = aff[w] & pending[w]
+                todo = B[aff0 + q, w] & X[X_PENDING, w]
                 while todo:
                     x = w * 64 + trailing_zeros(todo)
                     todo &= todo - ONE
-                    if _meets(B[D * n + x], present):
+                    if not _fastener_free(B, meta, x, X, X_PRESENT):
                         continue
-                    if _free_mask(B, meta, x, present):
+                    if _free_mask(B, meta, x, X, X_PRESENT):
                         feas[rank[x]] = True
-                        _clear(pending, x)
+                        _clear(X, X_PENDING, x)
     for r in range(R):
         if not placed[r]:
             out[n_out] = rest[r]

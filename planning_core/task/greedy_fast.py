@@ -32,7 +32,7 @@ from planning_core.task.objectives import TaskContext
 I64 = npt.NDArray[np.int64]
 F64 = npt.NDArray[np.float64]
 _TWO = np.array([2.0])
-
+MAX_TABLE = 2048  # parts up to which the n x n distance table is precomputed (32 MB)
 
 
 @jit
@@ -42,6 +42,17 @@ def _dist(c: F64, a: int, b: int, two: F64) -> float:
     return math.sqrt(
         math.pow(c[a, 0] - c[b, 0], e) + math.pow(c[a, 1] - c[b, 1], e) + math.pow(c[a, 2] - c[b, 2], e)
     )
+
+
+@jit
+def distances(c: F64, two: F64) -> F64:
+    """``_dist`` of every ordered pair of parts (the greedy looks them up)."""
+    n = c.shape[0]
+    out = np.zeros((n, n), dtype=np.float64)
+    for a in range(n):
+        for b in range(n):
+            out[a, b] = _dist(c, a, b, two)
+    return out
 
 
 @jit
@@ -58,12 +69,14 @@ def greedy_counts(
     w_turn: float,
     start_mask: int,
     two: F64,
+    dist: F64,
     arms: I64,
 ) -> tuple[int, float, float, int]:
     """greedy_scored on the steps ``order[:n]`` (part indices; the per-part arrays are
     indexed by part): fills ``arms[:n]``, returns (C_parallel, C_change, S_distance,
-    unreachable steps)."""
+    unreachable steps). ``dist``: :func:`distances`, or an empty array to compute them here."""
     m = reach.shape[1]
+    table = dist.shape[0] > 0
     last_tool = initial.copy()
     last_step = np.full(m, -1, dtype=np.int64)
     used = np.zeros(m, dtype=np.int64)
@@ -92,7 +105,7 @@ def greedy_counts(
             j = last_step[a]
             d = 0.0
             if j >= 0:
-                d = _dist(cent, part, order[j], two)
+                d = dist[part, order[j]] if table else _dist(cent, part, order[j], two)
                 cost += w_dst * d
             cost += 1e-9 * used[a]
             if cost < best_cost:
@@ -102,7 +115,7 @@ def greedy_counts(
             j = last_step[0]
             best_d = 0.0
             if j >= 0:
-                best_d = _dist(cent, part, order[j], two)
+                best_d = dist[part, order[j]] if table else _dist(cent, part, order[j], two)
             lt = last_tool[0]
             best_chg = 1.0 if lt >= 0 and lt != tk else 0.0
             if has_masks and masks[part, 0] != 0 and (stage & masks[part, 0]) == 0:
@@ -136,6 +149,7 @@ def greedy_batch(
     w_turn: float,
     start_mask: int,
     two: F64,
+    dist: F64,
     f_alloc: F64,
     violations: I64,
 ) -> None:
@@ -149,7 +163,20 @@ def greedy_batch(
             violations[i] = 0
             continue
         cp, cc, sd, un = greedy_counts(
-            orders[i], n, tools, reach, masks, has_masks, cent, initial, f_max, w_turn, start_mask, two, arms
+            orders[i],
+            n,
+            tools,
+            reach,
+            masks,
+            has_masks,
+            cent,
+            initial,
+            f_max,
+            w_turn,
+            start_mask,
+            two,
+            dist,
+            arms,
         )
         # objectives_of_counts, then TaskObjectives.total, in the same order
         nn = max(n, 1)
@@ -180,6 +207,9 @@ class GreedyAllocation:
         self.f_max = float(full.f_max)
         self.w_turn = float(full.costs.turn)
         self.start_mask = int(full.start_mask)
+        # the pair distances, computed once (n^2 pow calls) unless the table would be large
+        n = len(self.centroids)
+        self.dist = distances(self.centroids, _TWO) if n <= MAX_TABLE else np.zeros((0, 0), dtype=np.float64)
 
     def counts(self, order: I64) -> tuple[I64, tuple[int, float, float], int]:
         """(arms, (C_parallel, C_change, S_distance), unreachable) like ``greedy_scored``."""
@@ -197,6 +227,7 @@ class GreedyAllocation:
             self.w_turn,
             self.start_mask,
             _TWO,
+            self.dist,
             arms,
         )
         return arms[: len(order)], (int(cp), float(cc), float(sd)), int(un)
@@ -210,7 +241,8 @@ class GreedyAllocation:
         _, (cp, cc, sd), unreachable = self.counts(idx)
         # objectives_of_counts on the steps' context, which needs only their number and f_max
         n = idx.size
-        return TaskObjectives(parallel=cp / n, change=cc / max(n - 1, 1), distance=sd / (n * self.f_max)), unreachable
+        obj = TaskObjectives(parallel=cp / n, change=cc / max(n - 1, 1), distance=sd / (n * self.f_max))
+        return obj, unreachable
 
     def batch(self, orders: I64, lengths: I64) -> tuple[F64, I64]:
         """(f_allocation, unreachable steps) per row's prefix (see :func:`greedy_batch`)."""
@@ -229,6 +261,7 @@ class GreedyAllocation:
             self.w_turn,
             self.start_mask,
             _TWO,
+            self.dist,
             f,
             v,
         )
