@@ -14,8 +14,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import numpy.typing as npt
 import pytest
-from seq_builders import stacked_product
+from seq_builders import from_relations, stacked_product
 
+from planning_core.assembly.model import PartKind
 from planning_core.sequence import SequenceModel, SequenceOptions, initialise, nsga3, plan_sequence
 from planning_core.sequence.feasibility import trace_order
 from planning_core.sequence.objectives import Decoded, OrderEvaluator
@@ -260,3 +261,28 @@ def test_plan_sequence_is_the_same_with_and_without_kernels(
     assert [(h.best, h.mean, h.hypervolume, h.share_feasible) for h in fast.history] == [
         (h.best, h.mean, h.hypervolume, h.share_feasible) for h in ref.history
     ]
+
+
+def test_one_held_part_at_a_time() -> None:
+    """A stack base < A < B < C, B and C also touching the base: removing A leaves only B
+    unsupported (a supported step, B next), removing B then leaves only C unsupported; the
+    reference refuses that second supported step in a row, and so must the kernels."""
+    import itertools
+
+    R = PartKind.REGULAR
+    s = from_relations(
+        ["base", "A", "B", "C", "D"],
+        [PartKind.BASE, R, R, R, R],
+        0,
+        blocks=[(1, 0, ["-z"]), (2, 1, ["-z"]), (3, 2, ["-z"]), (4, 0, ["-z"])],
+        contacts=[(1, 0), (2, 1), (3, 2), (2, 0), (3, 0), (4, 0)],
+    )
+    model = SequenceModel.build(s, supported=True)
+    chroms = [np.array(p, dtype=np.int64) for p in itertools.permutations([1, 2, 3, 4])]
+    fast, ref = evaluators(model, cell_allocation(s, 0, masks=False))
+    assert_same(fast, ref, chroms)
+    assert ref.reference(np.array([1, 2, 3, 4])).prefix == ()  # the chain is refused
+    assert ref.reference(np.array([3, 1, 2, 4])).holds == (-1, 2, -1, -1)  # one supported step
+    fast_r, ref_r = PriorityRepair(model), PriorityRepair(model, compiled=False)
+    for c in chroms:
+        assert np.array_equal(fast_r(c), ref_r.reference(c))
