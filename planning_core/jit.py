@@ -1,8 +1,9 @@
 """numba, imported once for the compiled kernels, and their decorator.
 
 ``jit``: ``nopython`` with ``cache=True`` (machine code stored in the module's ``__pycache__``
-and loaded by later processes; where that directory is read-only numba compiles in memory
-instead, and ``NUMBA_CACHE_DIR`` can point elsewhere) and ``nogil``. No fastmath: the
+and loaded by later processes; where that directory is read-only numba uses the user's
+cache directory or ``NUMBA_CACHE_DIR``, and where none is writable :func:`jit` compiles
+in memory) and ``nogil``. No fastmath: the
 kernels reproduce the reference's floating-point results bit for bit.
 
 numba probes for the ``coverage`` package when it is imported and expects the real one.
@@ -14,6 +15,7 @@ import would fail; the probe is then told there is no coverage package.
 from __future__ import annotations
 
 import importlib.util
+import logging
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -34,7 +36,22 @@ def _import_numba() -> Any:
 
 
 numba = _import_numba()
-jit: Callable[[Callable[..., Any]], Any] = numba.njit(cache=True, nogil=True)
+log = logging.getLogger(__name__)
+_warned: list[bool] = []
+
+
+def jit(fn: Callable[..., Any]) -> Any:
+    """``numba.njit(cache=True, nogil=True)``, or without the cache where numba finds no
+    writable place for it (a read-only install and no writable home or ``NUMBA_CACHE_DIR``:
+    numba then refuses the function outright; compiling per process is slower to start but
+    gives the same results)."""
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
+        if not _warned:
+            _warned.append(True)
+            log.warning("numba cannot cache the compiled kernels (%s); compiling them in memory", exc)
+        return numba.njit(nogil=True)(fn)
 
 
 def trailing_zeros(x: Any) -> int:
