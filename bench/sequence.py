@@ -10,8 +10,11 @@ For every shared assembly and generated 74-/133-part products:
   **(ours)** = mean over the four objectives of the best value in the population
   (over available individuals; over the least-violating group when none is available),
   lower is better (paper: always below generation 0, mean reduction > 20 %);
-* evaluations per second, time to convergence (elapsed time of the last generation that
-  raised the hypervolume by more than 1e-6), and the time of one vectorised order check.
+* GA evaluations per second (``eval/s``: the run's evaluator calls, prefix-cache hits
+  included, over the GA's wall time, so mating and selection count too), time to
+  convergence (elapsed time of the last generation that raised the hypervolume by more than
+  1e-6), and the time of one reference (numpy) order check. The well-defined figure "full
+  order evaluations per CPU second" is ``bench/sequence_eval.py``'s.
 
 Run: ``python bench/sequence.py [--population 100] [--generations 100] [--quick]``.
 Timings on a shared 2-core machine are inflated by other jobs.
