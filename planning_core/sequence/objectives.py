@@ -107,6 +107,11 @@ class OrderEvaluator:
 
     Results are cached per decoded prefix (LRU, ``cache_size`` entries): children that
     share their parent's prefix are not rescored. ``evaluations`` counts calls.
+
+    Chromosomes are decoded by the compiled kernels (:mod:`planning_core.sequence.fast`)
+    unless ``compiled=False`` or ``DISASM_SEQUENCE_KERNELS=0``; :meth:`reference`,
+    :meth:`trace_prefix`, :meth:`score_prefix` and :meth:`is_maximal` are the pure-Python
+    definition they reproduce exactly (``tests/sequence/test_sequence_kernels.py``).
     """
 
     def __init__(

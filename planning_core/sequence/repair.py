@@ -19,6 +19,10 @@ only lost), so a part whose removal was seen to leave two parts unstable is skip
 both are still there (with one, a supported removal may still be possible). The output is
 that of the plain decoder (``tests/sequence/test_sequence_repair.py`` compares them); on the
 133-part television a repair takes 1.1 ms instead of 1.95 ms.
+
+The same algorithm is compiled in :func:`planning_core.sequence.kernels.repair` (uint64 word
+bitsets, 26 µs a repair at 133 parts); :meth:`PriorityRepair.reference` keeps this Python
+version, which the kernel is tested against (``tests/sequence/test_sequence_kernels.py``).
 """
 
 from __future__ import annotations

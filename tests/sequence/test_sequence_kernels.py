@@ -286,3 +286,25 @@ def test_one_held_part_at_a_time() -> None:
     fast_r, ref_r = PriorityRepair(model), PriorityRepair(model, compiled=False)
     for c in chroms:
         assert np.array_equal(fast_r(c), ref_r.reference(c))
+
+
+def test_jit_compiles_in_memory_where_numba_cannot_cache(monkeypatch: pytest.MonkeyPatch) -> None:
+    """numba raises at decoration when no cache location is writable (a read-only install
+    and home); planning_core.jit then compiles without the cache."""
+    import planning_core.jit as pj
+
+    real = pj.numba.njit
+
+    def njit(*args: object, **kwargs: object) -> object:
+        if kwargs.get("cache"):
+            raise RuntimeError("cannot cache function 'f': no locator available for file 'x.py'")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pj.numba, "njit", njit)
+
+    def f(x: int) -> int:
+        return x + 1
+
+    g = pj.jit(f)
+    assert g(41) == 42
+    assert g.signatures  # compiled, not the Python function
