@@ -35,10 +35,15 @@ MAX_DIRECTIONS = 62
 I64 = npt.NDArray[np.int64]
 
 
+def kernels_enabled() -> bool:
+    """False when the environment switches the kernels off (``DISASM_SEQUENCE_KERNELS=0``)."""
+    return os.environ.get("DISASM_SEQUENCE_KERNELS", "1") != "0"
+
+
 def use_kernels(model: SequenceModel, compiled: bool | None = None) -> bool:
     """Whether to take the compiled path (``compiled=None``: unless the environment says no)."""
     if compiled is None:
-        compiled = os.environ.get("DISASM_SEQUENCE_KERNELS", "1") != "0"
+        compiled = kernels_enabled()
     return compiled and model.n_directions <= MAX_DIRECTIONS
 
 

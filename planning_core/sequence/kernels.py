@@ -778,3 +778,33 @@ def repair(B: U64, meta: I64, child: I64) -> I64:
             out[n_out] = rest[r]
             n_out += 1
     return out
+
+
+# ----- variation -----
+
+
+@jit
+def ox_child(keep: I64, donor: I64, a: int, b: int) -> I64:
+    """operators._ox_child: ``keep[a:b]`` in place, the other genes in ``donor``'s order
+    starting after b, into the slots after b (wrapping round)."""
+    m = keep.shape[0]
+    child = np.empty(m, dtype=np.int64)
+    if m == 0:
+        return child
+    lo, hi = keep.min(), keep.max()
+    inseg = np.zeros(hi - lo + 1, dtype=np.bool_)
+    for i in range(a, b):
+        inseg[keep[i] - lo] = True
+        child[i] = keep[i]
+    t = 0
+    for i in range(m):
+        v = donor[(i + b) % m]
+        if lo <= v <= hi and inseg[v - lo]:
+            continue
+        s = (t + b) % m
+        t += 1
+        while a <= s < b:
+            s = (t + b) % m
+            t += 1
+        child[s] = v
+    return child

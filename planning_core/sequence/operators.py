@@ -13,6 +13,8 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from planning_core.sequence.fast import kernels_enabled
+
 Perm = npt.NDArray[np.int64]
 Crossover = Callable[[Perm, Perm, np.random.Generator], tuple[Perm, Perm]]
 Mutation = Callable[[Perm, np.random.Generator], Perm]
@@ -24,7 +26,18 @@ def _cuts(m: int, rng: np.random.Generator) -> tuple[int, int]:
 
 
 def _ox_child(keep: Perm, donor: Perm, a: int, b: int) -> Perm:
-    """Order crossover child: ``keep[a:b]`` in place, the rest in ``donor``'s order from b."""
+    """Order crossover child: ``keep[a:b]`` in place, the rest in ``donor``'s order from b
+    (compiled: :func:`planning_core.sequence.kernels.ox_child`, the same child; numpy
+    ``isin``/``roll`` cost ~100 µs a child at 133 genes)."""
+    if kernels_enabled() and keep.dtype == np.int64 and donor.dtype == np.int64:
+        from planning_core.sequence.kernels import ox_child
+
+        return ox_child(np.ascontiguousarray(keep), np.ascontiguousarray(donor), a, b)  # type: ignore[no-any-return]
+    return ox_child_reference(keep, donor, a, b)
+
+
+def ox_child_reference(keep: Perm, donor: Perm, a: int, b: int) -> Perm:
+    """The numpy order crossover child (the compiled one's reference)."""
     m = len(keep)
     seg = keep[a:b]
     rolled = np.roll(donor, -b)

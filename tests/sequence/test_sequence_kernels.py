@@ -308,3 +308,15 @@ def test_jit_compiles_in_memory_where_numba_cannot_cache(monkeypatch: pytest.Mon
     g = pj.jit(f)
     assert g(41) == 42
     assert g.signatures  # compiled, not the Python function
+
+
+def test_order_crossover_child_equals_the_reference() -> None:
+    from planning_core.sequence.operators import _ox_child, ox_child_reference
+
+    rng = np.random.default_rng(13)
+    for m in (2, 3, 7, 74, 133):
+        labels = rng.permutation(3 * m)[:m].astype(np.int64) + int(rng.integers(-5, 5))  # any labels
+        for _ in range(40):
+            p1, p2 = rng.permutation(labels), rng.permutation(labels)
+            a, b = sorted(int(x) for x in rng.choice(m + 1, size=2, replace=False))
+            assert np.array_equal(_ox_child(p1, p2, a, b), ox_child_reference(p1, p2, a, b))
