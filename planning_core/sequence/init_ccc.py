@@ -59,8 +59,11 @@ def distance_layers(model: SequenceModel, present: int) -> list[int]:
     links = model.ccc_bits
     while frontier:
         nxt = 0
-        for p in iter_bits(frontier):
-            nxt |= links[p]
+        f = frontier
+        while f:  # the union of the frontier's links (no index list: this runs per step)
+            low = f & -f
+            nxt |= links[low.bit_length() - 1]
+            f ^= low
         nxt &= present & ~seen
         if not nxt:
             break
@@ -86,6 +89,12 @@ class CCCInitialiser:
         self.stability_filter = stability_filter
         self.relax_when_stuck = relax_when_stuck
         self._fpreds = _fastener_preds(model)
+        # U per step tests only the parts that have constraint predecessors at all; the
+        # others are always in it (the same set, without a Python loop over every part).
+        # Index 0: all constraint edges, 1: fastener edges only (the relaxed retry).
+        self._preds = (model.constraint_pred_bits, self._fpreds)
+        self._constrained = tuple([p for p in range(model.n) if pr[p]] for pr in self._preds)
+        self._unconstrained = tuple(model.all_bits & ~sum(1 << p for p in c) for c in self._constrained)
         self._is_f_bits = 0
         for p in np.flatnonzero(model.is_fastener):
             self._is_f_bits |= 1 << int(p)
@@ -134,10 +143,11 @@ class CCCInitialiser:
         movers_present = present & ~(1 << m.base)
         unreachable = movers_present & ~reached
         ordered = ([unreachable] if unreachable else []) + list(reversed(layers[1:]))
-        preds = self._fpreds if relaxed else m.constraint_pred_bits
-        u_bits = 0
-        for p in iter_bits(movers_present):
-            if not preds[p] & present:
+        which = 1 if relaxed else 0
+        preds = self._preds[which]
+        u_bits = movers_present & self._unconstrained[which]
+        for p in self._constrained[which]:
+            if (movers_present >> p) & 1 and not preds[p] & present:
                 u_bits |= 1 << p
         for lay in ordered:
             cands = lay & u_bits
