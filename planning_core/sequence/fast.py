@@ -83,6 +83,9 @@ class FastEvaluator:
             if m
             else np.zeros((len(perms), 0), np.int64)
         )
+        if m and (X.min() < 0 or X.max() >= self.owner.model.n):
+            # the kernels do not check indices: such orders take the reference path, as before
+            return [self.owner.reference(p) for p in X]
         P = len(X)
         width = max(m, 1)
         lengths = np.zeros(P, dtype=np.int64)

@@ -40,6 +40,12 @@ if TYPE_CHECKING:
     from planning_core.sequence.kernels import Packed
 
 
+def _valid(arr: npt.NDArray[np.int64], n: int) -> bool:
+    """Distinct part indices: the kernel checks neither (an invalid child takes the reference
+    path, as before)."""
+    return not arr.size or (arr.min() >= 0 and arr.max() < n and np.bincount(arr, minlength=n).max() <= 1)
+
+
 class PriorityRepair:
     """``repair(child, rng) -> child'``; deterministic (``rng`` unused, Mutation signature)."""
 
@@ -68,10 +74,11 @@ class PriorityRepair:
     def __call__(
         self, child: npt.NDArray[np.int64], rng: np.random.Generator | None = None
     ) -> npt.NDArray[np.int64]:
-        if self._packed is not None:
+        arr = np.ascontiguousarray(child, dtype=np.int64)
+        if self._packed is not None and _valid(arr, self.model.n):
             from planning_core.sequence.kernels import repair
 
-            return repair(self._packed.bits, self._packed.meta, np.ascontiguousarray(child, dtype=np.int64))
+            return repair(self._packed.bits, self._packed.meta, arr)
         return self.reference(child, rng)
 
     def reference(

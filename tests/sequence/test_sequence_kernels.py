@@ -320,3 +320,23 @@ def test_order_crossover_child_equals_the_reference() -> None:
             p1, p2 = rng.permutation(labels), rng.permutation(labels)
             a, b = sorted(int(x) for x in rng.choice(m + 1, size=2, replace=False))
             assert np.array_equal(_ox_child(p1, p2, a, b), ox_child_reference(p1, p2, a, b))
+
+
+def test_invalid_orders_take_the_reference_path(products: dict[str, StructureAnalysis]) -> None:
+    """The kernels do not check indices; an order naming no part, or a part twice, must not
+    reach them (the reference's behaviour is kept: an IndexError for an unknown part; the
+    repair of a child with a repeated part, which the GA never makes, is the reference's)."""
+    model = SequenceModel.build(products["generated_60"])
+    fast, ref = evaluators(model, cell_allocation(products["generated_60"], 0, masks=False))
+    bad = np.asarray(model.movers, dtype=np.int64).copy()
+    bad[3] = model.n + 5
+    with pytest.raises(IndexError):
+        ref.reference(bad)
+    with pytest.raises(IndexError):
+        fast(bad)
+    from planning_core.sequence.repair import _valid
+
+    twice = np.asarray(model.movers, dtype=np.int64).copy()
+    twice[5] = twice[4]
+    assert _valid(np.asarray(model.movers, dtype=np.int64), model.n)
+    assert not _valid(twice, model.n) and not _valid(bad, model.n)  # the kernel never sees them
