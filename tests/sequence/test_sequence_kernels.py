@@ -340,3 +340,23 @@ def test_invalid_orders_take_the_reference_path(products: dict[str, StructureAna
     twice[5] = twice[4]
     assert _valid(np.asarray(model.movers, dtype=np.int64), model.n)
     assert not _valid(twice, model.n) and not _valid(bad, model.n)  # the kernel never sees them
+
+
+@pytest.mark.parametrize(("n", "kind"), [(64, "enclosure"), (65, "condenser"), (129, "enclosure")])
+def test_decoding_equals_the_reference_at_word_boundaries(n: int, kind: str) -> None:
+    """Part counts at the uint64 word boundaries (one full word, one bit over, two words and
+    one bit), selective mode included."""
+    from planning_core.samples import generate_product
+    from planning_core.structure import analyze
+
+    s = analyze(generate_product(n, seed=1, kind=kind))
+    assert s.n == n
+    for supported in (False, True):
+        model = SequenceModel.build(s, supported=supported)
+        chroms = chromosomes(model, np.random.default_rng(n), 30)
+        for targets_only in (False, True):
+            fast, ref = evaluators(model, cell_allocation(s, n, masks=True), targets_only=targets_only)
+            assert_same(fast, ref, chroms)
+        repair = PriorityRepair(model)
+        for c in chroms:
+            assert np.array_equal(repair(c), repair.reference(c))
