@@ -161,6 +161,33 @@ def product_objects(
 
 TIP_MARGIN_M = 0.0005
 
+TIP_STANDOFF_M = 1e-4
+"""The tool pieces that end at the TCP (bit, socket, bit point) stop this far short of it.
+The TCP lies on the fastener head's outer face, so a tip ending exactly there is in
+*touching* contact with whatever is flush with that face (a nut seated in a pocket of the
+frame): a surface BVH reports touching as a collision or not depending on the last bit of
+the pose, and the planner (poses from one FK) and :func:`planning_core.motion.recheck_plan`
+(another) disagreed. 0.1 mm turns the touch into a clearance both see; it is far below the
+1 mm to which IK poses are verified and the engagement depth of any bit."""
+
+
+def _stop_short_of_tcp(
+    geom: fcl.CollisionGeometry, pose: FloatArray, tcp: FloatArray
+) -> tuple[fcl.CollisionGeometry, FloatArray]:
+    """A cylinder along the TCP axis whose end lies on the TCP, shortened by
+    ``TIP_STANDOFF_M`` at that end (other pieces unchanged)."""
+    if not isinstance(geom, fcl.Cylinder) or geom.lz <= 2 * TIP_STANDOFF_M:
+        return geom, pose
+    axis = pose[:3, 2]
+    end = pose[:3, 3] + axis * (geom.lz / 2)  # the end toward +z of the piece
+    if float(np.linalg.norm(end - tcp[:3, 3])) > 1e-6:
+        end, axis = pose[:3, 3] - axis * (geom.lz / 2), -axis
+        if float(np.linalg.norm(end - tcp[:3, 3])) > 1e-6:
+            return geom, pose
+    out = np.array(pose, dtype=float, copy=True)
+    out[:3, 3] -= axis * (TIP_STANDOFF_M / 2)
+    return fcl.Cylinder(geom.radius, geom.lz - TIP_STANDOFF_M), out
+
 
 def piece_radius(g: fcl.CollisionGeometry) -> float:
     """Radius (m) of a sphere about the geometry's origin that contains it (+1 mm)."""
@@ -198,7 +225,8 @@ class ToolSpec:
         fitting: Fitting | None = None,
     ) -> ToolSpec:
         """The tool of the cell; ``margin`` grows the cylinders' radii (not their length: the
-        tip must reach the part); ``tip_radius_m`` picks a smaller bit / socket (see
+        tip must reach the part; the pieces ending at the TCP stop ``TIP_STANDOFF_M`` short of
+        it); ``tip_radius_m`` picks a smaller bit / socket (see
         ``Cell.tool_geometries``); ``tip_bore_m`` makes the tip a deep socket, a tube with that
         inner radius (a bolt end or threaded rod protruding from a nut goes into the bore; the
         tube is a closed surface mesh, so what stays inside the bore touches nothing).
@@ -215,6 +243,7 @@ class ToolSpec:
             tcp = np.asarray(cell.tool_tcp(name))
         grown: list[tuple[fcl.CollisionGeometry, FloatArray]] = []
         radii: list[float] = []
+        pieces = [pieces[0], *(_stop_short_of_tcp(g, np.asarray(P), tcp) for g, P in pieces[1:])]
         for k, (geom, pose) in enumerate(pieces):
             # the tip works in contact with the head it engages, next to what the fastener
             # holds: it gets at most TIP_MARGIN_M of planning clearance, the body the full one

@@ -67,6 +67,29 @@ def test_deep_socket_takes_a_protruding_rod_but_not_a_neighbour(stage_cell: Cell
     assert tube.collides_at_tcp(G, [wall]) is True
 
 
+def test_socket_end_flush_with_a_surface_is_clear_at_every_pose_noise(stage_cell: Cell) -> None:
+    """A nut seated in a pocket, its top flush with the plate around it: the socket ends on the
+    TCP (the nut's top), i.e. on the plate's face. Touching is not a collision, and the verdict
+    must not depend on the last bits of the pose (the planner and the verifier compute it from
+    two FK chains: the Controller_Box M30 nut was accepted by one and flagged by the other).
+    A plate 0.3 mm higher still collides: the standoff hides no real overlap."""
+    tube = ToolSpec.of(stage_cell, "a_driver", tip_radius_m=0.0075, tip_bore_m=0.0045)
+    solid = ToolSpec.of(stage_cell, "a_driver", tip_radius_m=0.0075)
+    flush = CollisionWorld([_obj(_box((0.1, 0.1, 0.01), (0.0, 0.0, -0.005)))])  # top face at z = 0
+    proud = CollisionWorld([_obj(_box((0.1, 0.1, 0.01), (0.0, 0.0, -0.0047)))])  # 0.3 mm above
+    rng = np.random.default_rng(3)
+    for spec in (tube, solid):
+        for _ in range(50):
+            x = np.array([1.0, 0.0, 0.0]) + rng.normal(scale=1e-13, size=3)
+            G = frame_from_z(
+                np.array([0.0, 0.0, -1.0]) + rng.normal(scale=1e-13, size=3),
+                x,
+                rng.normal(scale=1e-15, size=3),
+            )
+            assert spec.collides_at_tcp(G, [flush]) is False
+            assert spec.collides_at_tcp(G, [proud]) is True
+
+
 def _open_slab() -> trimesh.Trimesh:
     """A 40 x 200 x 200 mm slab exported as an open shell: no +-y faces, +-x faces wound inward."""
     b = trimesh.creation.box(extents=(0.04, 0.2, 0.2))
