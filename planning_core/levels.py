@@ -100,6 +100,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     plan.reachability_reasons = {
         f"{structure.part_names[p]}@{plan.cell.arms[a].name}": why for (p, a), why in reach.reasons.items()
     }
+    setups = _setups(plan)
     evaluator = make_allocation_evaluator(
         part_tools=structure.tools,
         centroids=structure.centroids,
@@ -107,7 +108,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         n_arms=len(plan.cell.arms),
         initial_tools=_initial_tools(plan),
         method="greedy",
-        setups=_setups(plan),
+        setups=setups,
         angle_masks=reach.angle_masks,
         costs=change_costs(plan.cell),
     )
@@ -124,6 +125,7 @@ def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         allocation=evaluator,
         reachable=reach.matrix,
         n_arms=len(plan.cell.arms),
+        setups=setups,
         progress=progress,
         cancel=cancel,
     )

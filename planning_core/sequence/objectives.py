@@ -7,7 +7,10 @@ prefix, cut after the last target in selective mode), with ``L`` its length:
 * ``f_difficulty = (mean_k c_k + mean_k |c_k - c_{k-1}|) / 2`` with ``c_k`` the removed
   part's degree of constraint at its step (blocked directions / |D|);
 * ``f_efficiency = (direction changes + tool-type changes + supported steps) / (2 (L - 1))``
-  (at most 1); the direction of each step is chosen to minimise the changes (see
+  (at most 1); a "tool-type change" is a change of ``SequenceModel.tool_codes``: the tool
+  kind, or with the pipeline's setup codes (:mod:`planning_core.task.setups`) also a driver's
+  bit / socket, which the schedule pays as a tool change too (ours); the direction of each
+  step is chosen to minimise the changes (see
   :func:`~planning_core.sequence.feasibility.choose_directions`); a supported removal (the
   other arm holds a part while this one is taken out, ours) costs like a change: both arms
   work on one step, so the search uses one only where the order needs it;

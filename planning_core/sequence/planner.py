@@ -8,6 +8,7 @@ are listed in ``left_in_place`` with the reason (the base: "base (fixture-held)"
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -111,6 +112,7 @@ def plan_sequence(
     allocation: AllocationEvaluator | None = None,
     reachable: npt.NDArray[np.bool_] | None = None,
     n_arms: int = 2,
+    setups: Sequence[int] | None = None,
     progress: Progress | None = None,
     cancel: Cancel | None = None,
 ) -> SequenceResult:
@@ -119,12 +121,16 @@ def plan_sequence(
     ``allocation``: the ``f_allocation`` hook ``(order) -> (TaskObjectives, violations)``;
     default: the greedy allocation of :mod:`planning_core.task` on ``reachable``
     (n_parts x n_arms, None = every arm reaches every part) with ``n_arms`` arms.
+    ``setups`` (per part): the codes whose changes ``f_efficiency`` counts instead of the tool
+    kinds (:meth:`SequenceModel.build`).
     Same ``structure``, options and seed => the same result.
     """
     opts = options or SequenceOptions()
     opts.validate()
     t0 = time.perf_counter()
-    model = SequenceModel.build(structure, stability=opts.stability, supported=opts.supported and n_arms >= 2)
+    model = SequenceModel.build(
+        structure, stability=opts.stability, supported=opts.supported and n_arms >= 2, setups=setups
+    )
     alloc = allocation or default_allocation(model, reachable, n_arms)
     rng = np.random.default_rng(opts.seed)
     evaluator = OrderEvaluator(

@@ -16,6 +16,7 @@ assembly; the exemptions are listed in :attr:`SequenceModel.notes`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -107,7 +108,11 @@ class SequenceModel:
 
     @staticmethod
     def build(
-        structure: StructureAnalysis, *, stability: bool = True, supported: bool = False
+        structure: StructureAnalysis,
+        *,
+        stability: bool = True,
+        supported: bool = False,
+        setups: Sequence[int] | None = None,
     ) -> SequenceModel:
         """Validate ``structure`` and precompute the arrays (O(D n^2), done once).
 
@@ -117,6 +122,10 @@ class SequenceModel:
         regular part that would lose its last holder (or float) when a part is removed may
         be held by the other arm meanwhile and must then leave as the very next step
         (:func:`planning_core.sequence.feasibility.trace_order`).
+        ``setups`` (per part, :func:`planning_core.task.setups.setup_codes`): what an arm must
+        have mounted, a driver's bit / socket told apart; they replace the tool kinds as the
+        ``tool_codes`` whose changes ``f_efficiency`` counts (a bit change is a tool change
+        for the schedule too).
         """
         n = structure.n
         if n < 1:
@@ -171,7 +180,14 @@ class SequenceModel:
         dirs = np.asarray(structure.directions, dtype=float).reshape(D, 3)
         dir_order = [int(d) for d in np.lexsort((np.arange(D), -(dirs @ up)))]
 
-        tool_codes = np.array([TOOL_CODES[t] for t in structure.tools], dtype=np.int64)
+        if setups is not None and len(setups) != n:
+            raise InputError(
+                f"setups has {len(setups)} entries for {n} parts", code="invalid-structure", field="setups"
+            )
+        tool_codes = np.array(
+            [TOOL_CODES[t] for t in structure.tools] if setups is None else [int(c) for c in setups],
+            dtype=np.int64,
+        )
         targets = sorted({int(t) for t in structure.targets if 0 <= int(t) < n and int(t) != base})
 
         block_bits = [[bits_of(block[d, p]) for p in range(n)] for d in range(D)]
