@@ -131,7 +131,7 @@ def reachability(
                 continue
             arm = cell.arms[a]
             masks[p, a] = _cheap_angle_mask(structure, cell, o, a, dirs, point, head, transforms, angles)
-            why = "removal direction faces away from the arm at every allowed stage angle"
+            failures: dict[float, str] = {}  # per stage angle: why the arm cannot do it there
             for angle in angles:
                 T = transforms[angle]
                 R, t = T[:3, :3], T[:3, 3]
@@ -139,8 +139,9 @@ def reachability(
                     head is not None
                     and facing_camera(R @ head.point + t, R @ head.normal, list(cell.config.cameras)) is None
                 ):
-                    why = "fastener head faces no camera at any allowed angle"
+                    failures[angle] = "fastener head faces no camera"
                     continue
+                why = "removal direction faces away from the arm"
                 for d in dirs:
                     if (
                         arm_facing(R @ structure.directions[d], R @ point + t, arm.base_transform[:3, 3])
@@ -188,14 +189,32 @@ def reachability(
                         break
                 if matrix[p, a]:
                     break
+                failures[angle] = why
             if not matrix[p, a]:
-                reasons[(p, a)] = why
+                reasons[(p, a)] = angle_failures(failures, len(angles))
                 masks[p, a] = 0
         if progress is not None:
             progress((p + 1) / n, {"part": p, "reachable_pairs": int(matrix.sum())})
     elapsed = time.perf_counter() - t0
     log.info("reachability: %d/%d pairs in %.2f s", int(matrix.sum()), n * m, elapsed)
     return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
+
+
+def angle_failures(failures: dict[float, str], n_angles: int) -> str:
+    """One reason from the failure at each stage angle (radians): angles that failed alike are
+    listed together, so a part that faces no camera at most angles and collides at the others
+    says both (the last angle's failure alone misled)."""
+    by_reason: dict[str, list[float]] = {}
+    for angle, why in failures.items():
+        by_reason.setdefault(why, []).append(angle)
+    if len(by_reason) == 1 and n_angles > 1 and len(failures) == n_angles:
+        return f"{next(iter(by_reason))} at every allowed stage angle"
+    if len(by_reason) == 1 and n_angles == 1:
+        return next(iter(by_reason))
+    return "; ".join(
+        "angle " + ", ".join(f"{np.rad2deg(x):.0f}" for x in sorted(group)) + f" deg: {why}"
+        for why, group in by_reason.items()
+    )
 
 
 def _cheap_angle_mask(
