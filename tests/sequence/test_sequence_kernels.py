@@ -165,6 +165,11 @@ def test_decoding_equals_the_reference_on_generated_products(
     fast, ref = evaluators(model, cell_allocation(s, 3, masks=True), targets_only=True)
     assert model.targets
     assert_same(fast, ref, chroms)
+    # setup codes (a driver's bit / socket) as the tool codes f_efficiency compares
+    setups = [int(c) for c in rng.integers(0, 6, size=s.n)]
+    with_setups = SequenceModel.build(s, supported=supported, setups=setups)
+    fast, ref = evaluators(with_setups, cell_allocation(s, 4, masks=True))
+    assert_same(fast, ref, chroms)
 
 
 @pytest.mark.parametrize("supported", [False, True])
