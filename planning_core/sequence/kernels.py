@@ -20,10 +20,11 @@ Floating point: every sum and division is done in the reference's order (numpy's
 summation for ``mean`` and ``sum`` is reproduced in :func:`_pairwise`), so the objectives
 are bit-identical, not just close.
 
-All kernels are ``nopython`` with ``cache=True``: the first process compiles them (a few
-seconds, see ``bench/RESULTS.md``) and stores the machine code next to this file in
-``__pycache__``; later processes load it. Where that directory is read-only numba warns
-and compiles in memory (``NUMBA_CACHE_DIR`` can point elsewhere).
+All kernels are ``nopython`` with ``cache=True`` (:mod:`planning_core.jit`): the first
+process without a cache compiles them (about 18 s CPU here, with the greedy allocation's; see
+``bench/RESULTS.md``) and stores the machine code next to this file in ``__pycache__``; later
+processes load it in well under a second. Where no cache location is writable,
+:func:`planning_core.jit.jit` compiles in memory instead.
 """
 
 from __future__ import annotations
