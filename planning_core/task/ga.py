@@ -48,8 +48,6 @@ from planning_core.task.objectives import (
     allocation_from_arms,
     evaluate,
     greedy_allocation,
-    greedy_scored,
-    objectives_of_counts,
     tool_change_count,
     unreachable_steps,
 )
@@ -388,13 +386,9 @@ def make_allocation_evaluator(
         ctx = full.steps(idx)
         if ctx.n == 0:
             return TaskObjectives(0.0, 0.0, 0.0), 0
-        if method == "greedy":
-            _, counts, unreachable = greedy_scored(ctx)
-            return objectives_of_counts(ctx, counts), unreachable
-        else:
-            run = _run(ctx, ga_options, None, None)
-            pairs = [(s.arms, s.objectives) for s in run.front]
-            arms = pairs[choose(ctx, pairs, ga_options.choice)][0]
+        run = _run(ctx, ga_options, None, None)
+        pairs = [(s.arms, s.objectives) for s in run.front]
+        arms = pairs[choose(ctx, pairs, ga_options.choice)][0]
         return evaluate(ctx, arms), unreachable_steps(ctx, arms)
 
     return evaluator
