@@ -33,7 +33,14 @@ COPY migrations ./migrations
 COPY alembic.ini ./
 RUN pip install .
 
-RUN useradd --create-home --uid 10001 disasm && mkdir -p /data && chown disasm /data
+# The sequence and task levels' numba kernels: compiled once here (about 18 s of CPU) into a
+# cache the containers load in 0.5 s, instead of on every container's first plan. numba uses
+# a cache directory only where it can write, hence the chown below.
+ENV NUMBA_CACHE_DIR=/var/cache/disasm/numba
+RUN mkdir -p "$NUMBA_CACHE_DIR" && disasm sequence sample:fig3 > /dev/null
+
+RUN useradd --create-home --uid 10001 disasm && mkdir -p /data && chown disasm /data \
+ && chown -R disasm /var/cache/disasm
 USER disasm
 VOLUME ["/data"]
 EXPOSE 8000

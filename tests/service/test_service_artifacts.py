@@ -60,6 +60,13 @@ def test_dockerfile_copies_what_the_services_import() -> None:
     # the browser UI is built from the lock file in the image, not taken from the build context
     assert "npm ci" in text and "COPY --from=ui /src/app/ui_dist ./app/ui_dist" in text
     assert "app/ui_dist" in (REPO / ".dockerignore").read_text().split()
+    # the numba kernels are compiled at build time into a cache the runtime user may write
+    # (numba ignores a cache directory it cannot write; tests/cli checks the warm-up covers all)
+    lines = text.splitlines()
+    warm = next(i for i, line in enumerate(lines) if "disasm sequence sample:fig3" in line)
+    user = next(i for i, line in enumerate(lines) if line.startswith("USER "))
+    assert "ENV NUMBA_CACHE_DIR=/var/cache/disasm/numba" in text and warm < user
+    assert "chown -R disasm /var/cache/disasm" in text
 
 
 def test_every_setting_is_documented() -> None:
