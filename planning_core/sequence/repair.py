@@ -19,22 +19,45 @@ only lost), so a part whose removal was seen to leave two parts unstable is skip
 both are still there (with one, a supported removal may still be possible). The output is
 that of the plain decoder (``tests/sequence/test_sequence_repair.py`` compares them); on the
 133-part television a repair takes 1.1 ms instead of 1.95 ms.
+
+The same algorithm is compiled in :func:`planning_core.sequence.kernels.repair` (uint64 word
+bitsets, 26 µs a repair at 133 parts); :meth:`PriorityRepair.reference` keeps this Python
+version, which the kernel is tested against (``tests/sequence/test_sequence_kernels.py``).
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import numpy.typing as npt
 
+from planning_core.sequence.fast import use_kernels
 from planning_core.sequence.feasibility import trace_order
 from planning_core.sequence.state import SequenceModel, iter_bits
+
+if TYPE_CHECKING:
+    from planning_core.sequence.kernels import Packed
+
+
+def _valid(arr: npt.NDArray[np.int64], n: int) -> bool:
+    """Distinct part indices: the kernel checks neither (an invalid child takes the reference
+    path, as before)."""
+    return not arr.size or (arr.min() >= 0 and arr.max() < n and np.bincount(arr, minlength=n).max() <= 1)
 
 
 class PriorityRepair:
     """``repair(child, rng) -> child'``; deterministic (``rng`` unused, Mutation signature)."""
 
-    def __init__(self, model: SequenceModel) -> None:
+    def __init__(self, model: SequenceModel, *, compiled: bool | None = None) -> None:
         self.model = model
+        # the compiled repair (kernels.repair) unless switched off (sequence/fast.py);
+        # :meth:`reference` is the Python original it is tested against
+        self._packed: Packed | None = None
+        if use_kernels(model, compiled):
+            from planning_core.sequence.kernels import pack
+
+            self._packed = pack(model)
         n = model.n
         affected = [0] * n
         for x in range(n):
@@ -51,6 +74,17 @@ class PriorityRepair:
     def __call__(
         self, child: npt.NDArray[np.int64], rng: np.random.Generator | None = None
     ) -> npt.NDArray[np.int64]:
+        arr = np.ascontiguousarray(child, dtype=np.int64)
+        if self._packed is not None and _valid(arr, self.model.n):
+            from planning_core.sequence.kernels import repair
+
+            return repair(self._packed.bits, self._packed.meta, arr)
+        return self.reference(child, rng)
+
+    def reference(
+        self, child: npt.NDArray[np.int64], rng: np.random.Generator | None = None
+    ) -> npt.NDArray[np.int64]:
+        """The repair in Python over int bitsets (the compiled path's reference)."""
         m = self.model
         child = np.asarray(child, dtype=np.int64)
         # the feasible, stable prefix is kept as is: start the priority decoding after it
