@@ -93,8 +93,14 @@ def greedy_counts(
         part = order[k]
         best, best_cost, best_d, best_chg = 0, math.inf, 0.0, 0.0
         tk = tools[part]
+        # no arm reaches step k: it goes to arm 0, scored alike and counted as a violation
+        reached = False
         for a in range(m):
-            if not reach[part, a]:
+            reached = reached or reach[part, a]
+        if not reached:
+            unreachable += 1
+        for a in range(m):
+            if not (reach[part, a] or (not reached and a == 0)):
                 continue
             cost = w_par if a == prev_arm else 0.0
             lt = last_tool[a]
@@ -110,16 +116,6 @@ def greedy_counts(
             cost += 1e-9 * used[a]
             if cost < best_cost:
                 best, best_cost, best_d, best_chg = a, cost, d, chg
-        if best_cost == math.inf:  # no arm reaches step k: arm 0, counted as a violation
-            unreachable += 1
-            j = last_step[0]
-            best_d = 0.0
-            if j >= 0:
-                best_d = dist[part, order[j]] if table else _dist(cent, part, order[j], two)
-            lt = last_tool[0]
-            best_chg = 1.0 if lt >= 0 and lt != tk else 0.0
-            if has_masks and masks[part, 0] != 0 and (stage & masks[part, 0]) == 0:
-                best_chg += w_turn
         if has_masks and masks[part, best] != 0:
             both = stage & masks[part, best]
             stage = both if both != 0 else masks[part, best]

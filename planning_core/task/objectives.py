@@ -244,9 +244,10 @@ def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, f
     for k in range(n):
         best, best_cost, best_d, best_chg = 0, math.inf, 0.0, 0.0
         tk, rk = tools[k], reach[k]
-        for a in range(m):
-            if not rk[a]:
-                continue
+        # no arm reaches step k: it goes to arm 0, scored alike and counted as a violation
+        candidates = [a for a in range(m) if rk[a]] or [0]
+        unreachable += not rk[candidates[0]]
+        for a in candidates:
             cost = w_par if a == prev_arm else 0.0
             lt = last_tool[a]
             chg = 1.0 if lt >= 0 and lt != tk else 0.0
@@ -261,16 +262,6 @@ def greedy_scored(ctx: TaskContext) -> tuple[npt.NDArray[np.int64], tuple[int, f
             cost += 1e-9 * used[a]
             if cost < best_cost:
                 best, best_cost, best_d, best_chg = a, cost, d, chg
-        if best_cost == math.inf:  # no arm reaches step k: arm 0, counted as a violation
-            unreachable += 1
-            j = last_step[0]
-            best_d = 0.0
-            if j >= 0:
-                best_d = math.sqrt((cx[k] - cx[j]) ** 2 + (cy[k] - cy[j]) ** 2 + (cz[k] - cz[j]) ** 2)
-            lt = last_tool[0]
-            best_chg = 1.0 if lt >= 0 and lt != tk else 0.0
-            if masks is not None and masks[k][0] and not stage & masks[k][0]:
-                best_chg += w_turn
         if masks is not None and masks[k][best]:
             both = stage & masks[k][best]
             stage = both if both else masks[k][best]
