@@ -611,6 +611,13 @@ class SceneWorlds:
     sliding: CollisionWorld | None = None
     sliding_no_static: CollisionWorld | None = None
 
+    def for_carried(self, ignore_neighbours: bool, ignore_static: bool) -> CollisionWorld:
+        """The world the carried part is checked against (``world`` where the step has no
+        sliding worlds)."""
+        if not ignore_neighbours:
+            return self.world
+        return (self.sliding_no_static if ignore_static else self.sliding) or self.world
+
 
 def _van_der_corput(n: int) -> npt.NDArray[np.int_]:
     """A permutation of range(n) that visits the middle first, then quarters... (bisection);
@@ -801,12 +808,7 @@ class TaskScene:
         few configurations (bisection order), and the rest need no bounds then."""
         w = self.worlds
         carry = carrying and self.carried_obj is not None and self.carried is not None
-        carried_world = (
-            ((w.sliding_no_static if ignore_static else w.sliding) if ignore_neighbours else w.world)
-            or w.world
-            if carry
-            else None
-        )
+        carried_world = w.for_carried(ignore_neighbours, ignore_static) if carry else None
         n, s, size = len(flange), 0, FAST_FIRST_CHUNK
         while s < n:
             e = min(n, s + size)
@@ -943,9 +945,7 @@ class TaskScene:
             carried_near = (
                 np.linalg.norm(centres[:, links] - c_car[:, None], axis=2) <= col.sphere_r[links] + r_c
             )
-            carried_world = (
-                (w.sliding_no_static if ignore_static else w.sliding) if ignore_neighbours else w.world
-            ) or w.world
+            carried_world = w.for_carried(ignore_neighbours, ignore_static)
         for k in range(n):
             self.checks += 1
             self.counter[0] += 1
