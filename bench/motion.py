@@ -19,6 +19,7 @@ import logging
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,13 @@ from planning_core.sequence import SequenceOptions, plan_sequence
 from planning_core.structure import analyze
 from planning_core.task import TaskOptions, make_allocation_evaluator, optimise_allocation
 from planning_core.task.objectives import TaskContext
+
+if TYPE_CHECKING:
+    from planning_core.cell.config import CellConfig
+    from planning_core.motion.reach import Reachability
+    from planning_core.sequence import SequenceResult
+    from planning_core.structure.model import StructureAnalysis
+    from planning_core.task import Allocation
 
 SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"  # bundled real CAD
 CR10 = {"units": "mm", "up_axis": "-y"}
@@ -46,14 +54,11 @@ def _cases() -> dict[str, Callable[[], Assembly]]:
     return cases
 
 
-def run(label: str, asm: Assembly, stage: bool, seed: int) -> tuple[str, list[str]]:
-    # centred on the stage axis, standing on the fixture, as plan() does
-    cfg = product_on_stage(default_cell(stage), asm.bounds)
-    cell = Cell.build(cfg)
-    s = analyze(asm)
-    t0, c0 = time.perf_counter(), time.process_time()
-    reach = reachability(asm, s, cell, MotionOptions(seed=seed))
-    t_reach, cpu_reach = time.perf_counter() - t0, time.process_time() - c0
+def small_sequence_and_allocation(
+    s: StructureAnalysis, cfg: CellConfig, reach: Reachability, seed: int
+) -> tuple[SequenceResult, Allocation]:
+    """The motion benchmarks' input: the order of a small NSGA-III (population 24, 12
+    generations, greedy arm assignment in the loop) and its arms from a small task GA."""
     initial = [cfg.tool(a.initial_tool).kind if a.initial_tool else None for a in cfg.arms]
     evaluator = make_allocation_evaluator(
         part_tools=s.tools,
@@ -77,6 +82,18 @@ def run(label: str, asm: Assembly, stage: bool, seed: int) -> tuple[str, list[st
     alloc = optimise_allocation(
         ctx, TaskOptions(population=24, generations=12, seed=seed), tools_by_step=[s.tools[p] for p in order]
     )
+    return seq, alloc
+
+
+def run(label: str, asm: Assembly, stage: bool, seed: int) -> tuple[str, list[str]]:
+    # centred on the stage axis, standing on the fixture, as plan() does
+    cfg = product_on_stage(default_cell(stage), asm.bounds)
+    cell = Cell.build(cfg)
+    s = analyze(asm)
+    t0, c0 = time.perf_counter(), time.process_time()
+    reach = reachability(asm, s, cell, MotionOptions(seed=seed))
+    t_reach, cpu_reach = time.perf_counter() - t0, time.process_time() - c0
+    seq, alloc = small_sequence_and_allocation(s, cfg, reach, seed)
     t0 = time.perf_counter()
     m = plan_motions(asm, s, seq.chosen.steps, alloc, cell, MotionOptions(seed=seed))
     t_motion = time.perf_counter() - t0

@@ -26,10 +26,10 @@ from planning_core.cell import Cell, default_cell, product_on_stage
 from planning_core.motion import MotionOptions, plan_motions, reachability
 from planning_core.motion import scene as scene_mod
 from planning_core.samples import condenser_unit, television
-from planning_core.sequence import SequenceOptions, plan_sequence
 from planning_core.structure import analyze
-from planning_core.task import TaskOptions, make_allocation_evaluator, optimise_allocation
-from planning_core.task.objectives import TaskContext
+
+# the same small sequence and task GA as bench/motion.py (run from bench/, as both scripts are)
+from motion import small_sequence_and_allocation  # isort: skip
 
 SHARED = Path(__file__).resolve().parents[1] / "examples" / "assemblies"
 
@@ -62,28 +62,7 @@ def record(asm: Assembly, seed: int) -> list[Record]:
     scene_mod.TaskScene._check = spy  # type: ignore[method-assign,assignment]
     try:
         reach = reachability(asm, s, cell, MotionOptions(seed=seed))
-        initial = [cfg.tool(a.initial_tool).kind if a.initial_tool else None for a in cfg.arms]
-        evaluator = make_allocation_evaluator(
-            part_tools=s.tools,
-            centroids=s.centroids,
-            reachable=reach.matrix,
-            n_arms=len(cfg.arms),
-            initial_tools=initial,
-            method="greedy",
-        )
-        seq = plan_sequence(
-            s,
-            SequenceOptions(population=24, generations=12, seed=seed),
-            allocation=evaluator,
-            reachable=reach.matrix,
-            n_arms=len(cfg.arms),
-        )
-        order = seq.chosen.order
-        ctx = TaskContext.build(
-            order, s.tools, s.centroids, reachable=reach.matrix, n_arms=len(cfg.arms), initial_tools=initial
-        )
-        task_options = TaskOptions(population=24, generations=12, seed=seed)
-        alloc = optimise_allocation(ctx, task_options, tools_by_step=[s.tools[p] for p in order])
+        seq, alloc = small_sequence_and_allocation(s, cfg, reach, seed)
         plan_motions(asm, s, seq.chosen.steps, alloc, cell, MotionOptions(seed=seed))
     finally:
         scene_mod.TaskScene._check = original  # type: ignore[method-assign]
