@@ -9,10 +9,9 @@ from fastapi import APIRouter, Query
 from pydantic import BaseModel
 from sqlalchemy import func, select
 
-from app.api.v1.common import problems
+from app.api.v1.common import check_page_limit, problems
 from app.auth import Ctx, TenantId
 from app.db.models import AssemblyRow
-from app.problems import ProblemError, ProblemItem
 from app.schemas.assemblies import AssemblyOut
 from app.services import assemblies as service
 
@@ -36,13 +35,7 @@ def list_assemblies(
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> AssemblyPage:
-    if limit > ctx.settings.page_size_max:
-        raise ProblemError(
-            422,
-            "page-too-large",
-            f"limit may be at most {ctx.settings.page_size_max}.",
-            [ProblemItem(field="limit", code="page-too-large", message="too large")],
-        )
+    check_page_limit(limit, ctx.settings.page_size_max)
     where = [AssemblyRow.tenant_id == tenant]
     if external_id is not None:
         where.append(AssemblyRow.external_id == external_id)

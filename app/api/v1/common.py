@@ -1,4 +1,4 @@
-"""Shared pieces of the v1 routes: problem responses for the OpenAPI document, ETags."""
+"""Shared pieces of the v1 routes: problem responses for the OpenAPI document, ETags, paging."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import Request, Response
 
-from app.problems import PROBLEM_JSON, Problem
+from app.problems import PROBLEM_JSON, Problem, ProblemError, ProblemItem
 
 _PROBLEM = {"model": Problem, "content": {PROBLEM_JSON: {}}}
 
@@ -17,6 +17,18 @@ def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
     for code in sorted({401, 422, *codes}):
         out[code] = dict(_PROBLEM)
     return out
+
+
+def check_page_limit(limit: int, page_size_max: int) -> None:
+    """422 ``page-too-large`` naming ``limit`` when a list asks for more than the server's
+    ``DISASM_PAGE_SIZE_MAX`` (the query's own bound is the documented maximum)."""
+    if limit > page_size_max:
+        raise ProblemError(
+            422,
+            "page-too-large",
+            f"limit may be at most {page_size_max}.",
+            [ProblemItem(field="limit", code="page-too-large", message="too large")],
+        )
 
 
 def etag_for(sha256: str) -> str:

@@ -9,10 +9,10 @@ from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
 from app import idempotency
-from app.api.v1.common import document_response, problems
+from app.api.v1.common import check_page_limit, document_response, problems
 from app.auth import ApiKeyHeader, Ctx, TenantId
 from app.db.models import JobEvent
-from app.problems import ProblemError, ProblemItem
+from app.problems import ProblemError
 from app.schemas.jobs import JobCreate, JobEventOut, JobEvents, JobOut, JobPage, JobStatus
 from app.services import caps, work_orders
 from app.services import jobs as service
@@ -89,13 +89,7 @@ def list_jobs(
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> JobPage:
-    if limit > ctx.settings.page_size_max:
-        raise ProblemError(
-            422,
-            "page-too-large",
-            f"limit may be at most {ctx.settings.page_size_max}.",
-            [ProblemItem(field="limit", code="page-too-large", message="too large")],
-        )
+    check_page_limit(limit, ctx.settings.page_size_max)
     with ctx.sessions() as s:
         rows, total = service.list_jobs(s, tenant, status, limit, offset, external_id)
         return JobPage(items=[service.to_out(r) for r in rows], total=total, limit=limit, offset=offset)
