@@ -7,7 +7,8 @@ those at the station), pose adjustments and planned removals without / with the 
 the removals both runs plan, and the cuts. Figures go into ``bench/RESULTS.md`` by hand.
 
 Run: ``python bench/stage_table.py --products sample:condenser sample:television --seeds 0 1 2 3 4
---cell paper --out /tmp/stage-table [--jobs 2] [--manifest FILE]``.
+--cell paper --out /tmp/stage-table [--jobs 2] [--manifest FILE] [--options FILE]`` (a run's
+file name carries the options file's stem).
 """
 
 from __future__ import annotations
@@ -22,12 +23,14 @@ from pathlib import Path
 from typing import Any
 
 
-def _run(product: str, seed: int, cell: str, out: Path, manifest: Path | None) -> Path:
-    path = out / f"{product.replace(':', '_').replace('/', '_')}_{cell}_s{seed}.json"
+def _run(product: str, seed: int, cell: str, out: Path, manifest: Path | None, options: Path | None) -> Path:
+    tag = "" if options is None else f"_{options.stem}"
+    path = out / f"{product.replace(':', '_').replace('/', '_')}_{cell}{tag}_s{seed}.json"
     if path.exists() and path.stat().st_size > 0:
         return path
     cmd = [sys.executable, "-m", "disasm_cli.main", "compare", product, "--cell", cell, "--seed", str(seed)]
     cmd += ["--json"] + ([] if manifest is None else ["--manifest", str(manifest)])
+    cmd += [] if options is None else ["--options", str(options)]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     try:  # exit code 1: one of the two plans failed; its figures say how (status, planned)
         json.loads(done.stdout)
@@ -65,11 +68,14 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--manifest", type=Path, help="manifest for every product (cr10: units, up axis)")
+    ap.add_argument("--options", type=Path, help="planning options JSON for both runs (as disasm --options)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     runs = [(p, s) for p in args.products for s in args.seeds]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        paths = list(pool.map(lambda r: _run(r[0], r[1], args.cell, args.out, args.manifest), runs))
+        paths = list(
+            pool.map(lambda r: _run(r[0], r[1], args.cell, args.out, args.manifest, args.options), runs)
+        )
     print(
         "| product | seed | common (without / with planned) | makespan s without → with | tool changes "
         "| at the station | pose adj. (with) | makespan cut | tool change cut | station change cut |"

@@ -173,6 +173,40 @@ def change_costs(cell: CellConfig) -> Any:
     return ChangeCosts(turn=cell.stage.pose_adjust_time_s / tool_s, tool_change_s=tool_s)
 
 
+MOTION_NOMINAL_S = 4.6
+"""Approach, retreat and drop-off travel of one removal at rated speed (s), for the task
+level's makespan estimate (measured on the condenser with the paper cell: S3 took 4.6 s
+besides the tool's operation time, for drivers and grippers alike)."""
+
+
+def step_times(cell: CellConfig) -> Any:
+    """Nominal times of the task level's makespan estimate from the cell
+    (:class:`planning_core.task.makespan.StepTimes`): the first tool of each kind's operation
+    time, the motion scaled by the arms' mean speed, station and fitting changes with the
+    travel allowance, the stage's pose adjustment."""
+    from planning_core.assembly.model import Tool
+    from planning_core.task.makespan import DEFAULT_TIMES, StepTimes
+
+    if not cell.arms:
+        return DEFAULT_TIMES
+    ops = []
+    for kind, default in zip(
+        (Tool.GRIPPER, Tool.SUCTION, Tool.DRIVER), DEFAULT_TIMES.operation_s, strict=True
+    ):
+        found = [t.operation_time_s for t in cell.tools if t.kind is kind]
+        ops.append(found[0] if found else default)
+    speed = sum(a.speed_scale for a in cell.arms) / len(cell.arms)
+    station = sum(a.tool_station.change_time_s for a in cell.arms) / len(cell.arms)
+    fittings = [t.library.change_time_s for t in cell.tools if t.library is not None]
+    return StepTimes(
+        operation_s=(ops[0], ops[1], ops[2]),
+        motion_s=MOTION_NOMINAL_S / max(speed, 1e-3),
+        station_s=station + TOOL_TRAVEL_ALLOWANCE_S,
+        fitting_s=(fittings[0] if fittings else station) + TOOL_TRAVEL_ALLOWANCE_S,
+        turn_s=cell.stage.pose_adjust_time_s if cell.stage.enabled else 0.0,
+    )
+
+
 def start_angle_mask(cell: CellConfig) -> int:
     """The bit of the stage angle before the first step (angle 0, or the allowed angle nearest it)."""
     if not cell.stage.enabled or not cell.stage.allowed_angles_rad:
@@ -210,6 +244,7 @@ def run_task(plan: Plan, progress: Progress, cancel: Cancel) -> None:
         angle_masks=plan.angle_masks,
         costs=change_costs(plan.cell),
         start_mask=start_angle_mask(plan.cell),
+        times=step_times(plan.cell),
     )
     plan.allocation = optimise_allocation(
         ctx,
@@ -237,7 +272,7 @@ def _assignable(plan: Plan) -> Any:
     cell = _cell_runtime(plan)
     kinds = plan.structure_done.tools
     for p in np.flatnonzero(~reach.any(axis=1)):
-        reach[p] = [bool(cell.tools_for(a, kinds[p])) for a in range(reach.shape[1])]
+        reach[p] = [bool(cell.hand_tools_for(a, kinds[p])[1]) for a in range(reach.shape[1])]
     return reach
 
 

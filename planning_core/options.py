@@ -101,11 +101,13 @@ class TaskSection(_Section):
     population: int = Field(60, ge=4, le=2000)
     generations: int = Field(60, ge=0, le=10000)
     time_budget_s: float | None = Field(None, gt=0)
-    choice: Literal["min_total", "ideal", "fewest_changes"] = Field(
+    choice: Literal["min_total", "min_makespan", "ideal", "fewest_changes"] = Field(
         "min_total",
         description=(
-            "which allocation of the front is used: smallest objective sum, closest to the ideal "
-            "point, or fewest tool changes"
+            "which allocation of the front is used: smallest objective sum; shortest estimated "
+            "schedule (nominal times, disassembly in removal order, every tool change and stage "
+            "turn on the chain: favours one tool per arm); closest to the ideal point; or fewest "
+            "tool changes"
         ),
     )
 
@@ -120,6 +122,11 @@ class MotionSection(_Section):
     )
     offset_attempts: int = Field(4, ge=0, le=50, description="stage offsets tried when no path")
     grasp_candidates: int = Field(16, ge=1, le=500)
+    arm_failover: bool = Field(
+        True,
+        description="a step its assigned arm cannot do is tried on the other arms before it is "
+        "left in place (the allocation is updated and its notes say so)",
+    )
 
 
 class ScheduleSection(_Section):

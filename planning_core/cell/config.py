@@ -333,6 +333,13 @@ class RotaryStageConfig(BaseModel):
         description="pedestal radius; null: sized per product when it is placed (a third of its "
         "smaller footprint side, 5-80 mm)",
     )
+    inspect_when_fixed: bool = Field(
+        True,
+        description="with the stage disabled, screw / bolt / nut heads must still face a camera "
+        "(true: a head facing no fixed camera cannot be removed); false: the camera rule is one "
+        "for turning the stage (paper SV-C) and a fixed stage has none (the paper's comparison "
+        "method, cell paper-no-stage)",
+    )
 
 
 FixtureOrientation = Literal["upright", "flipped", "on_+x", "on_-x", "on_+y", "on_-y"]

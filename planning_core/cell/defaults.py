@@ -329,23 +329,35 @@ def builtin_cell(name: str) -> CellConfig:
 def paper_cell(rotary_stage: bool = True) -> CellConfig:
     """The paper's set-up (§V): two arms "equipped with different types of tools".
 
-    Split **(ours)**: ``kr16_a`` carries the air drivers (inline nut-runner with its bit /
-    socket library, compact screwdriver, angle nut-runner) and a parallel gripper;
-    ``kr16_b`` the suction cup and a parallel gripper. The paper's products are mostly
-    screws and covers: one arm unfastens, the other lifts the covers and boards off, and
-    the gripper on both lets either take a part that needs one. Each arm works only on its
-    own half of the product (``ArmConfig.own_side_m`` = 2 cm past the stage axis), so
-    without the stage the fasteners on ``kr16_b``'s side wait for a driver that cannot
-    come, and with it the stage turns them to ``kr16_a`` (2 s a turn) instead of a tool
-    change. Motions at the arms' rated speed (``speed_scale`` 1.0); tool changes 8 s, a bit
-    change 3 s, the drop-off bin as in the default cell. Everything else (stage, cameras)
-    is the default cell's; ``rotary_stage=False`` fixes the stage at angle 0.
+    Split **(ours)**: ``kr16_a`` carries the three air drivers (inline nut-runner with its bit
+    / socket library, compact screwdriver, angle nut-runner) and a parallel gripper;
+    ``kr16_b`` the suction cup, a parallel gripper and one inline nut-runner. Each arm works
+    only on its own half of the product (``ArmConfig.own_side_m`` = 2 cm past the stage
+    axis). Why: the paper's comparison method without the stage takes the whole product
+    apart (216 s and 272 s, with 12 and 14 tool changes), so with a fixed stage each arm must
+    be able to unfasten and lift what lies on its side, changing tools to do so; with the
+    stage the product turns toward the arm that already holds the right tool (4 and 2 tool
+    changes). Hence a driver on both arms and different hand tools and driver sets: a panel
+    labelled for suction on ``kr16_a``'s side is gripped (``Cell.hand_tools_for``), a screw
+    on ``kr16_b``'s side that only the compact or the angle driver reaches waits for the
+    stage. ``paper-no-stage`` is the paper's comparison method: the stage fixed at 0 and no
+    camera rule for fastener heads (``RotaryStageConfig.inspect_when_fixed``: the paper
+    states it as a rule for turning the stage, and a fixed cell that applied it could not
+    remove the heads facing the arms, so the two runs would not take the same product apart).
+    Motions at the arms' rated speed (``speed_scale`` 1.0); tool changes 8 s, a bit change
+    3 s, pose adjustment 2 s, the drop-off bin as in the default cell. Everything else
+    (stage, cameras) is the default cell's.
     """
     cfg = default_cell(rotary_stage)
-    # drivers first on kr16_a (it starts with the nut-runner mounted), suction first on kr16_b
+    cfg.stage.inspect_when_fixed = False  # also when a caller disables the stage of ``paper``
+    # kr16_a starts with the nut-runner mounted, kr16_b with the suction cup
     a_all, b_all = _tools("a"), _tools("b")
     a_tools = [t for t in a_all if t.kind is Tool.DRIVER] + [t for t in a_all if t.kind is Tool.GRIPPER]
-    b_tools = [t for t in b_all if t.kind is Tool.SUCTION] + [t for t in b_all if t.kind is Tool.GRIPPER]
+    b_tools = (
+        [t for t in b_all if t.kind is Tool.SUCTION]
+        + [t for t in b_all if t.kind is Tool.GRIPPER]
+        + [t for t in b_all if t.kind is Tool.DRIVER][:1]  # the inline nut-runner
+    )
     arm_a = _arm("kr16_a", -1.0, a_tools)
     arm_b = _arm("kr16_b", 1.0, b_tools)
     for arm in (arm_a, arm_b):

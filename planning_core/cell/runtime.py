@@ -44,6 +44,10 @@ FLOOR_THICKNESS_M = 0.05
 RACK_CLEARANCE_M = 0.03
 CAMERA_BODY_M = 0.08
 
+OTHER_HAND: dict[Tool, Tool] = {Tool.GRIPPER: Tool.SUCTION, Tool.SUCTION: Tool.GRIPPER}
+"""The hand tool that stands in for the other one (ours): a part labelled for the suction cup
+may be gripped at its edges, one labelled for the gripper may be lifted by a flat face."""
+
 
 FIXTURE_DEFAULT_RADIUS_M = 0.05
 """Pedestal radius when neither the config nor the placement sized it."""
@@ -320,6 +324,21 @@ class Cell:
     def tools_for(self, arm: int, kind: Tool) -> list[str]:
         """Names of the tools of ``kind`` that arm ``arm`` can mount (config order)."""
         return [t.name for t in self.config.tools_of_kind(arm, kind)]
+
+    def hand_tools_for(self, arm: int, kind: Tool) -> tuple[Tool, list[str]]:
+        """The kind arm ``arm`` works with on a part labelled ``kind``, and its tools of it.
+
+        An arm with no tool of a hand kind (gripper, suction) takes the part with its other
+        hand tool (ours: the paper cell's arms carry different hand tools, so without the
+        stage the gripper arm must lift a panel labelled for suction on its own side); the
+        motion level fails over from one hand tool to the other on grasp failures anyway.
+        Drivers have no substitute. ``(kind, [])`` when the arm has neither."""
+        names = self.tools_for(arm, kind)
+        other = OTHER_HAND.get(kind)
+        if names or other is None:
+            return kind, names
+        alt = self.tools_for(arm, other)
+        return (other, alt) if alt else (kind, [])
 
     def _tool(self, name: str) -> ToolConfig:
         try:

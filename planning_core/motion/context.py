@@ -183,6 +183,10 @@ class MotionContext:
         return self.tools[key]
 
     def needs_camera(self, part: int) -> bool:
+        """Must the part's head face a camera before it is removed (screws, bolts, nuts; not
+        on a fixed stage whose cell says so: ``RotaryStageConfig.inspect_when_fixed``)?"""
+        if not self.cell.stage_enabled and not self.cell.config.stage.inspect_when_fixed:
+            return False
         label = self.assembly.parts[part].label
         return part in self.heads and label.fastener_type in CAMERA_FASTENERS
 

@@ -59,6 +59,7 @@ import numpy.typing as npt
 from planning_core.assembly.model import Assembly, Tool
 from planning_core.cell.config import ToolConfig
 from planning_core.cell.library import Fitting
+from planning_core.cell.runtime import OTHER_HAND
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
@@ -608,11 +609,15 @@ def plan_motions(
     unplanned: dict[int, int] = {}  # part left in place -> its step
     fitted: dict[str, Fitting] = {}  # library driver -> the bit / socket + extension it carries
     held: dict[int, _Held] = {}  # carry-off step -> its motion, planned with the supported step
-    for k, step in enumerate(steps):
-        planner.check_cancel()
-        t0 = time.perf_counter()
-        arm, kind, part = allocation.arms[k], allocation.tools[k], step.part
-        names = cell.tools_for(arm, kind)
+
+    def attempt(
+        k: int, step: RemovalStep, arm: int, pre: _Held | None, why_held: str | None
+    ) -> tuple[TaskMotion, dict[str, tuple[int, int]] | None]:
+        """Plan step ``k`` on ``arm``; updates the run's state (tools held, joint values,
+        changes, stage pose) as the step needs it."""
+        nonlocal angle, offset
+        part = step.part
+        kind, names = cell.hand_tools_for(arm, allocation.tools[k])
         cfg_tool = cell.config.tool(names[0]) if names else None
         task = TaskMotion(
             step=k,
@@ -628,8 +633,6 @@ def plan_motions(
             operation_s=cfg_tool.operation_time_s if cfg_tool else 0.0,
         )
         phase: dict[str, tuple[int, int]] | None = None
-        pre = held.pop(k, None)
-        why_held = held_by_unplanned(assembly, structure, part, present, unplanned)
         cand: Candidate | None = None
         hold = -1
         if pre is not None and why_held is None:
@@ -730,6 +733,40 @@ def plan_motions(
                 task.held_s = float(ts[phase["extract"][0]])
             if hold >= 0:
                 task.supported_by = allocation.arms[k + 1]
+        return task, phase
+
+    for k, step in enumerate(steps):
+        planner.check_cancel()
+        t0 = time.perf_counter()
+        part = step.part
+        pre = held.pop(k, None)
+        why_held = held_by_unplanned(assembly, structure, part, present, unplanned)
+        arm = allocation.arms[k]
+        before = _RunState.save(arm_tool, arm_q, changes, adjustments, fitted, held, angle, offset)
+        task, phase = attempt(k, step, arm, pre, why_held)
+        if not task.planned and pre is None and why_held is None and step.holds < 0 and options.arm_failover:
+            # the other arms try it too (ours): the allocation assumed the assigned arm can
+            # do it, and the pre-check is conservative in both directions
+            first = _RunState.save(arm_tool, arm_q, changes, adjustments, fitted, held, angle, offset)
+            tried = []
+            for other in range(n_arms):
+                if other == arm or not cell.hand_tools_for(other, allocation.tools[k])[1]:
+                    continue
+                angle, offset = before.restore(arm_tool, arm_q, changes, adjustments, fitted, held)
+                alt_task, alt_phase = attempt(k, step, other, None, None)
+                if alt_task.planned:
+                    allocation.notes.append(
+                        f"step {k} ({task.name}): planned on {cell.arms[other].name} instead of "
+                        f"{cell.arms[arm].name} (motion level: {_short(task.reason)})"
+                    )
+                    allocation.arms[k] = other
+                    task, phase = alt_task, alt_phase
+                    break
+                tried.append(f"on {cell.arms[other].name} instead: {_short(alt_task.reason)}")
+            else:
+                angle, offset = first.restore(arm_tool, arm_q, changes, adjustments, fitted, held)
+                if tried:
+                    task.reason = f"{task.reason}; " + "; ".join(tried)
         if task.planned:
             present[part] = False
         else:
@@ -770,7 +807,71 @@ def plan_motions(
     return MotionPlan(tasks=tasks, tool_changes=changes, pose_adjustments=adjustments, stats=stats)
 
 
-_OTHER_HAND = {Tool.GRIPPER: Tool.SUCTION, Tool.SUCTION: Tool.GRIPPER}
+@dataclass
+class _RunState:
+    """What one step's planning changes in the run (tools held, joint values, recorded
+    changes and pose adjustments, fittings, held parts, stage pose), to undo an attempt
+    on one arm before another arm tries the step."""
+
+    arm_tool: list[str | None]
+    arm_q: list[FloatArray]
+    changes: list[ToolChange]
+    adjustments: list[PoseAdjustment]
+    fitted: dict[str, Fitting]
+    held: dict[int, _Held]
+    angle: float
+    offset: tuple[float, float, float]
+
+    @staticmethod
+    def save(
+        arm_tool: list[str | None],
+        arm_q: list[FloatArray],
+        changes: list[ToolChange],
+        adjustments: list[PoseAdjustment],
+        fitted: dict[str, Fitting],
+        held: dict[int, _Held],
+        angle: float,
+        offset: tuple[float, float, float],
+    ) -> _RunState:
+        return _RunState(
+            list(arm_tool),
+            list(arm_q),
+            list(changes),
+            list(adjustments),
+            dict(fitted),
+            dict(held),
+            angle,
+            offset,
+        )
+
+    def restore(
+        self,
+        arm_tool: list[str | None],
+        arm_q: list[FloatArray],
+        changes: list[ToolChange],
+        adjustments: list[PoseAdjustment],
+        fitted: dict[str, Fitting],
+        held: dict[int, _Held],
+    ) -> tuple[float, tuple[float, float, float]]:
+        """Put the saved state back into the run's containers; returns (angle, offset)."""
+        arm_tool[:] = self.arm_tool
+        arm_q[:] = self.arm_q
+        changes[:] = self.changes
+        adjustments[:] = self.adjustments
+        fitted.clear()
+        fitted.update(self.fitted)
+        held.clear()
+        held.update(self.held)
+        return self.angle, self.offset
+
+
+def _short(reason: str | None, limit: int = 200) -> str:
+    """A failure reason cut to ``limit`` characters for a note."""
+    text = reason or "no reason recorded"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+_OTHER_HAND = OTHER_HAND
 """When the labelled hand tool finds no grasp, the motion level tries the other one (ours); any
 tool fails over to the arm's other tools of the same kind first."""
 

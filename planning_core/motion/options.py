@@ -39,6 +39,10 @@ class MotionOptions:
     extraction_step_m: float = 0.01  # lift grows by this until the part is clear
     validity_resolution_rad: float = 0.01  # joint-space collision-check step along edges
     clearance_m: float = 0.005  # planning margin: link hulls and tool radius grown by this
+    # --- arms -----------------------------------------------------------------------------
+    # a step its assigned arm cannot do is tried on the other arms (their tools, a tool change
+    # as needed) before it is left in place; the allocation is updated and noted
+    arm_failover: bool = True
     # --- rotary stage ---------------------------------------------------------------------
     offset_attempts: int = 3  # random stage offsets tried when the nominal pose fails
     facing_min: float = -0.2  # cos of the angle between removal direction and arm direction

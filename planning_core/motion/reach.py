@@ -3,7 +3,8 @@
 Arm ``a`` can remove part ``p`` when, for SOME allowed stage angle (only 0 without the
 stage) and one of the part's least-blocked removal directions:
 
-* the arm has a tool of the part's kind (``structure.tools[p]``);
+* the arm has a tool of the part's kind (``structure.tools[p]``; for a hand tool, the other
+  hand tool stands in: ``Cell.hand_tools_for``);
 * for screws, bolts and nuts the head faces a camera at that angle;
 * the removal direction does not face away from the arm (``MotionOptions.facing_min``):
   with the stage disabled, parts whose removal side faces away from an arm are unreachable
@@ -125,7 +126,7 @@ def reachability(
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point
         for a in range(m):
-            tools = cell.tools_for(a, kind)
+            hand, tools = cell.hand_tools_for(a, structure.tools[p])
             if not tools:
                 reasons[(p, a)] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
                 continue
@@ -176,7 +177,7 @@ def reachability(
                             grasp_cache[key] = (found, getattr(ctx.sampler, "last_reason", ""))
                         grasps, none_reason = grasp_cache[key]
                         if not grasps:
-                            why = "grasp: " + (none_reason or f"no collision-free {kind.value} grasp")
+                            why = "grasp: " + (none_reason or f"no collision-free {hand.value} grasp")
                             continue
                         ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng, fit)
                         if ok:

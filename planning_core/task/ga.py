@@ -39,6 +39,7 @@ import numpy.typing as npt
 from planning_core.assembly.model import Tool
 from planning_core.errors import InputError, PlanningCancelled
 from planning_core.moea import CleanFirstSurvival, NonDominatedArchive, das_dennis, evolve, ideal_distances
+from planning_core.task.makespan import estimated_makespan
 from planning_core.task.model import Allocation, TaskObjectives
 from planning_core.task.objectives import (
     FIRST_FITTING_CODE,
@@ -178,21 +179,37 @@ class _Operators:
 def choose(ctx: TaskContext, front: Sequence[tuple[IntArray, TaskObjectives]], rule: str) -> int:
     """Index of the front member to return.
 
-    ``min_total``: the smallest sum of the three normalised objectives (the sequence
-    level's ``f_allocation`` uses the same sum), ties -> fewer tool changes -> closer
-    to the ideal point. ``ideal``: the smallest Euclidean distance to the ideal point
-    after normalising each objective to [0, 1] over the front, ties -> fewer tool
-    changes -> smaller sum. ``fewest_changes``: the fewest tool changes (tool wear), ties
-    -> smaller sum -> closer to the ideal point. Remaining ties go to the
-    lexicographically smallest arms.
+    ``min_total`` (default): the smallest sum of the three normalised objectives (the
+    sequence level's ``f_allocation`` uses the same sum), ties -> fewer tool changes ->
+    closer to the ideal point. ``min_makespan``: the shortest estimated schedule with
+    every tool change on the chain (:func:`planning_core.task.makespan.estimated_makespan`
+    with ``overlap=False``, rounded to 1 ms), ties -> the estimate with changes overlapping
+    the other arm's work -> fewer tool changes -> smaller sum -> closer to the ideal
+    point. Measured (the bound, not the overlapping estimate, because changes hide less
+    than nominal times say): the condenser with the paper cell, seed 1, 605.6 s and 28
+    tool changes by ``min_total``, 531.4 s and 12 by ``min_makespan``; with the default
+    cell, seed 0, 784.2 s, 32 and 73/73 planned by ``min_total``, 828.5 s, 21 and 71/73 by
+    ``min_makespan`` (one tool per arm loses the parallel disassembly the alternation
+    gives, and the arm with every driver meets heads it reaches badly). ``ideal``: the
+    smallest Euclidean distance to the ideal point after normalising each objective to
+    [0, 1] over the front, ties -> fewer tool changes -> smaller sum. ``fewest_changes``:
+    the fewest tool changes (tool wear), ties -> smaller sum -> closer to the ideal point.
+    Remaining ties go to the lexicographically smallest arms.
     """
     vec = np.array([[o.parallel, o.change, o.distance] for _, o in front], dtype=float)
     ideal_dist = np.round(ideal_distances(vec, eps=0.0), 12)
     total = np.round(vec.sum(axis=1), 12)
     changes = [tool_change_count(ctx, a) for a, _ in front]
+    bound: list[float] = []
+    overlapped: list[float] = []
+    if rule == "min_makespan":
+        bound = [round(estimated_makespan(ctx, a, overlap=False), 3) for a, _ in front]
+        overlapped = [round(estimated_makespan(ctx, a), 3) for a, _ in front]
 
     def key(i: int) -> tuple[Any, ...]:
         arms = tuple(int(x) for x in front[i][0])
+        if rule == "min_makespan":
+            return (bound[i], overlapped[i], changes[i], total[i], ideal_dist[i], arms)
         if rule == "ideal":
             return (ideal_dist[i], changes[i], total[i], arms)
         if rule == "fewest_changes":
@@ -210,14 +227,23 @@ class _RunResult:
     stop_reason: str
 
 
-def _initial_population(ops: _Operators, greedy: IntArray, mu: int) -> list[IntArray]:
-    """Greedy seed, single-arm and alternating patterns (projected), then random."""
+def _initial_population(ops: _Operators, greedy: IntArray, mu: int, tools: IntArray) -> list[IntArray]:
+    """Greedy seed, single-arm, alternating and tool-split patterns (projected), then random.
+
+    A tool split gives every driver step to one arm and every hand-tool step to the next
+    one: the assignment with the fewest changes when the stage lets each arm reach every
+    part (the paper's "stage oriented toward the assigned arm"), which the operators reach
+    from alternating or greedy parents only through many lucky mutations."""
     n, m = ops.n, ops.m
     seeds = [greedy]
     for a in range(m):
         seeds.append(ops.project(np.full(n, a, dtype=np.int64), greedy))
     for shift in range(m):
         seeds.append(ops.project((np.arange(n, dtype=np.int64) + shift) % m, greedy))
+    if m > 1:
+        driver = np.asarray(tools, dtype=np.int64) >= TOOL_CODES[Tool.DRIVER]
+        for a in range(m):
+            seeds.append(ops.project(np.where(driver, a, (a + 1) % m).astype(np.int64), greedy))
     pop = seeds[:mu]
     while len(pop) < mu:
         pop.append(ops.random_reachable())
@@ -235,7 +261,7 @@ def _run(
     ops = _Operators(ctx, options, rng)
     mu = options.population + (options.population % 2)
     greedy = greedy_allocation(ctx)
-    pop = problem.evaluate(_initial_population(ops, greedy, mu))
+    pop = problem.evaluate(_initial_population(ops, greedy, mu, ctx.tools))
     archive: NonDominatedArchive[_Scored] = NonDominatedArchive()
     archive.update(pop)
 
@@ -339,7 +365,9 @@ def optimise_allocation(
 
 
 # Small, fast settings for the allocation evaluated inside every sequence-GA fitness call.
-INNER_GA_OPTIONS = TaskOptions(population=16, generations=12, seed=0)
+# The sequence level's f_allocation is the sum of the three objectives, so the inner run
+# returns the member with the smallest sum.
+INNER_GA_OPTIONS = TaskOptions(population=16, generations=12, seed=0, choice="min_total")
 
 
 def make_allocation_evaluator(

@@ -32,12 +32,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from planning_core.assembly.model import Tool
 from planning_core.task.model import Allocation, TaskObjectives
+
+if TYPE_CHECKING:
+    from planning_core.task.makespan import StepTimes
 
 TOOL_CODES: dict[Tool, int] = {Tool.GRIPPER: 0, Tool.SUCTION: 1, Tool.DRIVER: 2}
 FIRST_FITTING_CODE = 3
@@ -84,6 +88,7 @@ class TaskContext:
     angle_masks: npt.NDArray[np.int64] | None = None
     start_mask: int = 1
     costs: ChangeCosts = ChangeCosts()
+    times: StepTimes | None = None  # nominal times of the makespan estimate (task.makespan)
 
     def steps(self, idx: npt.NDArray[np.int64]) -> TaskContext:
         """The context of the steps ``idx`` (a prefix or a sub-order), other fields kept."""
@@ -115,6 +120,7 @@ class TaskContext:
         angle_masks: npt.NDArray[np.int64] | None = None,
         costs: ChangeCosts | None = None,
         start_mask: int = 1,
+        times: StepTimes | None = None,
     ) -> TaskContext:
         """``reachable`` and ``angle_masks`` are indexed by *part* (n_parts, n_arms); None
         means all reachable / no stage turns. ``setups`` (per part,
@@ -145,6 +151,7 @@ class TaskContext:
             angle_masks=None if angle_masks is None else np.asarray(angle_masks, dtype=np.int64)[order_a],
             start_mask=int(start_mask),
             costs=costs or ChangeCosts(),
+            times=times,
         )
 
 

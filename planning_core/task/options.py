@@ -8,7 +8,7 @@ from typing import Literal
 from planning_core.errors import InputError
 
 CrossoverKind = Literal["uniform", "one_point", "two_point"]
-ChoiceRule = Literal["min_total", "ideal", "fewest_changes"]
+ChoiceRule = Literal["min_makespan", "min_total", "ideal", "fewest_changes"]
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class TaskOptions:
             raise InputError("The time budget must be positive seconds.", field="time_budget_s")
         if self.crossover not in ("uniform", "one_point", "two_point"):
             raise InputError(f"Unknown crossover {self.crossover!r}.", field="crossover")
-        if self.choice not in ("min_total", "ideal", "fewest_changes"):
+        if self.choice not in ("min_makespan", "min_total", "ideal", "fewest_changes"):
             raise InputError(f"Unknown choice rule {self.choice!r}.", field="choice")
         for name in ("crossover_prob", "segment_mutation_prob"):
             value = getattr(self, name)

@@ -21,14 +21,36 @@ def _pose(x: float, y: float = 0.0, z: float = 0.35) -> np.ndarray:
     return T
 
 
-def test_the_arms_carry_different_tool_kinds() -> None:
+def test_the_arms_carry_different_tools() -> None:
     cfg = paper_cell()
     kinds = [{cfg.tool(n).kind for n in arm.tools} for arm in cfg.arms]
-    assert Tool.DRIVER in kinds[0] and Tool.DRIVER not in kinds[1]
+    # a driver on both (a fixed stage leaves fasteners on each side), the hand tools differ
+    assert Tool.DRIVER in kinds[0] and Tool.DRIVER in kinds[1]
     assert Tool.SUCTION in kinds[1] and Tool.SUCTION not in kinds[0]
+    drivers = [[n for n in arm.tools if cfg.tool(n).kind is Tool.DRIVER] for arm in cfg.arms]
+    assert len(drivers[0]) == 3 and len(drivers[1]) == 1  # only kr16_a has the compact / angle drivers
     assert all(arm.speed_scale == 1.0 for arm in cfg.arms)
     assert cfg.stage.pose_adjust_time_s == 2.0
     assert cfg.arms[0].initial_tool is not None and cfg.tool(cfg.arms[0].initial_tool).kind is Tool.DRIVER
+    assert cfg.arms[1].initial_tool is not None and cfg.tool(cfg.arms[1].initial_tool).kind is Tool.SUCTION
+
+
+def test_the_gripper_arm_stands_in_for_suction() -> None:
+    cell = Cell.build(paper_cell())
+    assert cell.hand_tools_for(0, Tool.SUCTION) == (Tool.GRIPPER, ["a_gripper"])
+    assert cell.hand_tools_for(1, Tool.SUCTION) == (Tool.SUCTION, ["b_suction"])
+    assert cell.hand_tools_for(1, Tool.DRIVER) == (Tool.DRIVER, ["b_driver"])
+    drivers_only = paper_cell().model_copy(deep=True)
+    drivers_only.arms[0].tools = [n for n in drivers_only.arms[0].tools if n != "a_gripper"]
+    # no hand tool at all: nothing stands in; a driver never does
+    assert Cell.build(drivers_only).hand_tools_for(0, Tool.SUCTION) == (Tool.SUCTION, [])
+
+
+def test_the_fixed_stage_of_the_comparison_has_no_camera_rule() -> None:
+    # both variants: ``disasm compare --cell paper`` disables the stage of ``paper`` itself
+    assert paper_cell(rotary_stage=False).stage.inspect_when_fixed is False
+    assert paper_cell().stage.inspect_when_fixed is False
+    assert default_cell(rotary_stage=False).stage.inspect_when_fixed is True  # the default keeps it
 
 
 def test_each_arm_works_only_on_its_own_half() -> None:

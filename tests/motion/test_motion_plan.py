@@ -8,6 +8,8 @@ arm standing at +x). Every planned trajectory is re-checked densely and independ
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from motion_fixtures import PX, PZ, demo_product, on_stage_top
@@ -274,7 +276,8 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
         cfg.arms[0].initial_tool = None
     cell = Cell.build(cfg)
     steps = _steps(asm)
-    plan = plan_motions(asm, s, steps, _allocation([0, 1, 0, 1, 1], s, steps), cell, OPTIONS)
+    no_failover = dataclasses.replace(OPTIONS, arm_failover=False)
+    plan = plan_motions(asm, s, steps, _allocation([0, 1, 0, 1, 1], s, steps), cell, no_failover)
     by_name = {t.name: t for t in plan.tasks}
     assert not by_name["screw_a"].planned and "no driver tool" in (by_name["screw_a"].reason or "")
     cover_task = by_name["cover"]
@@ -290,6 +293,25 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
     forged.tasks[2] = copy.deepcopy(by_name["knob"])
     forged.tasks[2].part = cover
     assert any("still fastened by screw_a" in v for v in recheck_plan(asm, s, steps, forged, cell))
+
+
+def test_a_step_its_arm_cannot_do_goes_to_the_other_arm(product) -> None:  # type: ignore[no-untyped-def]
+    asm, s = product
+    cfg = on_stage_top(True)
+    # arm 0 loses its drivers: screw_a, assigned to it, is planned on arm 1 instead
+    cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
+    if cfg.arms[0].initial_tool not in cfg.arms[0].tools:
+        cfg.arms[0].initial_tool = None
+    cell = Cell.build(cfg)
+    steps = _steps(asm)
+    allocation = _allocation([0, 1, 0, 1, 1], s, steps)
+    plan = plan_motions(asm, s, steps, allocation, cell, OPTIONS)
+    screw = next(t for t in plan.tasks if t.name == "screw_a")
+    assert screw.planned and screw.arm == 1
+    assert allocation.arms[screw.step] == 1  # the allocation says what the motion did
+    assert any("screw_a" in n and "instead of" in n and "no driver tool" in n for n in allocation.notes)
+    assert all(t.planned for t in plan.tasks)
+    assert recheck_plan(asm, s, steps, plan, cell) == []
 
 
 def test_angle_masks_hold_the_witness_and_follow_the_facing_rule(  # type: ignore[no-untyped-def]

@@ -117,3 +117,28 @@ def test_turn_lookahead_counts_runs_on_the_assigned_arms() -> None:
     assert runs[0] == {0.0: 0, np.pi: 3}
     assert runs[1] == {0.0: 1, np.pi: 2}
     assert runs[3] == {0.0: 0, np.pi: 0}
+
+
+def test_a_fixed_stage_may_drop_the_camera_rule() -> None:
+    """``stage.inspect_when_fixed``: the paper's comparison cell has no camera rule; the
+    default cell without the stage keeps it; with the stage it always holds."""
+    from planning_core.assembly.model import Tool
+    from planning_core.cell import default_cell, paper_cell
+    from planning_core.motion.context import MotionContext
+    from planning_core.samples import fig3_example
+    from planning_core.structure import analyze
+
+    asm = fig3_example()
+    s = analyze(asm)
+    screws = [
+        p.index for p in asm.parts if p.label.fastener_type is not None and s.tools[p.index] is Tool.DRIVER
+    ]
+    assert screws
+
+    def needs(cfg: object) -> list[bool]:
+        ctx = MotionContext.build(asm, s, Cell.build(cfg), MotionOptions())  # type: ignore[arg-type]
+        return [ctx.needs_camera(p) for p in screws]
+
+    assert not any(needs(paper_cell(rotary_stage=False)))
+    assert all(needs(paper_cell()))
+    assert all(needs(default_cell(rotary_stage=False)))

@@ -62,7 +62,13 @@ def test_a_step_no_arm_reaches_goes_to_an_arm_with_its_tool() -> None:
 
     asm = fig3_example()
     s = analyze(asm)
-    p = Plan(assembly=asm, cell=paper_cell(False), options=PlanOptions(), structure=s)
+    # kr16_a keeps only drivers, kr16_b only hand tools: each step has one arm with its tool
+    cell = paper_cell(False).model_copy(deep=True)
+    kinds = {t.name: t.kind for t in cell.tools}
+    cell.arms[0].tools = [n for n in cell.arms[0].tools if kinds[n] is Tool.DRIVER]
+    cell.arms[1].tools = [n for n in cell.arms[1].tools if kinds[n] is not Tool.DRIVER]
+    cell.arms[1].initial_tool = cell.arms[1].tools[0]
+    p = Plan(assembly=asm, cell=cell, options=PlanOptions(), structure=s)
     p.reachable = np.ones((s.n, 2), dtype=bool)
     driver = next(i for i in range(s.n) if s.tools[i] is Tool.DRIVER)
     suction = [i for i in range(s.n) if s.tools[i] is Tool.SUCTION]
@@ -77,3 +83,9 @@ def test_a_step_no_arm_reaches_goes_to_an_arm_with_its_tool() -> None:
     for i in suction:  # kr16_b holds the suction cup
         assert reach[i].tolist() == [False, True]
     assert not p.reachable[driver].any()  # the plan's own matrix is untouched
+    # the paper cell: a driver on both arms, and kr16_a's gripper stands in for suction
+    p.cell, p.cell_runtime = paper_cell(False), None  # the runtime cell is built from it again
+    reach = _assignable(p)
+    assert reach[driver].tolist() == [True, True]
+    for i in suction:
+        assert reach[i].tolist() == [True, True]

@@ -64,7 +64,8 @@ def test_at_least_as_good_as_greedy_on_summed_objective() -> None:
     for seed in range(5):
         ctx, tools, *_ = random_case(60, 100 + seed)
         greedy = evaluate(ctx, greedy_allocation(ctx)).total
-        alloc = optimise_allocation(ctx, TaskOptions(population=32, generations=30, seed=seed), tools)
+        options = TaskOptions(population=32, generations=30, seed=seed, choice="min_total")
+        alloc = optimise_allocation(ctx, options, tools)
         assert alloc.objectives.total <= greedy + 1e-12
         assert alloc.objectives == evaluate(ctx, np.array(alloc.arms))
 
@@ -113,7 +114,8 @@ def test_one_and_two_point_crossover_run() -> None:
     ctx, tools, *_ = random_case(25, 5)
     greedy = evaluate(ctx, greedy_allocation(ctx)).total
     for kind in ("one_point", "two_point"):
-        alloc = optimise_allocation(ctx, TaskOptions(population=16, generations=15, crossover=kind), tools)
+        options = TaskOptions(population=16, generations=15, crossover=kind, choice="min_total")
+        alloc = optimise_allocation(ctx, options, tools)
         assert alloc.objectives.total <= greedy + 1e-12
         assert unreachable_steps(ctx, np.array(alloc.arms)) == 0
 

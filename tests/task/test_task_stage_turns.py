@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from planning_core.assembly.model import Tool
 from planning_core.task import TaskContext, TaskOptions, optimise_allocation
+from planning_core.task.makespan import DEFAULT_TIMES
 from planning_core.task.objectives import (
     FIRST_FITTING_CODE,
     ChangeCosts,
@@ -105,8 +107,18 @@ def _two_tool_cell_case(turn: float) -> tuple[TaskContext, list[Tool]]:
     costs = ChangeCosts(turn=turn, tool_change_s=10.5)
     cents = np.zeros((n, 3))
     cents[:, 0] = np.linspace(0, 0.01, n)
+    # the makespan estimate of the choice rule sees the same price of a turn
+    times = replace(DEFAULT_TIMES, turn_s=turn * DEFAULT_TIMES.station_s)
     ctx = TaskContext.build(
-        range(n), tools, cents, None, 2, [Tool.DRIVER, Tool.SUCTION], angle_masks=masks, costs=costs
+        range(n),
+        tools,
+        cents,
+        None,
+        2,
+        [Tool.DRIVER, Tool.SUCTION],
+        angle_masks=masks,
+        costs=costs,
+        times=times,
     )
     return ctx, tools
 

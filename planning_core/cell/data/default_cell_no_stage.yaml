@@ -20,6 +20,7 @@ arms:
   joint_speed_rad_s: null
   joint_accel_rad_s2: null
   speed_scale: 0.5
+  own_side_m: null
   tool_station:
     pose:
       xyz: [-0.6, -0.7, -0.3]
@@ -41,6 +42,7 @@ arms:
   joint_speed_rad_s: null
   joint_accel_rad_s2: null
   speed_scale: 0.5
+  own_side_m: null
   tool_station:
     pose:
       xyz: [0.6, 0.7, -0.3]
@@ -424,6 +426,7 @@ stage:
   height_m: 0.1
   fixture_height_m: 0.08
   fixture_radius_m: null
+  inspect_when_fixed: true
 cameras:
 - name: top
   pose:
