@@ -87,28 +87,38 @@ class MovingBoxes:
 
     def separated(self, c: FloatArray, RA: FloatArray, k: IntArray, a: IntArray, b: IntArray) -> BoolArray:
         """Whether the boxes of movers ``a[i]`` and ``b[i]`` at configuration ``k[i]`` are
-        apart (the separating-axis test of two oriented boxes, 15 axes, every bound grown by
-        ``BOUNDS_EPS_M`` and every |cosine| by 1e-9: conservative); False for unknown boxes."""
+        apart (:func:`boxes_apart`, every bound grown by ``BOUNDS_EPS_M``: conservative);
+        False for unknown boxes."""
         if len(k) == 0:
             return np.zeros(0, dtype=bool)
-        A, B = RA[k, a], RA[k, b]  # (P, 3, 3), columns are the axes
-        ea, eb = self.half[a] + BOUNDS_EPS_M, self.half[b] + BOUNDS_EPS_M
-        Rm = np.einsum("pki,pkj->pij", A, B)  # A_i . B_j
-        Ra = np.abs(Rm) + 1e-9
-        t = np.einsum("pki,pk->pi", A, c[k, b] - c[k, a])  # centre offset in A's frame
-        sep = np.any(np.abs(t) > ea + np.einsum("pij,pj->pi", Ra, eb), axis=1)
-        tb = np.einsum("pi,pij->pj", t, Rm)
-        sep |= np.any(np.abs(tb) > np.einsum("pi,pij->pj", ea, Ra) + eb, axis=1)
-        # the nine axes A_i x B_j at once (rows i, columns j)
-        lhs = np.abs(t[:, _I2, None] * Rm[:, _I1, :] - t[:, _I1, None] * Rm[:, _I2, :])
-        rhs = (
-            ea[:, _I1, None] * Ra[:, _I2, :]
-            + ea[:, _I2, None] * Ra[:, _I1, :]
-            + eb[:, None, _I1] * Ra[:, :, _I2]
-            + eb[:, None, _I2] * Ra[:, :, _I1]
+        sep = boxes_apart(
+            RA[k, a], RA[k, b], self.half[a] + BOUNDS_EPS_M, self.half[b] + BOUNDS_EPS_M, c[k, b] - c[k, a]
         )
-        sep |= np.any(lhs > rhs, axis=(1, 2))
         return sep & self.known[a] & self.known[b]
+
+
+def boxes_apart(A: FloatArray, B: FloatArray, ea: FloatArray, eb: FloatArray, d: FloatArray) -> BoolArray:
+    """The separating-axis test of P pairs of oriented boxes (15 axes): axes ``A``, ``B``
+    (P, 3, 3, columns, one frame), half extents ``ea``, ``eb`` (P, 3, already grown by the
+    caller's tolerance), centre offsets ``d`` = centre of B - centre of A (P, 3); True where
+    some axis separates them. Every |cosine| is grown by 1e-9, so a pair called apart is
+    apart also under the rounding of the products."""
+    Rm = np.einsum("pki,pkj->pij", A, B)  # A_i . B_j
+    Ra = np.abs(Rm) + 1e-9
+    t = np.einsum("pki,pk->pi", A, d)  # centre offset in A's frame
+    sep = np.any(np.abs(t) > ea + np.einsum("pij,pj->pi", Ra, eb), axis=1)
+    tb = np.einsum("pi,pij->pj", t, Rm)
+    sep |= np.any(np.abs(tb) > np.einsum("pi,pij->pj", ea, Ra) + eb, axis=1)
+    # the nine axes A_i x B_j at once (rows i, columns j)
+    lhs = np.abs(t[:, _I2, None] * Rm[:, _I1, :] - t[:, _I1, None] * Rm[:, _I2, :])
+    rhs = (
+        ea[:, _I1, None] * Ra[:, _I2, :]
+        + ea[:, _I2, None] * Ra[:, _I1, :]
+        + eb[:, None, _I1] * Ra[:, :, _I2]
+        + eb[:, None, _I2] * Ra[:, :, _I1]
+    )
+    sep |= np.any(lhs > rhs, axis=(1, 2))
+    return np.asarray(sep, dtype=bool)
 
 
 class WorldIndex:
