@@ -233,13 +233,14 @@ def sweeps_collide(
     ia, ib = _kept_samples(a, b, offset)
     if len(ia) == 0 or len(ib) == 0:
         return False, 0
-    timed = _TimedPairs(a, b, float(offset), ia, ib) if offset is not None else None
+    pairs = None if offset is None else _time_pairs(a, b, float(offset), ia, ib)
+    timed = None if pairs is None else _TimedPairs(a, b, pairs)
     narrow = _NarrowPhase(a, b)
     calls = 0
     for j in range(len(b.radii)):
         trees = _TreeOf(b, j, ib)
         for i in range(len(a.radii)):
-            if timed is None or len(timed.sa) > MAX_TIME_PAIRS:
+            if timed is None:  # any offset, or too many pairs meet in time: the k-d tree's pairs
                 sa, sb = _sphere_pairs_tree(a, b, i, j, ia, ib, trees.tree(), offset)
             else:
                 sa, sb = timed.sphere_pairs(i, j, trees)
@@ -271,9 +272,9 @@ def _kept_samples(a: Sweep, b: Sweep, offset: float | None) -> tuple[IntArray, I
 
 def _time_pairs(
     a: Sweep, b: Sweep, offset: float, ia: IntArray, ib: IntArray
-) -> tuple[IntArray, IntArray, IntArray]:
+) -> tuple[IntArray, IntArray, IntArray] | None:
     """Every pair of kept samples (s of ``a``, u of ``b``) whose time windows meet, ordered by
-    s then u: (s, u, position of u in ``ib``).
+    s then u: (s, u, position of u in ``ib``); None when more than ``MAX_TIME_PAIRS`` might.
 
     The windows grow along a trajectory but nothing guarantees them sorted to the last bit
     (an edge's ends are waypoint times, its inside profile times), so each s gets the range
@@ -285,6 +286,8 @@ def _time_pairs(
     first = np.searchsorted(hb, a.t_lo[ia], side="left")
     last = np.searchsorted(lb, a.t_hi[ia], side="right")
     counts = np.maximum(last - first, 0)
+    if int(counts.sum()) > MAX_TIME_PAIRS:
+        return None
     rows = np.repeat(np.arange(len(ia)), counts)
     pu = first[rows] + (np.arange(len(rows)) - (np.cumsum(counts) - counts)[rows])
     sa, sb = ia[rows], ib[pu]
@@ -328,9 +331,9 @@ class _TimedPairs:
     """The pairs of kept samples whose time windows meet (:func:`_time_pairs`), and each
     body's sphere centres at them, gathered once per check rather than once per body pair."""
 
-    def __init__(self, a: Sweep, b: Sweep, offset: float, ia: IntArray, ib: IntArray) -> None:
+    def __init__(self, a: Sweep, b: Sweep, pairs: tuple[IntArray, IntArray, IntArray]) -> None:
         self.a, self.b = a, b
-        self.sa, self.sb, self.pu = _time_pairs(a, b, offset, ia, ib)
+        self.sa, self.sb, self.pu = pairs
         self._centres: tuple[dict[int, tuple[FloatArray, float]], ...] = ({}, {})
 
     def _gathered(self, side: int, body: int) -> tuple[FloatArray, float]:
