@@ -2,9 +2,15 @@
 
 Broad phase: axis-aligned boxes grown by ``tol`` (vectorised interval test). Narrow
 phase on the candidates only, with python-fcl: a BVH collision test (surfaces
-intersect -> overlap), else the BVH distance (<= tol -> touching). Each part's BVH
-holds only its triangles whose boxes meet a candidate partner's box grown by ``tol``:
-every pair of points closer than ``tol`` survives this clipping. A BVH is a surface,
+intersect -> overlap), else the BVH distance (<= tol -> touching). The BVHs of a pair
+hold only the triangles that can matter to it: ``i``'s triangles whose boxes meet ``j``'s
+box grown by ``tol``, then ``j``'s that meet the box of those grown by ``tol``, then ``i``'s
+again against the box of ``j``'s survivors. Every pair of points closer than ``tol`` (and
+every intersection point) survives each step, so the contact and overlap decisions are
+those of the whole meshes. Building a BVH costs ~3.5 us per triangle in python-fcl, and a
+casing's triangles near one screw are a few hundred of its 100 k; when a pair keeps most of
+a part's triangles anyway, one BVH of the part clipped to all its partners' boxes is built
+once and shared by those pairs instead. A BVH is a surface,
 so a part lying entirely inside another reports neither: when one box contains the
 other, a point of the inner part is tested for being inside the outer one with rays
 (the first hit on the outer part leaves it, along +z, -z and +x).
@@ -27,34 +33,93 @@ from planning_core.structure.raycast import SceneSet, aabb_overlap
 class ContactResult:
     contact: npt.NDArray[np.bool_]  # (n, n) symmetric
     overlap: npt.NDArray[np.bool_]  # (n, n) symmetric: surfaces intersect or one inside the other
-    distance: npt.NDArray[np.float64]  # (n, n) min distance of candidate pairs (0 overlap, inf far)
+    # (n, n) min distance of candidate pairs (0 overlap, inf far); exact up to the contact
+    # tolerance, beyond it the distance between the pair's clipped triangles (not less)
+    distance: npt.NDArray[np.float64]
     candidates: int
 
 
 def _bvh(vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> fcl.CollisionObject:
+    """BVH of the triangles ``faces`` (only the vertices they use go to fcl)."""
+    used, local = np.unique(faces, return_inverse=True)
     model = fcl.BVHModel()
-    model.beginModel(len(vertices), len(faces))
-    model.addSubModel(vertices, faces.astype(np.int32))
+    model.beginModel(len(used), len(faces))
+    model.addSubModel(vertices[used], local.reshape(faces.shape).astype(np.int32))
     model.endModel()
     return fcl.CollisionObject(model, fcl.Transform())
 
 
-def _clipped_bvh(mesh: trimesh.Trimesh, boxes: npt.NDArray[np.float64]) -> fcl.CollisionObject | None:
-    """BVH of the triangles of ``mesh`` that meet at least one of ``boxes`` (k, 2, 3).
+# A pair gets its own clipped BVHs when it keeps less than this share of the triangles of
+# the part's shared BVH (clipped to all its partners); otherwise it uses the shared one.
+_OWN_SHARE = 0.5
+_REFINE_ROUNDS = 4  # alternate box clipping of the two sides at most this often
 
-    Building a BVH costs ~3.5 us per triangle in python-fcl; a casing only needs the
-    triangles near the parts that may touch it.
-    """
-    verts = np.asarray(mesh.vertices, dtype=float)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    tris = verts[faces]
-    lo, hi = tris.min(axis=1), tris.max(axis=1)
-    keep = np.zeros(len(faces), dtype=bool)
-    for box in boxes:
-        keep |= np.all((lo <= box[1]) & (hi >= box[0]), axis=1)
-    if not keep.any():
+
+class _PartTriangles:
+    """One part's triangles with their boxes (metres), and its BVHs built on demand."""
+
+    def __init__(self, mesh: trimesh.Trimesh) -> None:
+        self.vertices = np.asarray(mesh.vertices, dtype=float)
+        self.faces = np.asarray(mesh.faces, dtype=np.int64)
+        tris = self.vertices[self.faces]
+        self.lo = tris.min(axis=1)
+        self.hi = tris.max(axis=1)
+        self.shared_keep: npt.NDArray[np.bool_] | None = None
+        self._shared: fcl.CollisionObject | None = None
+
+    def meeting(
+        self, box: npt.NDArray[np.float64], within: npt.NDArray[np.bool_] | None = None
+    ) -> npt.NDArray[np.bool_]:
+        """Triangles whose boxes meet ``box`` (2, 3), among ``within`` (all when None)."""
+        if within is None:
+            return np.asarray(np.all((self.lo <= box[1]) & (self.hi >= box[0]), axis=1), dtype=bool)
+        keep = np.zeros(len(self.faces), dtype=bool)
+        idx = np.flatnonzero(within)
+        keep[idx] = np.all((self.lo[idx] <= box[1]) & (self.hi[idx] >= box[0]), axis=1)
+        return keep
+
+    def box_of(self, keep: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
+        """(2, 3) box of the kept triangles."""
+        return np.array([self.lo[keep].min(axis=0), self.hi[keep].max(axis=0)])
+
+    def shared(self) -> fcl.CollisionObject:
+        """The BVH of the triangles meeting any partner's grown box (``shared_keep``)."""
+        if self._shared is None:
+            assert self.shared_keep is not None
+            self._shared = _bvh(self.vertices, self.faces[self.shared_keep])
+        return self._shared
+
+    def pair_bvh(self, keep: npt.NDArray[np.bool_]) -> fcl.CollisionObject:
+        """The pair's own BVH of ``keep``, or the shared one when ``keep`` is most of it."""
+        assert self.shared_keep is not None
+        if keep.sum() >= _OWN_SHARE * self.shared_keep.sum():
+            return self.shared()
+        return _bvh(self.vertices, self.faces[keep])
+
+
+def _pair_objects(
+    a: _PartTriangles, b: _PartTriangles, box_b: npt.NDArray[np.float64], tol: float
+) -> tuple[fcl.CollisionObject, fcl.CollisionObject] | None:
+    """BVHs of the triangles of ``a`` and ``b`` that may be within ``tol`` of the other part
+    (module docstring), or None when no triangle of one can be: the pair cannot touch."""
+    grow = np.array([[-tol], [tol]])
+    keep_a = a.meeting(box_b + grow, a.shared_keep)
+    if not keep_a.any():
         return None
-    return _bvh(verts, faces[keep])
+    keep_b = b.meeting(a.box_of(keep_a) + grow, b.shared_keep)
+    if not keep_b.any():
+        return None
+    for _ in range(_REFINE_ROUNDS):
+        n_a, n_b = int(keep_a.sum()), int(keep_b.sum())
+        keep_a = a.meeting(b.box_of(keep_b) + grow, keep_a)
+        if not keep_a.any():
+            return None
+        keep_b = b.meeting(a.box_of(keep_a) + grow, keep_b)
+        if not keep_b.any():
+            return None
+        if keep_a.sum() == n_a and keep_b.sum() == n_b:
+            break
+    return a.pair_bvh(keep_a), b.pair_bvh(keep_b)
 
 
 def _box_contains(outer: npt.NDArray[np.float64], inner: npt.NDArray[np.float64]) -> bool:
@@ -64,7 +129,12 @@ def _box_contains(outer: npt.NDArray[np.float64], inner: npt.NDArray[np.float64]
 def point_inside(scenes: SceneSet, point: npt.NDArray[np.float64], part: int, owner: int) -> bool:
     """True when ``point`` lies inside ``part``: the first hit on it along +z, -z and +x leaves it."""
     dirs = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
-    hits = scenes.cast(np.repeat(point[None, :], 3, axis=0), dirs, np.full(3, owner), graze_cos=0.0)
+    # Only hits on ``part`` count: cast against its scene alone (the others cannot hit it).
+    targets = np.zeros((scenes.n, scenes.n), dtype=bool)
+    targets[owner, part] = True
+    hits = scenes.cast(
+        np.repeat(point[None, :], 3, axis=0), dirs, np.full(3, owner), graze_cos=0.0, targets=targets
+    )
     for r in range(3):
         sel = (hits.ray == r) & (hits.part == part) & (hits.sense != 0)
         if not sel.any():
@@ -88,9 +158,13 @@ def compute_contacts(
     ii, jj = np.nonzero(cand)
     sym = cand | cand.T
     grow = np.array([[-tol], [tol]])
-    objs: dict[int, fcl.CollisionObject | None] = {}
+    tri: dict[int, _PartTriangles] = {}
     for k, p in enumerate(np.flatnonzero(sym.any(axis=1))):
-        objs[int(p)] = _clipped_bvh(meshes[int(p)], bounds[np.flatnonzero(sym[p])] + grow)
+        t = _PartTriangles(meshes[int(p)])
+        t.shared_keep = np.zeros(len(t.faces), dtype=bool)
+        for box in bounds[np.flatnonzero(sym[p])] + grow:
+            t.shared_keep |= t.meeting(box)
+        tri[int(p)] = t
         if k % 16 == 0:
             check_cancel()
     contact = np.zeros((n, n), dtype=bool)
@@ -101,14 +175,14 @@ def compute_contacts(
     for k, (i, j) in enumerate(zip(ii.tolist(), jj.tolist(), strict=True)):
         if k % 32 == 0:
             check_cancel()
-        oi, oj = objs[i], objs[j]
+        objs = _pair_objects(tri[i], tri[j], bounds[j], tol)
         cres = fcl.CollisionResult()
-        if oi is not None and oj is not None and fcl.collide(oi, oj, creq, cres) > 0:
+        if objs is not None and fcl.collide(objs[0], objs[1], creq, cres) > 0:
             overlap[i, j] = contact[i, j] = True
             dist[i, j] = 0.0
             continue
         dres = fcl.DistanceResult()
-        d = float(fcl.distance(oi, oj, dreq, dres)) if oi is not None and oj is not None else np.inf
+        d = float(fcl.distance(objs[0], objs[1], dreq, dres)) if objs is not None else np.inf
         dist[i, j] = max(d, 0.0)
         if d <= tol:
             contact[i, j] = True
