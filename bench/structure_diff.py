@@ -67,7 +67,11 @@ def dump(out: Path, checkout: Path, only: list[str] | None, dense: bool) -> None
             continue
         proc = subprocess.run(
             [python, "-m", "disasm_cli.main", "analyze", path, "--json"],
-            cwd=checkout, env=env, capture_output=True, text=True, check=True,
+            cwd=checkout,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
         )
         doc = _clean(json.loads(proc.stdout))
         (out / f"{name}.json").write_text(json.dumps(doc, indent=0, sort_keys=True))
@@ -76,9 +80,13 @@ def dump(out: Path, checkout: Path, only: list[str] | None, dense: bool) -> None
         target = (out / "dense.json").resolve()
         subprocess.run(
             [python, "-c", _DENSE, str(target)],
-            cwd=checkout, env={**env, "PYTHONPATH": f"{checkout}{os.pathsep}{ROOT}"}, check=True,
+            cwd=checkout,
+            env={**env, "PYTHONPATH": f"{checkout}{os.pathsep}{ROOT}"},
+            check=True,
         )
-        (out / "dense.json").write_text(json.dumps(_clean(json.loads(target.read_text())), indent=0, sort_keys=True))
+        (out / "dense.json").write_text(
+            json.dumps(_clean(json.loads(target.read_text())), indent=0, sort_keys=True)
+        )
         print("dense: done", flush=True)
 
 
@@ -99,7 +107,9 @@ def compare(a: Path, b: Path) -> int:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="cmd", required=True)
     d = sub.add_parser("dump")
     d.add_argument("out", type=Path)

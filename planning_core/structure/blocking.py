@@ -119,11 +119,14 @@ def ray_blocking(
     # All directions in one batch: the multi-hit loop then runs as many rounds as the
     # deepest ray needs once, not once per direction.
     ray_idx, ray_dir = [], []
-    union = np.zeros((n, n), dtype=bool)
+    # Row k * n + i: the parts part i can meet sweeping along direction k. A ray is cast
+    # against a scene only when its own row has a part there: whatever it hits lies in the
+    # sweep of its owner's box, so a scene without a candidate cannot give it a hit.
+    cands = np.zeros((len(directions) * n, n), dtype=bool)
     over = np.zeros(n, dtype=bool) if overlapping is None else overlapping
     for k, d in enumerate(directions):
         cand = sweep_candidates(bounds, d, 2 * inward)
-        union |= cand
+        cands[k * n : (k + 1) * n] = cand
         has_cand = np.asarray(cand.any(axis=1), dtype=bool)
         cos_min = np.where(over[owner], _SIDE_COS_OVERLAP, _SIDE_COS)
         emit = np.flatnonzero((nrm @ d > cos_min) & has_cand[owner])
@@ -137,7 +140,10 @@ def ray_blocking(
         directions[kdir],
         owner[idx],
         graze_cos=graze_cos,
-        targets=union,
+        targets=cands,
+        target_row=kdir * n + owner[idx],
+        first_entry=True,  # only a ray's first entry into a part is used below
+        skip_own=True,
         max_hits=max_hits,
         check_cancel=check_cancel,
         progress=progress,

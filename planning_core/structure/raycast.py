@@ -90,6 +90,8 @@ class SceneSet:
         hi = bounds[:, 1, :].max(axis=0)
         self.origin = lo
         self.scale = _SCENE_UNITS / max(float(np.linalg.norm(hi - lo)), 1e-9)
+        # Each part's box grown by ``margin``, scaled: no other part of its scene reaches in.
+        self.own_box = (bounds - lo + np.array([[-margin], [margin]])) * self.scale
         graph = nx.Graph()
         graph.add_nodes_from(range(self.n))
         ii, jj = np.nonzero(np.triu(aabb_overlap(bounds, margin)))
@@ -128,12 +130,28 @@ class SceneSet:
         max_hits: int = 200,
         check_cancel: Callable[[], None] | None = None,
         progress: Callable[[float], None] | None = None,
+        target_row: npt.NDArray[np.int64] | None = None,
+        first_entry: bool = False,
+        skip_own: bool = False,
     ) -> RayHits:
         """Cast rays (metres, unit directions) and return every hit on a non-owner part.
 
         ``targets`` (n, n) restricts the scenes a ray is cast against to those holding a
         part ``j`` with ``targets[owner, j]``; hits on other parts of such scenes are
-        still reported. ``max_t`` (metres, scalar or per ray) stops rays after that distance.
+        still reported. ``target_row`` (per ray) picks the row of ``targets`` instead of the
+        owner, so ``targets`` may have any number of rows (one per direction and owner,
+        say). ``max_t`` (metres, scalar or per ray) stops rays after that distance.
+
+        ``first_entry`` (needs ``targets``): a ray stops in a scene once it has *entered*
+        (``sense`` +1) every part of its targets row in that scene, for callers that use only
+        the first entry of a ray into a target (blocking: a later entry into the same part is
+        farther, so it decides nothing the first did not). Each ray's path and hits are those
+        of the full cast up to where it stops (rays do not interact), only the tail is missing.
+
+        ``skip_own``: in its owner's scene a ray starts where it leaves the owner's grown box
+        (the scene's other parts are outside it, and hits on the owner are never reported),
+        instead of stepping through the owner's own faces (a screw's thread: dozens); its
+        distances still count from the given origin.
         """
         if len(origins) == 0:
             return RayHits.empty()
@@ -146,22 +164,55 @@ class SceneSet:
             else np.broadcast_to(np.asarray(max_t, dtype=float) * self.scale, (len(org),))
         )
         out: list[RayHits] = []
+        row_all = owner if target_row is None else target_row
         for k, sc in enumerate(self.scenes):
+            goal: npt.NDArray[np.bool_] | None = None
             if targets is not None:
                 # Only rays whose owner has a target in this scene (Embree culls the rest
                 # cheaply; a per-ray box test in numpy costs more than it saves).
-                wanted = np.asarray(targets[:, sc.parts].any(axis=1), dtype=bool)
-                rays = np.flatnonzero(wanted[owner])
+                in_scene = targets[:, sc.parts]
+                wanted = np.asarray(in_scene.any(axis=1), dtype=bool)
+                rays = np.flatnonzero(wanted[row_all])
+                if first_entry:
+                    goal = np.asarray(in_scene[row_all[rays]], dtype=bool)  # (rays, scene slots)
             else:
                 rays = np.arange(len(org))
             if len(rays) == 0:
                 continue
             if check_cancel is not None:
                 check_cancel()
-            out.append(self._cast_scene(sc, org, dirs, owner, rays, graze_cos, limit, max_hits, check_cancel))
+            start = self._own_exit(org, dirs, owner, rays, k) if skip_own else None
+            out.append(
+                self._cast_scene(
+                    sc, org, dirs, owner, rays, graze_cos, limit, max_hits, check_cancel, goal, start
+                )
+            )
             if progress is not None:
                 progress((k + 1) / len(self.scenes))
         return RayHits.concat(out)
+
+    def _own_exit(
+        self,
+        org: npt.NDArray[np.float64],
+        dirs: npt.NDArray[np.float64],
+        owner: npt.NDArray[np.int64],
+        rays: npt.NDArray[np.int64],
+        group: int,
+    ) -> npt.NDArray[np.float64]:
+        """Per ray of ``rays`` (scaled units): where it leaves its owner's grown box when the
+        owner is in scene ``group``, else 0 (slab test; origins lie inside their box)."""
+        mine = self.group_of[owner[rays]] == group
+        start = np.zeros(len(rays))
+        sel = rays[mine]
+        if len(sel) == 0:
+            return start
+        box = self.own_box[owner[sel]]  # (m, 2, 3)
+        d = dirs[sel]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            far = np.where(d > 0, box[:, 1], box[:, 0])
+            t = np.where(d != 0, (far - org[sel]) / d, np.inf)
+        start[mine] = np.maximum(t.min(axis=1), 0.0)
+        return start
 
     def _cast_scene(
         self,
@@ -174,14 +225,21 @@ class SceneSet:
         limit_all: npt.NDArray[np.float64],
         max_hits: int,
         check_cancel: Callable[[], None] | None = None,
+        goal: npt.NDArray[np.bool_] | None = None,
+        start: npt.NDArray[np.float64] | None = None,
     ) -> RayHits:
+        """Multi-hit loop of ``rays`` in one scene; ``goal`` (rays, scene slots): the parts
+        each ray may stop after entering (``cast``'s ``first_entry``), cleared as entered;
+        ``start`` (rays, scaled units): how far along its direction each ray starts."""
         org = org_all[rays].copy()
         limit = limit_all[rays]
         dirs = dirs_all[rays]
         dirs32 = dirs.astype(np.float32)
-        travelled = np.zeros(len(rays))
+        travelled = np.zeros(len(rays)) if start is None else start.copy()
+        if start is not None:
+            org += dirs * start[:, None]
         last_prim = np.full(len(rays), -1, dtype=np.int64)
-        live = np.arange(len(rays))
+        live = np.arange(len(rays)) if start is None else np.flatnonzero(start <= limit)
         rec_ray, rec_part, rec_t, rec_sense = [], [], [], []
         for _ in range(max_hits):
             if len(live) == 0:
@@ -202,6 +260,7 @@ class SceneSet:
             slot = np.searchsorted(sc.face_offsets, prim, side="right") - 1
             part = sc.parts[slot]
             keep = fresh & (part != owner_all[rays[idx]]) & (travelled[idx] + tfar <= limit[idx])
+            done = np.zeros(len(idx), dtype=bool)
             if keep.any():
                 d = dirs[idx[keep]]
                 g = ng[keep]
@@ -211,10 +270,14 @@ class SceneSet:
                 rec_part.append(part[keep])
                 rec_t.append((travelled[idx[keep]] + tfar[keep]) / self.scale)
                 rec_sense.append(sense.astype(np.int8))
+                if goal is not None:
+                    entered = np.flatnonzero(keep)[sense == 1]
+                    goal[idx[entered], slot[entered]] = False
+                    done[entered] = ~goal[idx[entered]].any(axis=1)
             step = tfar + _STEP_UNITS * np.where(fresh, 1.0, 8.0)
             org[idx] += dirs[idx] * step[:, None]
             travelled[idx] += step
-            live = idx[travelled[idx] <= limit[idx]]
+            live = idx[(travelled[idx] <= limit[idx]) & ~done]
         else:
             log.info("ray casting: %d rays stopped after %d hits", len(live), max_hits)
         if not rec_ray:
