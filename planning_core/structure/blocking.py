@@ -142,7 +142,7 @@ def ray_blocking(
         graze_cos=graze_cos,
         targets=cands,
         target_row=kdir * n + owner[idx],
-        first_entry=True,  # only a ray's first entry into a part is used below
+        stop_after="entry",  # only a ray's first entry into a part is used below
         skip_own=True,
         max_hits=max_hits,
         check_cancel=check_cancel,

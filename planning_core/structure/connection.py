@@ -226,7 +226,10 @@ def _gather_evidence(
     origins = fs.points - inward * fs.normals
 
     def first(dirs: npt.NDArray[np.float64], limit: npt.NDArray[np.float64] | None):
-        hits = scenes.cast(origins, dirs, fs.owner, 0.02, targets=targets, max_t=limit, max_hits=max_hits)
+        # only the first non-grazing hit of a ray on each target is used (_first_hits, valid)
+        hits = scenes.cast(
+            origins, dirs, fs.owner, 0.02, targets=targets, max_t=limit, max_hits=max_hits, stop_after="solid"
+        )
         return _first_hits(hits, n)
 
     kn, tn, sn = first(fs.normals, fs.reach + inward)
@@ -347,6 +350,7 @@ def hole_hosts(
         targets=targets,
         max_t=np.asarray(limit, dtype=float),
         max_hits=max_hits,
+        stop_after="solid",  # the first non-grazing hit on each target decides (ok below)
     )
     key, _, sense = _first_hits(hits, n)
     ray, part = key // n, key % n

@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import networkx as nx
 import numpy as np
@@ -131,7 +132,7 @@ class SceneSet:
         check_cancel: Callable[[], None] | None = None,
         progress: Callable[[float], None] | None = None,
         target_row: npt.NDArray[np.int64] | None = None,
-        first_entry: bool = False,
+        stop_after: Literal["entry", "solid"] | None = None,
         skip_own: bool = False,
     ) -> RayHits:
         """Cast rays (metres, unit directions) and return every hit on a non-owner part.
@@ -142,11 +143,13 @@ class SceneSet:
         owner, so ``targets`` may have any number of rows (one per direction and owner,
         say). ``max_t`` (metres, scalar or per ray) stops rays after that distance.
 
-        ``first_entry`` (needs ``targets``): a ray stops in a scene once it has *entered*
-        (``sense`` +1) every part of its targets row in that scene, for callers that use only
-        the first entry of a ray into a target (blocking: a later entry into the same part is
-        farther, so it decides nothing the first did not). Each ray's path and hits are those
-        of the full cast up to where it stops (rays do not interact), only the tail is missing.
+        ``stop_after`` (needs ``targets``): a ray stops in a scene once it has *entered*
+        (``"entry"``: ``sense`` +1) or hit non-grazing (``"solid"``: ``sense`` != 0) every part
+        of its targets row in that scene, for callers that use only that first hit of a ray on
+        each target (blocking: a later entry into the same part is farther, so it decides
+        nothing the first did not; the fastener evidence: the first non-grazing hit). Each
+        ray's path and hits are those of the full cast up to where it stops (rays do not
+        interact): only hits after it are missing, on targets already hit or on other parts.
 
         ``skip_own``: in its owner's scene a ray starts where it leaves the owner's grown box
         (the scene's other parts are outside it, and hits on the owner are never reported),
@@ -173,7 +176,7 @@ class SceneSet:
                 in_scene = targets[:, sc.parts]
                 wanted = np.asarray(in_scene.any(axis=1), dtype=bool)
                 rays = np.flatnonzero(wanted[row_all])
-                if first_entry:
+                if stop_after is not None:
                     goal = np.asarray(in_scene[row_all[rays]], dtype=bool)  # (rays, scene slots)
             else:
                 rays = np.arange(len(org))
@@ -184,7 +187,18 @@ class SceneSet:
             start = self._own_exit(org, dirs, owner, rays, k) if skip_own else None
             out.append(
                 self._cast_scene(
-                    sc, org, dirs, owner, rays, graze_cos, limit, max_hits, check_cancel, goal, start
+                    sc,
+                    org,
+                    dirs,
+                    owner,
+                    rays,
+                    graze_cos,
+                    limit,
+                    max_hits,
+                    check_cancel,
+                    goal,
+                    start,
+                    solid=stop_after == "solid",
                 )
             )
             if progress is not None:
@@ -227,9 +241,11 @@ class SceneSet:
         check_cancel: Callable[[], None] | None = None,
         goal: npt.NDArray[np.bool_] | None = None,
         start: npt.NDArray[np.float64] | None = None,
+        solid: bool = False,
     ) -> RayHits:
         """Multi-hit loop of ``rays`` in one scene; ``goal`` (rays, scene slots): the parts
-        each ray may stop after entering (``cast``'s ``first_entry``), cleared as entered;
+        each ray may stop after entering (after any non-grazing hit when ``solid``; ``cast``'s
+        ``stop_after``), cleared as hit;
         ``start`` (rays, scaled units): how far along its direction each ray starts."""
         org = org_all[rays].copy()
         limit = limit_all[rays]
@@ -271,7 +287,7 @@ class SceneSet:
                 rec_t.append((travelled[idx[keep]] + tfar[keep]) / self.scale)
                 rec_sense.append(sense.astype(np.int8))
                 if goal is not None:
-                    entered = np.flatnonzero(keep)[sense == 1]
+                    entered = np.flatnonzero(keep)[(sense != 0) if solid else (sense == 1)]
                     goal[idx[entered], slot[entered]] = False
                     done[entered] = ~goal[idx[entered]].any(axis=1)
             step = tfar + _STEP_UNITS * np.where(fresh, 1.0, 8.0)
