@@ -2,14 +2,17 @@
 
 Real CAD of a million faces is not bundled; this one has Controller_Box's exact surfaces
 (``trimesh.remesh.subdivide`` splits each triangle into four coplanar ones, vertices on the
-original edges), so its structure must equal Controller_Box's, while every stage that scales
-with the face count (BVH and ray-scene builds, surface sampling, clipping) sees ~10x more.
-Every part is subdivided once, then the parts with the most faces once more until the total
-reaches ``faces`` (deterministic: ties broken by part index).
+original edges), so its structure should be Controller_Box's, while every stage that scales
+with the face count (import, BVH and ray-scene builds, surface sampling, clipping) sees ~10x
+more. Every part's STL is subdivided once, then the parts with the most faces once more
+until the total reaches ``faces`` (deterministic: ties broken by name). The STLs are written
+to a folder (default ``$TMPDIR/disasm-dense-<faces>``, reused when present), so the case is
+loaded like any per-part folder, by ``load_assembly`` or ``disasm analyze FOLDER``.
 """
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import trimesh
@@ -25,17 +28,31 @@ def _subdivided(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return trimesh.Trimesh(vertices, faces, process=False)
 
 
-def dense_controller_box(faces: int = 1_000_000) -> Assembly:
-    """Controller_Box (as ``disasm analyze`` loads it, no manifest) with >= ``faces`` triangles."""
-    asm = load_assembly(CONTROLLER_BOX)
-    for part in asm.parts:
-        part.mesh = _subdivided(part.mesh)
-    total = sum(len(p.mesh.faces) for p in asm.parts)
-    for i in sorted(range(len(asm.parts)), key=lambda k: (-len(asm.parts[k].mesh.faces), k)):
+def dense_folder(faces: int = 1_000_000, folder: Path | None = None) -> Path:
+    """The folder of subdivided Controller_Box STLs (file units and frame as the original)."""
+    out = folder or Path(tempfile.gettempdir()) / f"disasm-dense-{faces}"
+    done = out / ".complete"
+    if done.exists():
+        return out
+    out.mkdir(parents=True, exist_ok=True)
+    meshes: dict[str, trimesh.Trimesh] = {}
+    for path in sorted(CONTROLLER_BOX.glob("*.stl")):
+        raw = trimesh.load(path, force="mesh", process=True)  # merged vertices: shared midpoints
+        assert isinstance(raw, trimesh.Trimesh)
+        meshes[path.name] = _subdivided(raw)
+    total = sum(len(m.faces) for m in meshes.values())
+    for name in sorted(meshes, key=lambda k: (-len(meshes[k].faces), k)):
         if total >= faces:
             break
-        part = asm.parts[i]
-        total -= len(part.mesh.faces)
-        part.mesh = _subdivided(part.mesh)
-        total += len(part.mesh.faces)
-    return asm
+        total -= len(meshes[name].faces)
+        meshes[name] = _subdivided(meshes[name])
+        total += len(meshes[name].faces)
+    for name, mesh in meshes.items():
+        mesh.export(out / name)
+    done.write_text(f"{total}\n")
+    return out
+
+
+def dense_controller_box(faces: int = 1_000_000) -> Assembly:
+    """The dense case loaded as ``disasm analyze FOLDER`` loads it (no manifest)."""
+    return load_assembly(dense_folder(faces))

@@ -2,12 +2,12 @@
 
 ``python -m bench.structure_diff dump OUT [--checkout DIR]`` runs ``disasm analyze PATH --json``
 as a command in checkout ``DIR`` (default: this one; its ``.venv`` and its code, cwd first on
-``sys.path``) for every real assembly of ``bench/coverage.py`` and the generated samples, and
-the same analysis in-process on the ~1 M-face case (``bench/dense.py``, with the checkout's
-``planning_core``), writing one JSON per case to ``OUT`` without ``timings_s`` (wall times).
+``sys.path``) for every real assembly of ``bench/coverage.py``, the generated samples and the
+~1 M-face case (``bench/dense.py``), writing one JSON per case to ``OUT`` without
+``timings_s`` (wall times).
 ``python -m bench.structure_diff compare A B`` diffs two dumps key by key (parts and labels,
 contacts, connections, every direction's blocking, gravity blocking, CCC edges, stuck parts,
-interlocked units, notes; fastener axes too for the dense case) and exits 1 on any difference.
+interlocked units, notes) and exits 1 on any difference.
 The "before" checkout is a ``git worktree add`` of the branch point, as in ``bench/coverage.py``.
 """
 
@@ -20,6 +20,8 @@ import subprocess
 import sys
 from pathlib import Path
 from typing import Any
+
+from bench.dense import dense_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = Path("examples") / "assemblies"  # relative to the checkout
@@ -38,24 +40,24 @@ COMMAND_CASES: dict[str, str] = {
     "television": "sample:television",
 }
 
-# Run in the checkout under test (PYTHONPATH: its planning_core first, then this bench/).
-_DENSE = """
-import json, sys
-import numpy as np
-from bench.dense import dense_controller_box
-from planning_core.structure import analyze
-asm = dense_controller_box()
-s = analyze(asm)
-doc = s.to_json()
-doc["fastener_axes"] = [[float(x) for x in a] for a in s.fastener_axes]
-doc["faces"] = int(sum(len(p.mesh.faces) for p in asm.parts))
-json.dump(doc, open(sys.argv[1], "w"), indent=0, sort_keys=True)
-"""
-
 
 def _clean(doc: dict[str, Any]) -> dict[str, Any]:
     doc.pop("timings_s", None)
     return doc
+
+
+def _dump_one(out: Path, name: str, path: str, python: str, checkout: Path, env: dict[str, str]) -> None:
+    proc = subprocess.run(
+        [python, "-m", "disasm_cli.main", "analyze", path, "--json"],
+        cwd=checkout,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    doc = _clean(json.loads(proc.stdout))
+    (out / f"{name}.json").write_text(json.dumps(doc, indent=0, sort_keys=True))
+    print(f"{name}: {len(doc['parts'])} parts", flush=True)
 
 
 def dump(out: Path, checkout: Path, only: list[str] | None, dense: bool) -> None:
@@ -63,31 +65,10 @@ def dump(out: Path, checkout: Path, only: list[str] | None, dense: bool) -> None
     python = str(checkout / ".venv" / "bin" / "python")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     for name, path in COMMAND_CASES.items():
-        if only and name not in only:
-            continue
-        proc = subprocess.run(
-            [python, "-m", "disasm_cli.main", "analyze", path, "--json"],
-            cwd=checkout,
-            env=env,
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        doc = _clean(json.loads(proc.stdout))
-        (out / f"{name}.json").write_text(json.dumps(doc, indent=0, sort_keys=True))
-        print(f"{name}: {len(doc['parts'])} parts", flush=True)
+        if not only or name in only:
+            _dump_one(out, name, path, python, checkout, env)
     if dense and (not only or "dense" in only):
-        target = (out / "dense.json").resolve()
-        subprocess.run(
-            [python, "-c", _DENSE, str(target)],
-            cwd=checkout,
-            env={**env, "PYTHONPATH": f"{checkout}{os.pathsep}{ROOT}"},
-            check=True,
-        )
-        (out / "dense.json").write_text(
-            json.dumps(_clean(json.loads(target.read_text())), indent=0, sort_keys=True)
-        )
-        print("dense: done", flush=True)
+        _dump_one(out, "dense", str(dense_folder()), python, checkout, env)
 
 
 def compare(a: Path, b: Path) -> int:
