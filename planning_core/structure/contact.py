@@ -41,10 +41,12 @@ class ContactResult:
 
 def _bvh(vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> fcl.CollisionObject:
     """BVH of the triangles ``faces`` (only the vertices they use go to fcl)."""
-    used, local = np.unique(faces, return_inverse=True)
+    used = np.zeros(len(vertices), dtype=bool)
+    used[faces] = True
+    local = (np.cumsum(used) - 1)[faces]  # vertex index among the used ones, in order
     model = fcl.BVHModel()
-    model.beginModel(len(used), len(faces))
-    model.addSubModel(vertices[used], local.reshape(faces.shape).astype(np.int32))
+    model.beginModel(int(used.sum()), len(faces))
+    model.addSubModel(vertices[used], local.astype(np.int32))
     model.endModel()
     return fcl.CollisionObject(model, fcl.Transform())
 
@@ -55,32 +57,38 @@ _OWN_SHARE = 0.5
 _REFINE_ROUNDS = 4  # alternate box clipping of the two sides at most this often
 
 
+Index = npt.NDArray[np.int64]
+
+
 class _PartTriangles:
-    """One part's triangles with their boxes (metres), and its BVHs built on demand."""
+    """One part's triangles with their boxes (metres, stored per axis), and its BVHs built on
+    demand. Triangle subsets are sorted index arrays, so a BVH gets its faces in mesh order."""
 
     def __init__(self, mesh: trimesh.Trimesh) -> None:
         self.vertices = np.asarray(mesh.vertices, dtype=float)
         self.faces = np.asarray(mesh.faces, dtype=np.int64)
         tris = self.vertices[self.faces]
-        self.lo = tris.min(axis=1)
-        self.hi = tris.max(axis=1)
-        self.shared_keep: npt.NDArray[np.bool_] | None = None
+        self.lo = np.ascontiguousarray(tris.min(axis=1).T)  # (3, F)
+        self.hi = np.ascontiguousarray(tris.max(axis=1).T)
+        self.shared_keep: Index | None = None
         self._shared: fcl.CollisionObject | None = None
 
-    def meeting(
-        self, box: npt.NDArray[np.float64], within: npt.NDArray[np.bool_] | None = None
-    ) -> npt.NDArray[np.bool_]:
-        """Triangles whose boxes meet ``box`` (2, 3), among ``within`` (all when None)."""
+    def meeting(self, box: npt.NDArray[np.float64], within: Index | None = None) -> Index:
+        """Triangles whose boxes meet ``box`` (2, 3), among ``within`` (all when None); one
+        axis at a time, each on the survivors of the previous one."""
         if within is None:
-            return np.asarray(np.all((self.lo <= box[1]) & (self.hi >= box[0]), axis=1), dtype=bool)
-        keep = np.zeros(len(self.faces), dtype=bool)
-        idx = np.flatnonzero(within)
-        keep[idx] = np.all((self.lo[idx] <= box[1]) & (self.hi[idx] >= box[0]), axis=1)
-        return keep
+            ok = (self.lo[0] <= box[1, 0]) & (self.hi[0] >= box[0, 0])
+            idx = np.flatnonzero(ok)
+            axes: tuple[int, ...] = (1, 2)
+        else:
+            idx, axes = within, (0, 1, 2)
+        for a in axes:
+            idx = idx[(self.lo[a, idx] <= box[1, a]) & (self.hi[a, idx] >= box[0, a])]
+        return idx
 
-    def box_of(self, keep: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
+    def box_of(self, keep: Index) -> npt.NDArray[np.float64]:
         """(2, 3) box of the kept triangles."""
-        return np.array([self.lo[keep].min(axis=0), self.hi[keep].max(axis=0)])
+        return np.array([self.lo[:, keep].min(axis=1), self.hi[:, keep].max(axis=1)])
 
     def shared(self) -> fcl.CollisionObject:
         """The BVH of the triangles meeting any partner's grown box (``shared_keep``)."""
@@ -89,10 +97,10 @@ class _PartTriangles:
             self._shared = _bvh(self.vertices, self.faces[self.shared_keep])
         return self._shared
 
-    def pair_bvh(self, keep: npt.NDArray[np.bool_]) -> fcl.CollisionObject:
+    def pair_bvh(self, keep: Index) -> fcl.CollisionObject:
         """The pair's own BVH of ``keep``, or the shared one when ``keep`` is most of it."""
         assert self.shared_keep is not None
-        if keep.sum() >= _OWN_SHARE * self.shared_keep.sum():
+        if len(keep) >= _OWN_SHARE * len(self.shared_keep):
             return self.shared()
         return _bvh(self.vertices, self.faces[keep])
 
@@ -104,22 +112,87 @@ def _pair_objects(
     (module docstring), or None when no triangle of one can be: the pair cannot touch."""
     grow = np.array([[-tol], [tol]])
     keep_a = a.meeting(box_b + grow, a.shared_keep)
-    if not keep_a.any():
+    if len(keep_a) == 0:
         return None
     keep_b = b.meeting(a.box_of(keep_a) + grow, b.shared_keep)
-    if not keep_b.any():
+    if len(keep_b) == 0:
         return None
     for _ in range(_REFINE_ROUNDS):
-        n_a, n_b = int(keep_a.sum()), int(keep_b.sum())
+        n_a, n_b = len(keep_a), len(keep_b)
         keep_a = a.meeting(b.box_of(keep_b) + grow, keep_a)
-        if not keep_a.any():
+        if len(keep_a) == 0:
             return None
         keep_b = b.meeting(a.box_of(keep_a) + grow, keep_b)
-        if not keep_b.any():
+        if len(keep_b) == 0:
             return None
-        if keep_a.sum() == n_a and keep_b.sum() == n_b:
+        if len(keep_a) == n_a and len(keep_b) == n_b:
             break
+    # Finer than one box where it pays (a grid costs about as much as a few hundred BVH
+    # triangles): one side against the other's triangles, then the other way round.
+    if len(keep_a) >= _GRID_MIN:
+        keep_a = keep_a[_near_cells(a.lo[:, keep_a], a.hi[:, keep_a], b.lo[:, keep_b], b.hi[:, keep_b], tol)]
+        if len(keep_a) == 0:
+            return None
+    if len(keep_b) >= _GRID_MIN:
+        keep_b = keep_b[_near_cells(b.lo[:, keep_b], b.hi[:, keep_b], a.lo[:, keep_a], a.hi[:, keep_a], tol)]
+        if len(keep_b) == 0:
+            return None
     return a.pair_bvh(keep_a), b.pair_bvh(keep_b)
+
+
+_GRID = 32  # cells per axis of the pair's region in _near_cells
+_GRID_MIN = 1000  # triangles of one side from which a pair is clipped on the grid too
+
+
+def _near_cells(
+    a_lo: npt.NDArray[np.float64],
+    a_hi: npt.NDArray[np.float64],
+    b_lo: npt.NDArray[np.float64],
+    b_hi: npt.NDArray[np.float64],
+    tol: float,
+) -> npt.NDArray[np.bool_]:
+    """Which triangle boxes of ``a`` (3, m) share a grid cell with a box of ``b`` (3, k) grown
+    by ``tol``: conservative, a triangle of ``a`` within ``tol`` of one of ``b`` always does
+    (the point where their boxes meet lies in the region the grid covers, in one cell of both
+    ranges; clamping to the region only widens a range). Metres.
+
+    ``b``'s cell ranges are counted with a 3-D difference array, ``a``'s ranges are queried
+    with a summed-volume table: O(m + k + cells), no per-pair loop.
+    """
+    r0 = np.maximum(a_lo.min(axis=1), b_lo.min(axis=1) - tol)
+    r1 = np.minimum(a_hi.max(axis=1), b_hi.max(axis=1) + tol)
+    if np.any(r1 < r0):
+        return np.zeros(a_lo.shape[1], dtype=bool)
+    g = _GRID
+    h = np.maximum((r1 - r0) / g, 1e-12)
+
+    def cell(x: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+        return np.clip(np.floor((x - r0[:, None]) / h[:, None]), 0, g - 1).astype(np.int64)
+
+    b0, b1 = cell(b_lo - tol), cell(b_hi + tol) + 1  # half-open ranges
+    n = g + 1
+    corners = [(sx, sy, sz) for sx in (0, 1) for sy in (0, 1) for sz in (0, 1)]
+    flat = np.concatenate(
+        [
+            ((b1[0] if sx else b0[0]) * n + (b1[1] if sy else b0[1])) * n + (b1[2] if sz else b0[2])
+            for sx, sy, sz in corners
+        ]
+    )
+    signs = np.concatenate(
+        [np.full(b0.shape[1], -1.0 if (sx + sy + sz) % 2 else 1.0) for sx, sy, sz in corners]
+    )
+    diff = np.bincount(flat, weights=signs, minlength=n**3).reshape(n, n, n)
+    covered = diff.cumsum(0).cumsum(1).cumsum(2)[:g, :g, :g] > 0.5
+    table = np.zeros((n, n, n), dtype=np.int32)
+    table[1:, 1:, 1:] = covered.cumsum(0, dtype=np.int32).cumsum(1).cumsum(2)
+    a0, a1 = cell(a_lo), cell(a_hi) + 1
+    total = np.zeros(a_lo.shape[1], dtype=np.int32)
+    for sx, sy, sz in corners:
+        sign = -1 if (sx + sy + sz) % 2 == 0 else 1
+        total += sign * table[a1[0] if sx else a0[0], a1[1] if sy else a0[1], a1[2] if sz else a0[2]]
+    # a box clamped into the region from outside it meets no box of b (grown)
+    inside = np.all((a_lo <= r1[:, None]) & (a_hi >= r0[:, None]), axis=0)
+    return np.asarray((total > 0) & inside, dtype=bool)
 
 
 def _box_contains(outer: npt.NDArray[np.float64], inner: npt.NDArray[np.float64]) -> bool:
@@ -161,9 +234,10 @@ def compute_contacts(
     tri: dict[int, _PartTriangles] = {}
     for k, p in enumerate(np.flatnonzero(sym.any(axis=1))):
         t = _PartTriangles(meshes[int(p)])
-        t.shared_keep = np.zeros(len(t.faces), dtype=bool)
+        union = np.zeros(len(t.faces), dtype=bool)
         for box in bounds[np.flatnonzero(sym[p])] + grow:
-            t.shared_keep |= t.meeting(box)
+            union[t.meeting(box)] = True
+        t.shared_keep = np.flatnonzero(union)
         tri[int(p)] = t
         if k % 16 == 0:
             check_cancel()
