@@ -67,9 +67,10 @@ class _PartTriangles:
     def __init__(self, mesh: trimesh.Trimesh) -> None:
         self.vertices = np.asarray(mesh.vertices, dtype=float)
         self.faces = np.asarray(mesh.faces, dtype=np.int64)
-        tris = self.vertices[self.faces]
-        self.lo = np.ascontiguousarray(tris.min(axis=1).T)  # (3, F)
-        self.hi = np.ascontiguousarray(tris.max(axis=1).T)
+        vt = np.ascontiguousarray(self.vertices.T)
+        corners = [vt[:, self.faces[:, c]] for c in range(3)]  # three (3, F) corner arrays
+        self.lo = np.minimum(np.minimum(corners[0], corners[1]), corners[2])
+        self.hi = np.maximum(np.maximum(corners[0], corners[1]), corners[2])
         self.shared_keep: Index | None = None
         self._shared: fcl.CollisionObject | None = None
 

@@ -251,6 +251,7 @@ class SceneSet:
         limit = limit_all[rays]
         dirs = dirs_all[rays]
         dirs32 = dirs.astype(np.float32)
+        owner = owner_all[rays]
         travelled = np.zeros(len(rays)) if start is None else start.copy()
         if start is not None:
             org += dirs * start[:, None]
@@ -275,7 +276,7 @@ class SceneSet:
             last_prim[idx] = prim
             slot = np.searchsorted(sc.face_offsets, prim, side="right") - 1
             part = sc.parts[slot]
-            keep = fresh & (part != owner_all[rays[idx]]) & (travelled[idx] + tfar <= limit[idx])
+            keep = fresh & (part != owner[idx]) & (travelled[idx] + tfar <= limit[idx])
             done = np.zeros(len(idx), dtype=bool)
             if keep.any():
                 d = dirs[idx[keep]]
