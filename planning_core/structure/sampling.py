@@ -51,9 +51,12 @@ def sample_surface(
     area2 = np.linalg.norm(cross, axis=1)
     face_normals = _unit(cross)
     # Area-weighted vertex normals (a box corner gets the diagonal, pointing outward).
-    vnorm = np.zeros_like(verts)
-    for k in range(3):
-        np.add.at(vnorm, faces[:, k], cross)
+    # One bincount per axis over the corners in (corner, face) order: the same additions in
+    # the same order as np.add.at per corner (bit-identical), ~10x faster.
+    corner = faces.T.ravel()
+    vnorm = np.stack(
+        [np.bincount(corner, weights=np.tile(cross[:, c], 3), minlength=len(verts)) for c in range(3)], axis=1
+    )
     used = np.zeros(len(verts), dtype=bool)
     used[faces.ravel()] = True
     vidx = np.flatnonzero(used & (np.linalg.norm(vnorm, axis=1) > 0))
