@@ -54,8 +54,12 @@ def sample_surface(
     # One bincount per axis over the corners in (corner, face) order: the same additions in
     # the same order as np.add.at per corner (bit-identical), ~10x faster.
     corner = faces.T.ravel()
-    vnorm = np.stack(
-        [np.bincount(corner, weights=np.tile(cross[:, c], 3), minlength=len(verts)) for c in range(3)], axis=1
+    vnorm = np.asarray(
+        np.stack(
+            [np.bincount(corner, weights=np.tile(cross[:, c], 3), minlength=len(verts)) for c in range(3)],
+            axis=1,
+        ),
+        dtype=np.float64,
     )
     used = np.zeros(len(verts), dtype=bool)
     used[faces.ravel()] = True
