@@ -752,6 +752,8 @@ def plan_motions(
             for other in range(n_arms):
                 if other == arm or not cell.hand_tools_for(other, allocation.tools[k])[1]:
                     continue
+                if angle_masks is not None and not angle_masks[part, other]:
+                    continue  # the pre-check found no stage angle for it: not worth a search
                 angle, offset = before.restore(arm_tool, arm_q, changes, adjustments, fitted, held)
                 alt_task, alt_phase = attempt(k, step, other, None, None)
                 if alt_task.planned:
