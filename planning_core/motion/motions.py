@@ -610,6 +610,28 @@ def plan_motions(
     fitted: dict[str, Fitting] = {}  # library driver -> the bit / socket + extension it carries
     held: dict[int, _Held] = {}  # carry-off step -> its motion, planned with the supported step
 
+    def snapshot() -> _RunState:
+        return _RunState(
+            list(arm_tool),
+            list(arm_q),
+            list(changes),
+            list(adjustments),
+            dict(fitted),
+            dict(held),
+            angle,
+            offset,
+        )
+
+    def rollback(state: _RunState) -> None:
+        nonlocal angle, offset
+        arm_tool[:], arm_q[:] = state.arm_tool, state.arm_q
+        changes[:], adjustments[:] = state.changes, state.adjustments
+        fitted.clear()
+        fitted.update(state.fitted)
+        held.clear()
+        held.update(state.held)
+        angle, offset = state.angle, state.offset
+
     def attempt(
         k: int, step: RemovalStep, arm: int, pre: _Held | None, why_held: str | None
     ) -> tuple[TaskMotion, dict[str, tuple[int, int]] | None]:
@@ -672,7 +694,8 @@ def plan_motions(
                 # no motion with the tool in hand: a cell changes to another tool that does the
                 # same job (another driver, the other hand tool when no grasp was found)
                 alternatives = [(kind, t) for t in names if t != tool]
-                alt_kind = _OTHER_HAND.get(kind)
+                # when the labelled hand tool finds no grasp, the other one is tried (ours)
+                alt_kind = OTHER_HAND.get(kind)
                 if alt_kind is not None and "grasp:" in why:
                     alternatives += [(alt_kind, t) for t in cell.tools_for(arm, alt_kind)]
                 for alt, alt_tool in alternatives:
@@ -742,19 +765,21 @@ def plan_motions(
         pre = held.pop(k, None)
         why_held = held_by_unplanned(assembly, structure, part, present, unplanned)
         arm = allocation.arms[k]
-        before = _RunState.save(arm_tool, arm_q, changes, adjustments, fitted, held, angle, offset)
+        # a plain step (no held part, nothing unplanned holding it) may go to another arm
+        may_fail_over = options.arm_failover and pre is None and why_held is None and step.holds < 0
+        before = snapshot() if may_fail_over else None
         task, phase = attempt(k, step, arm, pre, why_held)
-        if not task.planned and pre is None and why_held is None and step.holds < 0 and options.arm_failover:
+        if before is not None and not task.planned:
             # the other arms try it too (ours): the allocation assumed the assigned arm can
             # do it, and the pre-check is conservative in both directions
-            first = _RunState.save(arm_tool, arm_q, changes, adjustments, fitted, held, angle, offset)
+            first = snapshot()
             tried = []
             for other in range(n_arms):
                 if other == arm or not cell.hand_tools_for(other, allocation.tools[k])[1]:
                     continue
                 if angle_masks is not None and not angle_masks[part, other]:
                     continue  # the pre-check found no stage angle for it: not worth a search
-                angle, offset = before.restore(arm_tool, arm_q, changes, adjustments, fitted, held)
+                rollback(before)
                 alt_task, alt_phase = attempt(k, step, other, None, None)
                 if alt_task.planned:
                     allocation.notes.append(
@@ -766,7 +791,7 @@ def plan_motions(
                     break
                 tried.append(f"on {cell.arms[other].name} instead: {_short(alt_task.reason)}")
             else:
-                angle, offset = first.restore(arm_tool, arm_q, changes, adjustments, fitted, held)
+                rollback(first)
                 if tried:
                     task.reason = f"{task.reason}; " + "; ".join(tried)
         if task.planned:
@@ -813,7 +838,7 @@ def plan_motions(
 class _RunState:
     """What one step's planning changes in the run (tools held, joint values, recorded
     changes and pose adjustments, fittings, held parts, stage pose), to undo an attempt
-    on one arm before another arm tries the step."""
+    on one arm before another arm tries the step (``plan_motions``' snapshot / rollback)."""
 
     arm_tool: list[str | None]
     arm_q: list[FloatArray]
@@ -824,58 +849,11 @@ class _RunState:
     angle: float
     offset: tuple[float, float, float]
 
-    @staticmethod
-    def save(
-        arm_tool: list[str | None],
-        arm_q: list[FloatArray],
-        changes: list[ToolChange],
-        adjustments: list[PoseAdjustment],
-        fitted: dict[str, Fitting],
-        held: dict[int, _Held],
-        angle: float,
-        offset: tuple[float, float, float],
-    ) -> _RunState:
-        return _RunState(
-            list(arm_tool),
-            list(arm_q),
-            list(changes),
-            list(adjustments),
-            dict(fitted),
-            dict(held),
-            angle,
-            offset,
-        )
-
-    def restore(
-        self,
-        arm_tool: list[str | None],
-        arm_q: list[FloatArray],
-        changes: list[ToolChange],
-        adjustments: list[PoseAdjustment],
-        fitted: dict[str, Fitting],
-        held: dict[int, _Held],
-    ) -> tuple[float, tuple[float, float, float]]:
-        """Put the saved state back into the run's containers; returns (angle, offset)."""
-        arm_tool[:] = self.arm_tool
-        arm_q[:] = self.arm_q
-        changes[:] = self.changes
-        adjustments[:] = self.adjustments
-        fitted.clear()
-        fitted.update(self.fitted)
-        held.clear()
-        held.update(self.held)
-        return self.angle, self.offset
-
 
 def _short(reason: str | None, limit: int = 200) -> str:
     """A failure reason cut to ``limit`` characters for a note."""
     text = reason or "no reason recorded"
     return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-_OTHER_HAND = OTHER_HAND
-"""When the labelled hand tool finds no grasp, the motion level tries the other one (ours); any
-tool fails over to the arm's other tools of the same kind first."""
 
 
 @dataclass

@@ -262,6 +262,15 @@ def test_a_product_off_the_stage_is_noted(stage_cell: Cell) -> None:
     assert note is not None and "stage axis" in note and "lowest point" in note
 
 
+def _cell_without_drivers_on_arm0() -> Cell:
+    """The stage-top cell with arm 0's drivers taken away (its initial tool too, if one)."""
+    cfg = on_stage_top(True)
+    cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
+    if cfg.arms[0].initial_tool not in cfg.arms[0].tools:
+        cfg.arms[0].initial_tool = None
+    return Cell.build(cfg)
+
+
 def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None:  # type: ignore[no-untyped-def]
     import copy
 
@@ -269,12 +278,8 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
     s = copy.deepcopy(s0)
     cover, screw_a = asm.index_of("cover"), asm.index_of("screw_a")
     s.connection[screw_a, cover] = True  # as if screw_a also fixed the cover
-    cfg = on_stage_top(True)
     # arm 0 loses its drivers: screw_a (assigned to it) cannot be planned
-    cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
-    if cfg.arms[0].initial_tool not in cfg.arms[0].tools:
-        cfg.arms[0].initial_tool = None
-    cell = Cell.build(cfg)
+    cell = _cell_without_drivers_on_arm0()
     steps = _steps(asm)
     no_failover = dataclasses.replace(OPTIONS, arm_failover=False)
     plan = plan_motions(asm, s, steps, _allocation([0, 1, 0, 1, 1], s, steps), cell, no_failover)
@@ -297,12 +302,8 @@ def test_an_unplanned_fastener_keeps_what_it_fastens_in_place(product) -> None: 
 
 def test_a_step_its_arm_cannot_do_goes_to_the_other_arm(product) -> None:  # type: ignore[no-untyped-def]
     asm, s = product
-    cfg = on_stage_top(True)
     # arm 0 loses its drivers: screw_a, assigned to it, is planned on arm 1 instead
-    cfg.arms[0].tools = [t for t in cfg.arms[0].tools if cfg.tool(t).kind is not Tool.DRIVER]
-    if cfg.arms[0].initial_tool not in cfg.arms[0].tools:
-        cfg.arms[0].initial_tool = None
-    cell = Cell.build(cfg)
+    cell = _cell_without_drivers_on_arm0()
     steps = _steps(asm)
     allocation = _allocation([0, 1, 0, 1, 1], s, steps)
     plan = plan_motions(asm, s, steps, allocation, cell, OPTIONS)
