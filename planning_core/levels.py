@@ -162,6 +162,12 @@ tool change against a stage turn (measured on the condenser with the paper cell:
 changes took 10.6 s, 8.0 s of them the change itself)."""
 
 
+def _station_change_s(cell: CellConfig) -> float:
+    """A tool change at the station with the travel to it (s): the arms' mean change time plus
+    ``TOOL_TRAVEL_ALLOWANCE_S`` (the cell has arms)."""
+    return sum(a.tool_station.change_time_s for a in cell.arms) / len(cell.arms) + TOOL_TRAVEL_ALLOWANCE_S
+
+
 def change_costs(cell: CellConfig) -> Any:
     """The task level's weight of a stage turn, in tool changes, from the cell's times
     (:class:`planning_core.task.objectives.ChangeCosts`)."""
@@ -169,7 +175,7 @@ def change_costs(cell: CellConfig) -> Any:
 
     if not cell.arms or not cell.stage.enabled:
         return ChangeCosts()
-    tool_s = sum(a.tool_station.change_time_s for a in cell.arms) / len(cell.arms) + TOOL_TRAVEL_ALLOWANCE_S
+    tool_s = _station_change_s(cell)
     return ChangeCosts(turn=cell.stage.pose_adjust_time_s / tool_s, tool_change_s=tool_s)
 
 
@@ -196,13 +202,13 @@ def step_times(cell: CellConfig) -> Any:
         found = [t.operation_time_s for t in cell.tools if t.kind is kind]
         ops.append(found[0] if found else default)
     speed = sum(a.speed_scale for a in cell.arms) / len(cell.arms)
-    station = sum(a.tool_station.change_time_s for a in cell.arms) / len(cell.arms)
+    station_s = _station_change_s(cell)
     fittings = [t.library.change_time_s for t in cell.tools if t.library is not None]
     return StepTimes(
         operation_s=(ops[0], ops[1], ops[2]),
         motion_s=MOTION_NOMINAL_S / max(speed, 1e-3),
-        station_s=station + TOOL_TRAVEL_ALLOWANCE_S,
-        fitting_s=(fittings[0] if fittings else station) + TOOL_TRAVEL_ALLOWANCE_S,
+        station_s=station_s,
+        fitting_s=fittings[0] + TOOL_TRAVEL_ALLOWANCE_S if fittings else station_s,
         turn_s=cell.stage.pose_adjust_time_s if cell.stage.enabled else 0.0,
     )
 

@@ -126,7 +126,7 @@ def reachability(
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point
         for a in range(m):
-            hand, tools = cell.hand_tools_for(a, structure.tools[p])
+            hand, tools = cell.hand_tools_for(a, kind)
             if not tools:
                 reasons[(p, a)] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
                 continue
