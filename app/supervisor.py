@@ -147,6 +147,12 @@ class WorkerSupervisor:
     def _start_worker(self) -> None:
         proc = self.spawn()
         self._started_mono = time.monotonic()
+        # the pid file first: whoever sees the status say "alive" finds the new pid there too
+        # (written after it, a reader could meet the dead worker's pid: seen once in CI)
+        if self.pidfile is not None:
+            tmp = self.pidfile.with_suffix(".tmp")
+            tmp.write_text(f"{proc.pid}\n")
+            tmp.replace(self.pidfile)
         with self._lock:
             self._proc = proc
             old = self._status
@@ -154,10 +160,6 @@ class WorkerSupervisor:
             self._status = replace(
                 old, alive=True, pid=proc.pid, restarts=restarts, started_at=time.time(), restart_at=None
             )
-        if self.pidfile is not None:
-            tmp = self.pidfile.with_suffix(".tmp")
-            tmp.write_text(f"{proc.pid}\n")
-            tmp.replace(self.pidfile)
         log.info("planning worker started (pid %d)", proc.pid)
 
     def _loop(self) -> None:
