@@ -26,6 +26,24 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
   touch "$stamp"
 fi
+# Byte-compile the project's own modules: where PYTHONDONTWRITEBYTECODE=1 (as on CI) Python
+# never writes them and every command recompiled ~1,500 code objects (~0.5 s); it still reads them.
+.venv/bin/python -m compileall -q -j 0 planning_core app worker disasm_cli disasm_client >/dev/null
+# Compile the numba kernels into their cache now (about 30 s of CPU, once per checkout and
+# whenever a kernel module changes), so the first plan does not pay for it.
+kstamp=.venv/.disasm-kernels-compiled
+kernels=$(grep -rl --include='*.py' 'from planning_core.jit import' planning_core || true)
+if [ "${DISASM_SEQUENCE_KERNELS:-1}" != "0" ] && [ -n "$kernels" ] \
+  && { [ ! -f "$kstamp" ] || [ -n "$(find $kernels -newer "$kstamp")" ]; }; then
+  tmp=$(mktemp -d)
+  if ! log=$(.venv/bin/python -m disasm_cli.main plan sample:fig3 --out "$tmp" 2>&1); then
+    echo "$log" >&2
+    echo "bootstrap: compiling the kernels (disasm plan sample:fig3) failed" >&2
+    exit 1
+  fi
+  rm -rf "$tmp"
+  touch "$kstamp"
+fi
 # The browser UI at /ui (needs npm; DISASM_SKIP_UI=1 leaves it out, /ui then says so).
 if [ "${DISASM_SKIP_UI:-0}" = "1" ]; then
   echo "DISASM_SKIP_UI=1: the browser UI (/ui) is not built" >&2
