@@ -195,6 +195,19 @@ class MotionContext:
         v = np.asarray(self.assembly.parts[part].mesh.vertices, dtype=float) @ direction
         return float(v.max() - v.min())
 
+    def slide_clearance(self, part: int, direction: FloatArray, neighbours: list[int]) -> float:
+        """How far (m) the part must travel along a unit direction (assembly frame) before all
+        of it lies beyond every one of ``neighbours`` (the parts it slides along): past that
+        it cannot touch them. 0 without neighbours."""
+        if not neighbours:
+            return 0.0
+        lo = float((np.asarray(self.assembly.parts[part].mesh.vertices, dtype=float) @ direction).min())
+        hi = max(
+            float((np.asarray(self.assembly.parts[j].mesh.vertices, dtype=float) @ direction).max())
+            for j in neighbours
+        )
+        return max(0.0, hi - lo)
+
     def part_mesh(self, part: int, T: FloatArray) -> trimesh.Trimesh:
         """The part's mesh placed in the cell frame by the product transform ``T``."""
         m = self.assembly.parts[part].mesh.copy()

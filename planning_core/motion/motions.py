@@ -290,19 +290,15 @@ class MotionPlanner:
             return None, "grasp: " + (getattr(ctx.sampler, "last_reason", "") or "no collision-free grasp")
         c.grasp_success += 1
         removal_c = T[:3, :3] @ ctx.structure.directions[direction]
-        base_lift = min(
-            o.max_extraction_m,
-            ctx.extent_along(part, ctx.structure.directions[direction]) + o.extraction_margin_m,
-        )
-        # a part sliding along a support must go on until it is clear of it
-        lift = ctx.clearance_distance(
-            part, direction, T, worlds.world, base_lift, o.max_extraction_m, o.extraction_step_m
-        )
+        axis = ctx.structure.directions[direction]
+        base_lift = min(o.max_extraction_m, ctx.extent_along(part, axis) + o.extraction_margin_m)
+        # a part sliding along a support must go on until it is clear of it; a large part
+        # (a shelf sliding out of its chassis) may need more than max_extraction_m for that,
+        # but never more than the travel that takes it past every part it slides along
+        limit = max(o.max_extraction_m, ctx.slide_clearance(part, axis, neighbours) + o.extraction_margin_m)
+        lift = ctx.clearance_distance(part, direction, T, worlds.world, base_lift, limit, o.extraction_step_m)
         if lift is None:
-            return (
-                None,
-                f"extraction: the part is not clear of its neighbours within {o.max_extraction_m:.2f} m",
-            )
+            return None, f"extraction: the part is not clear of its neighbours within {limit:.2f} m"
         free_scene = ctx.scene(arm, tool, worlds, part=part, fitting=fitting)
         free = PhaseChecker(free_scene, False, o.validity_resolution_rad)
         q0 = arm_q[arm]
