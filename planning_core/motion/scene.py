@@ -45,9 +45,10 @@ Meshes are BVH surfaces: a body fully inside another is not reported (python-fcl
 why the carried part is checked against its neighbours from the first millimetres on.
 
 Two ways to decide a batch, with the same answers: ``TaskScene._check_reference`` (fcl's
-broad phase, one Python callback per overlapping pair) and ``TaskScene._check_fast`` (numpy
-pre-tests that only drop pairs fcl would find apart, then the same narrow-phase calls; see
-:mod:`planning_core.motion.scene_fast`). The fast one is used from two configurations on.
+broad phase, one Python callback per overlapping pair) and ``TaskScene._check_fast``
+(conservative pre-tests that only drop pairs fcl would find apart, then the same narrow-phase
+calls; see :mod:`planning_core.motion.scene_fast`, compiled in
+:mod:`planning_core.motion.scene_kernels`). The fast one is used from two configurations on.
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ from planning_core.collision import (
     fcl_transform,
     posed_object,
 )
+from planning_core.motion import scene_kernels
 from planning_core.motion.scene_fast import MovingBoxes, WorldIndex, object_bounds, overlap
 
 if TYPE_CHECKING:
@@ -652,9 +654,62 @@ def _van_der_corput_uncached(n: int) -> npt.NDArray[np.int_]:
 
 FAST_CHECK = True
 """Scenes decide validity with :meth:`TaskScene._check_fast` (False: the reference path)."""
+KERNEL_PRETEST = True
+"""The fast path's pre-test is the compiled one (:mod:`.scene_kernels`; False: the numpy one)."""
 FAST_FIRST_CHUNK = 8
 FAST_MIN_BATCH = 2
 FAST_CHUNK_GROWTH = 4
+
+
+_Pairs = tuple[list[int], list[int], list[int], list[int], list[int]]
+"""A chunk's candidate pairs: (starts, first, second, pose_starts, pose_ids), see
+:func:`scene_kernels.chunk_pairs`."""
+
+
+def _boxes_args(boxes: MovingBoxes) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+    """A :class:`MovingBoxes` as kernel arguments (centres, axes, half extents, known)."""
+    return (
+        np.ascontiguousarray(boxes.centre, dtype=np.float64),
+        np.ascontiguousarray(boxes.axes, dtype=np.float64),
+        np.ascontiguousarray(boxes.half, dtype=np.float64),
+        np.ascontiguousarray(boxes.known, dtype=np.bool_),
+    )
+
+
+_IndexArgs = tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray, int]
+
+
+def _index_args(index: WorldIndex) -> _IndexArgs:
+    """A :class:`WorldIndex` as kernel arguments (lo, hi, leaf lo, leaf hi, members, size),
+    made once per index (the world is fixed)."""
+    cached: _IndexArgs | None = getattr(index, "_kernel_args", None)
+    if cached is None:
+        cached = (
+            np.ascontiguousarray(index.lo, dtype=np.float64),
+            np.ascontiguousarray(index.hi, dtype=np.float64),
+            np.ascontiguousarray(index.leaf_lo, dtype=np.float64).reshape(-1, len(KDOP_AXES)),
+            np.ascontiguousarray(index.leaf_hi, dtype=np.float64).reshape(-1, len(KDOP_AXES)),
+            np.ascontiguousarray(index.members, dtype=np.intp).reshape(-1, index.members.shape[-1]),
+            int(index.size),
+        )
+        index._kernel_args = cached  # type: ignore[attr-defined]
+    return cached
+
+
+_NO_INDEX = _index_args(WorldIndex(np.zeros((0, 2, len(KDOP_AXES)))))
+
+
+@dataclass(frozen=True)
+class _KernelArgs:
+    """A scene's fixed arguments of :func:`scene_kernels.chunk_pairs`."""
+
+    boxes: tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]  # with the carried part
+    boxes_free: tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]
+    carried: int  # the carried part's mover index (when carrying)
+    robot: IntArray
+    spheres: tuple[
+        IntArray, IntArray, FloatArray, FloatArray, FloatArray, IntArray, FloatArray, int, FloatArray, float
+    ]
 
 
 class TaskScene:
@@ -735,6 +790,26 @@ class TaskScene:
         self._n_links, self._n_tool = n_links, n_tool
         # movers checked against the world (the reference's robot manager)
         self._robot_movers = np.asarray([*collider.moving, *range(n_links, n_links + n_tool)], dtype=np.intp)
+        self._tables: dict[int, tuple[CollisionWorld | None, list[fcl.CollisionObject]]] = {}
+        c_loc, r_c = self._carried_sphere
+        self._kernel_args = _KernelArgs(
+            boxes=_boxes_args(self._boxes),
+            boxes_free=_boxes_args(self._boxes_free),
+            carried=len(self._movers) - 1,
+            robot=self._robot_movers,
+            spheres=(
+                np.ascontiguousarray(self._pi, dtype=np.intp),
+                np.ascontiguousarray(self._pj, dtype=np.intp),
+                np.ascontiguousarray(self._pr, dtype=np.float64),
+                np.ascontiguousarray(collider.sphere_c, dtype=np.float64).reshape(-1, 3),
+                np.ascontiguousarray(collider.sphere_r, dtype=np.float64),
+                np.ascontiguousarray(self.tool_links, dtype=np.intp),
+                np.ascontiguousarray(self._tool_r, dtype=np.float64),
+                n_links,
+                np.ascontiguousarray(c_loc, dtype=np.float64),
+                float(r_c),
+            ),
+        )
 
     # ------------------------------------------------------------------------------------
     def valid(
@@ -803,9 +878,10 @@ class TaskScene:
         ignore_static: bool,
     ) -> bool:
         """:meth:`_check_reference`'s verdict and check count, with the narrow phase only on
-        the pairs whose bounds overlap (:mod:`planning_core.motion.scene_fast`). The batch is
-        pre-tested in growing chunks: an invalid batch is usually decided within its first
-        few configurations (bisection order), and the rest need no bounds then."""
+        the pairs whose bounds overlap (:mod:`planning_core.motion.scene_fast`,
+        :mod:`planning_core.motion.scene_kernels`). The batch is pre-tested in growing chunks:
+        an invalid batch is usually decided within its first few configurations (bisection
+        order), and the rest need no bounds then."""
         w = self.worlds
         carry = carrying and self.carried_obj is not None and self.carried is not None
         carried_world = w.for_carried(ignore_neighbours, ignore_static) if carry else None
@@ -820,18 +896,98 @@ class TaskScene:
     def _chunk_valid(
         self, flange: FloatArray, poses: FloatArray, carried_world: CollisionWorld | None
     ) -> bool:
-        """One chunk of :meth:`_check_fast` (``carried_world``: None when not carrying)."""
-        col = self.collider
-        n = len(flange)
-        n_links = self._n_links
+        """One chunk of :meth:`_check_fast` (``carried_world``: None when not carrying): the
+        movers posed in numpy (these poses go to fcl), the candidate pairs from the compiled
+        pre-test (:mod:`.scene_kernels`; the numpy one of :mod:`.scene_fast` where the kernel
+        leaves a sphere test to it, or with ``KERNEL_PRETEST`` off), then fcl on those pairs."""
+        movers_T, tool_T, carried_T = self._mover_poses(flange, poses, carried_world)
+        pairs = self._kernel_pairs(movers_T, carried_world) if KERNEL_PRETEST else None
+        if pairs is None:
+            pairs = self._numpy_pairs(movers_T, poses, tool_T, carried_T, carried_world)
+        table = self._table(carried_world)
+        starts, a_all, b_all, pose_starts, pose_ids = pairs
+        for j in range(len(flange)):
+            self.checks += 1
+            self.counter[0] += 1
+            s, e = starts[j], starts[j + 1]
+            if s == e:
+                continue
+            Tj = movers_T[j]
+            for m in pose_ids[pose_starts[j] : pose_starts[j + 1]]:
+                set_pose(table[m], Tj[m])
+            for i in range(s, e):
+                if _collide(table[a_all[i]], table[b_all[i]]):
+                    return False
+        return True
+
+    def _mover_poses(
+        self, flange: FloatArray, poses: FloatArray, carried_world: CollisionWorld | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """The movers' poses (N, M, 4, 4): links, tool pieces, the carried part when carrying
+        (``carried_world`` not None), in numpy as the reference computes them (fcl gets these);
+        and the tool's (N, K, 4, 4) and carried part's (N, 4, 4) alone."""
         tool_T = np.einsum("nij,kjl->nkil", flange, self._tool_poses)  # (N, K, 4, 4)
-        centres = np.einsum("nlij,lj->nli", poses[:, :, :3, :3], col.sphere_c) + poses[:, :, :3, 3]
         parts = [poses, tool_T]
+        carried_T = None
         if carried_world is not None:
             assert self.carried is not None
             carried_T = flange @ self.carried.in_flange
             parts.append(carried_T[:, None])
-        movers_T = np.concatenate(parts, axis=1)  # (N, M, 4, 4)
+        return np.concatenate(parts, axis=1), tool_T, carried_T
+
+    def _table(self, carried_world: CollisionWorld | None) -> list[fcl.CollisionObject]:
+        """The objects the pair indices refer to: the movers (with the carried part when
+        carrying), the world's objects, the carried part's world's (cached per world)."""
+        key = id(carried_world)
+        hit = self._tables.get(key)
+        if hit is not None and hit[0] is carried_world:
+            return hit[1]
+        m_all = len(self._movers) if carried_world is not None else self._n_links + self._n_tool
+        table = list(self._movers[:m_all]) + self.worlds.world.objects
+        if carried_world is not None:
+            table += carried_world.objects
+        self._tables[key] = (carried_world, table)
+        return table
+
+    def _kernel_pairs(self, movers_T: FloatArray, carried_world: CollisionWorld | None) -> _Pairs | None:
+        """:func:`scene_kernels.chunk_pairs` on the chunk; None where it leaves the chunk to
+        numpy (a sphere distance at its threshold, within rounding)."""
+        k = self._kernel_args
+        w = _index_args(self.worlds.world.index)
+        if carried_world is not None:
+            boxes, carried, c = k.boxes, k.carried, _index_args(carried_world.index)
+        else:
+            boxes, carried, c = k.boxes_free, -1, _NO_INDEX
+        starts, first, second, pose_starts, pose_ids, ambiguous = scene_kernels.chunk_pairs(
+            movers_T,
+            *boxes,
+            KDOP_AXES,
+            BOUNDS_EPS_M,
+            k.robot,
+            *w,
+            carried,
+            *c,
+            *k.spheres,
+            scene_kernels.SPHERE_TOL_M,
+        )
+        if ambiguous:
+            return None
+        return starts.tolist(), first.tolist(), second.tolist(), pose_starts.tolist(), pose_ids.tolist()
+
+    def _numpy_pairs(
+        self,
+        movers_T: FloatArray,
+        poses: FloatArray,
+        tool_T: FloatArray,
+        carried_T: FloatArray | None,
+        carried_world: CollisionWorld | None,
+    ) -> _Pairs:
+        """The numpy pre-test (:mod:`.scene_fast`, the reference of the kernel): the pairs of
+        :meth:`_kernel_pairs`, from the same poses."""
+        col = self.collider
+        n = len(movers_T)
+        n_links = self._n_links
+        centres = np.einsum("nlij,lj->nli", poses[:, :, :3, :3], col.sphere_c) + poses[:, :, :3, 3]
         m_all = movers_T.shape[1]
         boxes = self._boxes if carried_world is not None else self._boxes_free
         lo, hi, box_c, box_R = boxes.bounds(movers_T)
@@ -839,7 +995,6 @@ class TaskScene:
         # movers followed by the world's objects (and the carried part's world's); every
         # category keeps the reference's argument order
         world = self.worlds.world
-        table: list[fcl.CollisionObject] = list(self._movers[:m_all]) + world.objects
         rm = self._robot_movers
         k, mi, wi = world.index.query_swept(lo[:, rm], hi[:, rm])
         cfg = [k]
@@ -867,9 +1022,9 @@ class TaskScene:
             ma.append(ti + n_links)
             mb.append(links[li])
         if carried_world is not None:
+            assert carried_T is not None
             c = m_all - 1
-            off = len(table)
-            table += carried_world.objects
+            off = m_all + len(world.objects)
             k, _, wj = carried_world.index.query_swept(lo[:, c : c + 1], hi[:, c : c + 1])
             cfg.append(k)
             first.append(wj + off)  # the world's object first, as in the manager's callback
@@ -894,19 +1049,13 @@ class TaskScene:
         order = np.argsort(k_all, kind="stable")
         a_all = np.concatenate(first)[order].tolist()
         b_all = np.concatenate(second)[order].tolist()
-        bounds = np.searchsorted(k_all[order], np.arange(n + 1)).tolist()
+        starts = np.searchsorted(k_all[order], np.arange(n + 1)).tolist()
+        pose_starts, pose_ids = [0], []
         for j in range(n):
-            self.checks += 1
-            self.counter[0] += 1
-            s, e = bounds[j], bounds[j + 1]
-            if s == e:
-                continue
-            for m in {x for x in (*a_all[s:e], *b_all[s:e]) if x < m_all}:
-                set_pose(table[m], movers_T[j, m])
-            for i in range(s, e):
-                if _collide(table[a_all[i]], table[b_all[i]]):
-                    return False
-        return True
+            s, e = starts[j], starts[j + 1]
+            pose_ids += sorted({x for x in (*a_all[s:e], *b_all[s:e]) if x < m_all})
+            pose_starts.append(len(pose_ids))
+        return starts, a_all, b_all, pose_starts, pose_ids
 
     def _check_reference(
         self,

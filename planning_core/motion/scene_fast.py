@@ -24,6 +24,12 @@ invalid one, so the number of checks counted (the planner's deterministic budget
 The world index groups the fixed objects into small leaves by position (a two-level
 hierarchy) so a moving object is tested against the leaves' bounds first, then only against
 the members of the leaves it overlaps.
+
+The planner runs these pre-tests compiled (:mod:`planning_core.motion.scene_kernels`, same
+formulas in scalar loops; numpy's per-call overhead on chunks of a few dozen configurations
+cost more than the arithmetic); the numpy functions here are their reference
+(``tests/motion/test_motion_scene_kernels.py``) and decide a chunk where the kernel leaves a
+sphere test at its threshold to them.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from planning_core.assembly import Assembly, load_assembly
 from planning_core.assembly.model import Tool
 from planning_core.cell import Cell, default_cell, product_on_stage
 from planning_core.motion import MotionOptions, scene_fast
+from planning_core.motion import scene as scene_mod
 from planning_core.motion.context import MotionContext
 from planning_core.motion.scene import TaskScene
 from planning_core.samples import generate_product
@@ -133,7 +134,13 @@ def _batch(scene: TaskScene, Q: np.ndarray, flags: dict[str, bool], fast: bool) 
         scene.fast = True
 
 
-def test_fast_check_gives_the_reference_verdicts(context: MotionContext) -> None:
+@pytest.mark.parametrize("pretest", ["kernel", "numpy"])
+def test_fast_check_gives_the_reference_verdicts(
+    context: MotionContext, monkeypatch: pytest.MonkeyPatch, pretest: str
+) -> None:
+    """With the compiled pre-test (:mod:`planning_core.motion.scene_kernels`) and with the
+    numpy one it replaces (its reference, and its fallback at a sphere threshold)."""
+    monkeypatch.setattr(scene_mod, "KERNEL_PRETEST", pretest == "kernel")
     rng = np.random.default_rng(12)
     valid = invalid = 0
     for scene, Q, flags in _scenes(context, rng):
@@ -154,8 +161,10 @@ def test_a_broken_fast_path_is_caught(
     context: MotionContext, monkeypatch: pytest.MonkeyPatch, broken: str
 ) -> None:
     """Movers' k-DOP bounds shrunk to 60 % (world pairs that touch are skipped), or every box
-    pair declared apart (self, tool-link and carried-link pairs skipped): the comparison
-    must notice."""
+    pair declared apart (self, tool-link and carried-link pairs skipped), in the numpy
+    pre-test: the comparison must notice (the compiled one's breaks:
+    ``tests/motion/test_motion_scene_kernels.py``)."""
+    monkeypatch.setattr(scene_mod, "KERNEL_PRETEST", False)
     bounds = scene_fast.MovingBoxes.bounds
 
     def shrunk(self: scene_fast.MovingBoxes, T: np.ndarray) -> tuple[np.ndarray, ...]:
