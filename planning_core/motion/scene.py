@@ -53,7 +53,7 @@ calls; see :mod:`planning_core.motion.scene_fast`, compiled in
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -547,6 +547,25 @@ class FastChain:
         F = self.base @ self.robot.frames(Q)
         return F[:, -1], F[:, self.link_index]
 
+    @property
+    def rows_independent(self) -> bool:
+        """Whether :meth:`batch_rows` may compute a batch's rows apart (the chain's own FK;
+        an arm model's fallback is not known to)."""
+        return self.ok and self.robot is not None
+
+    def batch_rows(self, Q: FloatArray, s: int, e: int) -> tuple[FloatArray, FloatArray]:
+        """Rows ``s:e`` of ``batch(Q)``, computed from those rows alone, bit for bit: the
+        batched FK of a configuration is one small matrix product per step, whatever else
+        is in the batch, but a batch of *one* takes the scalar FK of ``chain_frames``, which
+        rounds differently, so a lone row of a longer batch is computed with a neighbour
+        (``tests/motion/test_motion_scene_kernels.py`` compares them)."""
+        if e - s == 1 and len(Q) > 1:
+            lo = s - 1 if s > 0 else s
+            flange, poses = self.batch(Q[lo : lo + 2])
+            i = s - lo
+            return flange[i : i + 1], poses[i : i + 1]
+        return self.batch(Q[s:e])
+
 
 class ArmCollider:
     """Collision objects of one arm's moving links, posed from joint values.
@@ -843,7 +862,13 @@ class TaskScene:
             self.counter[0] += 1
             return False
         Q = Q[_van_der_corput(len(Q))]
-        flange, poses = self.collider.chain.batch(Q)
+        chain = self.collider.chain
+        if self._use_fast(len(Q)) and chain.rows_independent:
+            # the FK chunk by chunk: a batch that fails early needs only its first poses
+            return self._check_fast_rows(
+                len(Q), lambda s, e: chain.batch_rows(Q, s, e), carrying, ignore_neighbours, ignore_static
+            )
+        flange, poses = chain.batch(Q)
         return self._check(flange, poses, carrying, ignore_neighbours, ignore_static)
 
     def segment_valid(self, a: FloatArray, b: FloatArray, step: float, carrying: bool = False) -> bool:
@@ -863,11 +888,14 @@ class TaskScene:
     ) -> bool:
         """All configurations valid? (flange (N, 4, 4), link poses (N, L, 4, 4), in the order
         they are decided; counts one check per configuration decided)."""
-        # a short batch is cheaper the plain way (the fast path's numpy set-up costs about
-        # as much as the reference's checks of a handful of configurations): same verdicts
-        if self.fast and (len(flange) >= FAST_MIN_BATCH or self.fast_always):
+        if self._use_fast(len(flange)):
             return self._check_fast(flange, poses, carrying, ignore_neighbours, ignore_static)
         return self._check_reference(flange, poses, carrying, ignore_neighbours, ignore_static)
+
+    def _use_fast(self, n: int) -> bool:
+        """Whether a batch of ``n`` configurations takes the fast path (same verdicts): a
+        batch shorter than ``FAST_MIN_BATCH`` is cheaper the plain way."""
+        return self.fast and (n >= FAST_MIN_BATCH or self.fast_always)
 
     def _check_fast(
         self,
@@ -881,14 +909,29 @@ class TaskScene:
         the pairs whose bounds overlap (:mod:`planning_core.motion.scene_fast`,
         :mod:`planning_core.motion.scene_kernels`). The batch is pre-tested in growing chunks:
         an invalid batch is usually decided within its first few configurations (bisection
-        order), and the rest need no bounds then."""
+        order), and the rest need no bounds (nor, from ``valid_many``, FK) then."""
+        return self._check_fast_rows(
+            len(flange), lambda s, e: (flange[s:e], poses[s:e]), carrying, ignore_neighbours, ignore_static
+        )
+
+    def _check_fast_rows(
+        self,
+        n: int,
+        rows: Callable[[int, int], tuple[FloatArray, FloatArray]],
+        carrying: bool,
+        ignore_neighbours: bool,
+        ignore_static: bool,
+    ) -> bool:
+        """:meth:`_check_fast` of ``n`` configurations whose (flange, link poses) ``rows(s, e)``
+        gives chunk by chunk."""
         w = self.worlds
         carry = carrying and self.carried_obj is not None and self.carried is not None
         carried_world = w.for_carried(ignore_neighbours, ignore_static) if carry else None
-        n, s, size = len(flange), 0, FAST_FIRST_CHUNK
+        s, size = 0, FAST_FIRST_CHUNK
         while s < n:
             e = min(n, s + size)
-            if not self._chunk_valid(flange[s:e], poses[s:e], carried_world):
+            flange, poses = rows(s, e)
+            if not self._chunk_valid(flange, poses, carried_world):
                 return False
             s, size = e, size * FAST_CHUNK_GROWTH
         return True

@@ -1,5 +1,6 @@
 """The compiled pre-test of the fast collision check (:mod:`planning_core.motion.scene_kernels`)
-against the numpy one it replaces (:mod:`planning_core.motion.scene_fast`, kept as its reference).
+against the numpy one it replaces (:mod:`planning_core.motion.scene_fast`, kept as its reference),
+and the chunked FK of ``TaskScene.valid_many`` against the whole-batch FK.
 
 The scenes are those of ``test_motion_scene_fast.py`` (a generated product and bundled real CAD,
 several product states, both arms, every tool kind, free and carrying with the extraction's
@@ -129,7 +130,7 @@ def _compare(context: MotionContext, truth_every: int = 3) -> dict[str, int]:
         cw = _carried_world(scene, flags)
         chain = scene.collider.chain
         for s, e in _chunks(len(Q)):
-            flange, poses = chain.batch(Q[s:e])
+            flange, poses = chain.batch_rows(Q, s, e)
             movers_T, tool_T, carried_T = scene._mover_poses(flange, poses, cw)
             kp = scene._kernel_pairs(movers_T, cw)
             if kp is None:  # a sphere distance at its threshold: numpy decides the chunk
@@ -255,6 +256,38 @@ def test_a_broken_kernel_is_caught(context: MotionContext, monkeypatch: pytest.M
         _compare(context, truth_every=1)
 
 
+@pytest.mark.parametrize("arm", [0, 1])
+def test_chunked_fk_is_bit_identical(arm: int) -> None:
+    """``FastChain.batch_rows`` (the FK of a chunk alone, as ``valid_many`` computes it)
+    against the rows of the whole batch's FK, bit for bit, for the chunks ``_check_fast``
+    makes and for arbitrary ones (a lone row of a longer batch included)."""
+    cell = Cell.build(default_cell(True))
+    chain = scene_mod.ArmCollider(cell.arms[arm]).chain
+    assert chain.rows_independent
+    a = cell.arms[arm]
+    rng = np.random.default_rng(arm)
+    rows = 0
+    for n in (1, 2, 3, 8, 9, 33, 41, 170, 300):
+        for _ in range(4):
+            Q = rng.uniform(a.lower, a.upper, size=(n, len(a.lower)))
+            F, P = chain.batch(Q)
+            cuts: list[tuple[int, int]] = []
+            s, size = 0, scene_mod.FAST_FIRST_CHUNK
+            while s < n:
+                cuts.append((s, min(n, s + size)))
+                s, size = s + size, size * scene_mod.FAST_CHUNK_GROWTH
+            for _ in range(6):
+                s = int(rng.integers(0, n))
+                cuts.append((s, int(rng.integers(s + 1, n + 1))))
+            cuts += [(i, i + 1) for i in range(min(n, 5))] + [(n - 1, n)]
+            for s, e in cuts:
+                f, p = chain.batch_rows(Q, s, e)
+                assert f.tobytes() == np.ascontiguousarray(F[s:e]).tobytes()
+                assert p.tobytes() == np.ascontiguousarray(P[s:e]).tobytes()
+                rows += e - s
+    assert rows > 5000
+
+
 def _rotations(rng: np.random.Generator, n: int) -> np.ndarray:
     """Random rotation matrices (n, 3, 3), with some near an axis (aligned boxes, where one
     face normal alone separates)."""
@@ -359,7 +392,7 @@ def test_kernel_world_candidates_match_the_index(context: MotionContext) -> None
             continue
         index = scene.worlds.world.index
         for s, e in _chunks(len(Q)):
-            flange, poses = scene.collider.chain.batch(Q[s:e])
+            flange, poses = scene.collider.chain.batch_rows(Q, s, e)
             movers_T, _, _ = scene._mover_poses(flange, poses, None)
             lo, hi, _, _ = scene._boxes_free.bounds(movers_T)
             rm = scene._robot_movers
