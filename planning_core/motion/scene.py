@@ -48,7 +48,8 @@ Two ways to decide a batch, with the same answers: ``TaskScene._check_reference`
 broad phase, one Python callback per overlapping pair) and ``TaskScene._check_fast``
 (conservative pre-tests that only drop pairs fcl would find apart, then the same narrow-phase
 calls; see :mod:`planning_core.motion.scene_fast`, compiled in
-:mod:`planning_core.motion.scene_kernels`). The fast one is used from two configurations on.
+:mod:`planning_core.motion.scene_kernels`). The fast one decides every batch, single
+configurations included.
 """
 
 from __future__ import annotations
@@ -676,7 +677,10 @@ FAST_CHECK = True
 KERNEL_PRETEST = True
 """The fast path's pre-test is the compiled one (:mod:`.scene_kernels`; False: the numpy one)."""
 FAST_FIRST_CHUNK = 8
-FAST_MIN_BATCH = 2
+FAST_MIN_BATCH = 1
+"""Batches shorter than this take the reference path: with the numpy pre-test a single
+configuration was cheaper that way (2); the compiled one is ~5x cheaper than the reference
+for one configuration too (``bench/motion_check.py``)."""
 FAST_CHUNK_GROWTH = 4
 
 
