@@ -33,8 +33,7 @@ fi
 # whenever a kernel module changes), so the first plan does not pay for it.
 kstamp=.venv/.disasm-kernels-compiled
 kernels=$(grep -rl --include='*.py' 'from planning_core.jit import' planning_core || true)
-if [ "${DISASM_SEQUENCE_KERNELS:-1}" != "0" ] && [ -n "$kernels" ] \
-  && { [ ! -f "$kstamp" ] || [ -n "$(find $kernels -newer "$kstamp")" ]; }; then
+if [ -n "$kernels" ] && { [ ! -f "$kstamp" ] || [ -n "$(find $kernels -newer "$kstamp")" ]; }; then
   tmp=$(mktemp -d)
   if ! log=$(.venv/bin/python -m disasm_cli.main plan sample:fig3 --out "$tmp" 2>&1); then
     echo "$log" >&2
