@@ -42,7 +42,9 @@ from planning_core.errors import PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
 from planning_core.motion.options import MotionOptions
-from planning_core.motion.scene import SceneWorlds
+from planning_core.motion.reach_worlds import BoundedTool, PosedProduct, mover_bounds
+from planning_core.motion.scene import CollisionWorld, SceneWorlds, ToolSpec
+from planning_core.motion.scene_fast import MovingBoxes
 from planning_core.motion.stage import allowed_angles, arm_facing, facing_camera
 
 if TYPE_CHECKING:
@@ -95,10 +97,123 @@ def reachability(
     cancel: Callable[[], bool] | None = None,
     sampler: GraspSampler | None = None,
 ) -> Reachability:
-    """Reachability of every part by every arm (see the module docstring)."""
+    """Reachability of every part by every arm (see the module docstring).
+
+    The worlds "cell + every part but p and its blockers along d" are views of the product
+    posed once per stage angle (:mod:`planning_core.motion.reach_worlds`): the same verdicts
+    as one world built per question (:func:`_reachability_reference`), without the O(n^2)
+    building."""
+    return _reachability(assembly, structure, cell, options, progress, cancel, sampler, shared=True)
+
+
+def _reachability_reference(
+    assembly: Assembly,
+    structure: StructureAnalysis,
+    cell: Cell,
+    options: MotionOptions | None = None,
+    progress: Callable[[float, dict[str, Any]], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    sampler: GraspSampler | None = None,
+) -> Reachability:
+    """:func:`reachability` with a new fcl world of the remaining parts built for every
+    question (``MotionContext.worlds``): the plain way, kept as the shared worlds' reference
+    (``tests/motion/test_motion_reach_fast.py``)."""
+    return _reachability(assembly, structure, cell, options, progress, cancel, sampler, shared=False)
+
+
+class _Worlds:
+    """The obstacles of one (part, removal direction) question at a product transform: the
+    static cell and every part except ``excluded`` (the part and its blockers along the
+    direction). ``shared``: views of a :class:`PosedProduct` per transform; otherwise a
+    world built per question (the reference)."""
+
+    def __init__(self, ctx: MotionContext, shared: bool) -> None:
+        self.ctx = ctx
+        self.shared = shared
+        self._products: dict[bytes, PosedProduct] = {}
+        self._bounded: dict[int, tuple[ToolSpec, BoundedTool]] = {}
+        self._movers: dict[tuple[int, int], MovingBoxes] = {}
+        self._names = [p.name for p in ctx.assembly.parts]
+
+    def product(self, T: npt.NDArray[np.float64]) -> PosedProduct:
+        key = np.asarray(T, dtype=float).tobytes()
+        if key not in self._products:
+            c = self.ctx.cell
+            self._products[key] = PosedProduct(
+                list(c.static_objects), list(c.static_names), self.ctx.parts, self._names, T
+            )
+        return self._products[key]
+
+    def tool_world(self, others: list[int], excluded: set[int], T: npt.NDArray[np.float64]) -> CollisionWorld:
+        """The world the grasp sampler tests the tool against."""
+        if not self.shared:
+            return self.ctx.worlds(others, T, 0, None).world
+        return self.product(T).excluding(excluded)
+
+    def sampler_tool(self, spec: ToolSpec) -> ToolSpec:
+        """The tool as handed to the grasp sampler: with bounds on its pieces when shared."""
+        if not self.shared:
+            return spec
+        hit = self._bounded.get(id(spec))
+        if hit is None or hit[0] is not spec:
+            hit = (spec, BoundedTool.of_spec(spec))
+            self._bounded[id(spec)] = hit
+        return hit[1]
+
+    def arm_worlds(
+        self, others: list[int], excluded: set[int], T: npt.NDArray[np.float64], arm: int
+    ) -> Callable[[npt.NDArray[np.float64], ToolSpec], SceneWorlds]:
+        """``f(q, tool)``: the worlds the arm at ``q`` with ``tool`` is checked against. When
+        shared, only the parts whose bounds overlap some link's or tool piece's bounds at
+        ``q`` (the others are apart from every moving object: the same verdict); otherwise
+        one world of ``others`` built on the first call (the reference)."""
+        if self.shared:
+            return lambda q, spec: self._near(excluded, T, arm, spec, q)
+        built: list[SceneWorlds] = []
+
+        def per_part(q: npt.NDArray[np.float64], spec: ToolSpec) -> SceneWorlds:
+            if not built:
+                built.append(self.ctx.worlds(others, T, arm, None))
+            return built[0]
+
+        return per_part
+
+    def _near(
+        self,
+        excluded: set[int],
+        T: npt.NDArray[np.float64],
+        arm: int,
+        spec: ToolSpec,
+        q: npt.NDArray[np.float64],
+    ) -> SceneWorlds:
+        col = self.ctx.colliders[arm]
+        flange, poses = col.chain.poses(q)
+        tool_poses = [flange @ P for _, P in spec.pieces]
+        key = (arm, id(spec))
+        boxes = self._movers.get(key)
+        if boxes is None:
+            k = len(spec.pieces)
+            tool_boxes = list(spec.boxes) if len(spec.boxes) == k else [None] * k
+            boxes = MovingBoxes([*col.boxes, *tool_boxes])
+            self._movers[key] = boxes
+        lo, hi = mover_bounds(boxes, np.asarray([*poses, *tool_poses], dtype=float))
+        return SceneWorlds(self.product(T).near_world(excluded, lo, hi))
+
+
+def _reachability(
+    assembly: Assembly,
+    structure: StructureAnalysis,
+    cell: Cell,
+    options: MotionOptions | None,
+    progress: Callable[[float, dict[str, Any]], None] | None,
+    cancel: Callable[[], bool] | None,
+    sampler: GraspSampler | None,
+    shared: bool,
+) -> Reachability:
     o = options or MotionOptions()
     t0 = time.perf_counter()
     ctx = MotionContext.build(assembly, structure, cell, o, sampler)
+    worlds = _Worlds(ctx, shared)
     rng = np.random.default_rng(o.seed)
     n, m = structure.n, len(cell.arms)
     matrix = np.zeros((n, m), dtype=bool)
@@ -150,7 +265,8 @@ def reachability(
                     ):
                         continue
                     blockers = set(np.flatnonzero(structure.blocking[d, p]).tolist())
-                    others = [j for j in range(n) if j != p and j not in blockers]
+                    excluded = blockers | {p}
+                    others = [] if shared else [j for j in range(n) if j not in excluded]
                     tool = tools[0]
                     tc = cell.config.tool(tool)
                     # a library driver: its fittings for the head, first that reaches wins
@@ -165,12 +281,12 @@ def reachability(
                         if key not in grasp_cache:
                             # sampled once at angle 0 against the product and the cell (the
                             # stage body is rotation-symmetric); the cell check is redone per angle
-                            world0 = ctx.worlds(others, T0, a, None).world
+                            world0 = worlds.tool_world(others, excluded, T0)
                             found = ctx.sampler.sample(
                                 ctx.target(p, d, T0),
                                 ctx.part_mesh(p, T0),
                                 [world0],
-                                (ctx.grasp_config(tool, fit), ctx.tool(tool, p, fit)),
+                                (ctx.grasp_config(tool, fit), worlds.sampler_tool(ctx.tool(tool, p, fit))),
                                 rng,
                                 o.reach_grasp_candidates,
                             )
@@ -179,7 +295,8 @@ def reachability(
                         if not grasps:
                             why = "grasp: " + (none_reason or f"no collision-free {hand.value} grasp")
                             continue
-                        ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, others, T, rng, fit)
+                        arm_worlds = worlds.arm_worlds(others, excluded, T, a)
+                        ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, rng, fit, arm_worlds)
                         if ok:
                             matrix[p, a] = True
                             witness[(p, a)] = angle
@@ -256,17 +373,16 @@ def _any_reachable(
     part: int,
     grasps: list[Grasp],
     rotate: npt.NDArray[np.float64],
-    others: list[int],
-    T: npt.NDArray[np.float64],
     rng: np.random.Generator,
-    fitting: Fitting | None = None,
+    fitting: Fitting | None,
+    arm_worlds: Callable[[npt.NDArray[np.float64], ToolSpec], SceneWorlds],
 ) -> tuple[bool, str]:
-    """First grasp (carried to the stage angle by ``rotate``) the arm reaches collision-free."""
+    """First grasp (carried to the stage angle by ``rotate``) the arm reaches collision-free;
+    ``arm_worlds(q, tool)``: the fixed worlds to check the arm at ``q`` with ``tool`` against."""
     o = ctx.options
     a = ctx.cell.arms[arm]
     spec = ctx.tool(tool, part, fitting)
     why = "IK: no solution at the grasp"
-    worlds: SceneWorlds | None = None
     for g in grasps:
         tcp = rotate @ g.tcp
         if spec.collides_at_tcp(tcp, [ctx.static]):
@@ -281,8 +397,7 @@ def _any_reachable(
         if a.ik(spec.flange_from_tcp(pre), seed=q, rng=rng, attempts=o.reach_ik_attempts) is None:
             why = a.no_ik_reason(spec.flange_from_tcp(pre), "pre-grasp")
             continue
-        if worlds is None:
-            worlds = ctx.worlds(others, T, arm, None)
+        worlds = arm_worlds(q, spec)
         scene = ctx.scene(arm, tool, worlds, part=part, fitting=fitting)
         if not scene.valid(q):
             why = "collision: arm at the grasp configuration"
