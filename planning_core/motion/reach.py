@@ -265,8 +265,9 @@ def _reachability(
                     ):
                         continue
                     blockers = set(np.flatnonzero(structure.blocking[d, p]).tolist())
-                    excluded = blockers | {p}
-                    others = [] if shared else [j for j in range(n) if j not in excluded]
+                    excluded = blockers | {p}  # the shared worlds' exclusion
+                    # the reference's own list, as the motion level always built it
+                    others = [] if shared else [j for j in range(n) if j != p and j not in blockers]
                     tool = tools[0]
                     tc = cell.config.tool(tool)
                     # a library driver: its fittings for the head, first that reaches wins
