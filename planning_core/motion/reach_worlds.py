@@ -49,6 +49,10 @@ FloatArray = npt.NDArray[np.float64]
 
 _REQUEST = fcl.CollisionRequest()
 
+RECENT_HITS = 3
+"""Objects a tool piece hit last that :meth:`ExcludingWorld.collides` tries first (a miss
+among them costs one narrow-phase call, mostly the BVH root's box test)."""
+
 
 class PosedProduct:
     """The static cell followed by every part of the product at one product transform, each
@@ -117,8 +121,9 @@ class ExcludingWorld(CollisionWorld):
         self._index = None
         self._keep = np.zeros(len(product.objects), dtype=bool)
         self._keep[ids] = True
-        # per tool piece (its box's id; 0: any other object): the kept object it hit last
-        self._last_hit: dict[int, int] = {}
+        # per tool piece (its box's id; 0: any other object): the kept objects it hit last,
+        # most recent first (at most RECENT_HITS)
+        self._recent: dict[int, list[int]] = {}
 
     def __getattr__(self, name: str) -> Any:
         # only reached for attributes not set in __init__: the broad-phase manager of the
@@ -137,24 +142,29 @@ class ExcludingWorld(CollisionWorld):
         fcl's manager calls back.)
 
         The verdict is the OR over the kept objects, so the order they are tried in is free:
-        the object this tool piece hit last is tried first, without any bounds (the grasp
-        sampler rejects most candidates, and consecutive candidates of one part mostly hit
-        the same neighbour); then the narrow phase runs on the kept objects whose bounds
+        the objects this tool piece hit last (``RECENT_HITS``) are tried first, without any
+        bounds (the grasp sampler rejects most candidates, and consecutive candidates of one
+        part mostly hit the same few neighbours); then the narrow phase runs on the kept objects whose bounds
         overlap ``obj``'s. An object without bounds is asked of the kept objects' manager,
         like the per-part world."""
         objects = self.product.objects
         key = id(obj.box) if isinstance(obj, BoxedPiece) else 0
-        last = self._last_hit.get(key)
-        if last is not None and fcl.collide(objects[last], obj, _REQUEST, fcl.CollisionResult()) > 0:
-            return True
+        recent = self._recent.setdefault(key, [])
+        for i in recent:
+            if fcl.collide(objects[i], obj, _REQUEST, fcl.CollisionResult()) > 0:
+                if i != recent[0]:  # most recent first
+                    recent.remove(i)
+                    recent.insert(0, i)
+                return True
         bounds = obj.kdop() if isinstance(obj, BoxedPiece) else getattr(obj, "bounds", None)
         if bounds is None:
             return super().collides(obj)
         pr = self.product
         near = self._keep & np.all((pr.lo <= bounds[1]) & (bounds[0] <= pr.hi), axis=1)
         for i in np.flatnonzero(near).tolist():
-            if i != last and fcl.collide(objects[i], obj, _REQUEST, fcl.CollisionResult()) > 0:
-                self._last_hit[key] = i
+            if i not in recent and fcl.collide(objects[i], obj, _REQUEST, fcl.CollisionResult()) > 0:
+                recent.insert(0, i)
+                del recent[RECENT_HITS:]
                 return True
         return False
 
