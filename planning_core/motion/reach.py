@@ -136,6 +136,7 @@ class _Worlds:
         self._names = [p.name for p in ctx.assembly.parts]
 
     def product(self, T: npt.NDArray[np.float64]) -> PosedProduct:
+        """The static cell and every part posed by ``T``, built on the first question at it."""
         key = np.asarray(T, dtype=float).tobytes()
         if key not in self._products:
             c = self.ctx.cell
@@ -186,6 +187,8 @@ class _Worlds:
         spec: ToolSpec,
         q: npt.NDArray[np.float64],
     ) -> SceneWorlds:
+        """The static cell and the kept parts near the arm's links and tool pieces at ``q``
+        (their boxes' bounds, every link: a superset of the ones ``TaskScene`` checks)."""
         col = self.ctx.colliders[arm]
         flange, poses = col.chain.poses(q)
         tool_poses = [flange @ P for _, P in spec.pieces]

@@ -7,25 +7,28 @@ parts per question (``MotionContext.worlds``) costs O(n) each, O(n^2) over the p
 fcl's broad phase then calls back into Python for every pair whose loose boxes overlap.
 
 Here the static cell and every part are posed once per product transform
-(:class:`PosedProduct`, with the parts' k-DOP bounds and a :class:`WorldIndex` over them), and
-a question is answered against that shared pose *ignoring* the excluded parts:
+(:class:`PosedProduct`, with every object's k-DOP bounds in one array), and a question is
+answered against that shared pose *ignoring* the excluded parts:
 
 * :class:`ExcludingWorld` (the tool test): a :class:`CollisionWorld` whose ``objects`` and
   ``labels`` are exactly those of the per-part world (static cell, then the kept parts in
   index order), so ``hits`` (failure reasons) is unchanged; its ``collides`` hands to fcl's
   narrow phase only the kept objects whose bounds overlap the query object's bounds
-  (:class:`BoundedTool` gives the tool pieces bounds). A pair whose bounds are apart cannot
-  be reported colliding by fcl (the argument of :mod:`planning_core.motion.scene_fast`), and
-  the verdict is the OR over the pairs, so it is the per-part world's verdict. A query object
-  without bounds falls back to a broad-phase manager of the kept objects, built on first use.
+  (:class:`BoundedTool` gives the tool pieces bounds), after the few objects the same piece
+  hit last. A pair whose bounds are apart cannot be reported colliding by fcl (the argument
+  of :mod:`planning_core.motion.scene_fast`), and the verdict is the OR over the pairs, in
+  whatever order, so it is the per-part world's verdict. ``hits`` lists the same labels in
+  the same order, narrow-phasing only the overlapping ones. A query object without bounds
+  falls back to a broad-phase manager of the kept objects, built on first use.
 * :meth:`PosedProduct.near_world` (the arm test): a real :class:`CollisionWorld` of the static
   cell and only those kept parts whose bounds overlap the bounds of some arm link or tool
   piece at the configuration. Every part left out is apart from every moving object, so the
   :class:`~planning_core.motion.scene.TaskScene` verdict equals the one against the full
   per-part world.
 
-Exclusion is by index, not by the objects fcl hands to a manager callback: python-fcl 0.7
-wraps each object anew for the callback, so ``o is registered`` never holds there.
+Exclusion is by index into the shared objects, not by the objects fcl hands to a manager
+callback: python-fcl 0.7 wraps each object anew for the callback (``o is registered`` never
+holds there, checked with 0.7.0.11), so one manager of every part cannot skip some of them.
 ``tests/motion/test_motion_reach_fast.py`` compares both worlds with the per-part ones and
 the whole reachability with the per-part reference (``reach._reachability_reference``).
 """
@@ -56,7 +59,8 @@ among them costs one narrow-phase call, mostly the BVH root's box test)."""
 
 class PosedProduct:
     """The static cell followed by every part of the product at one product transform, each
-    object created once (parts with their k-DOP bounds), and an index over their bounds."""
+    object created once (parts with their k-DOP bounds), and the bounds of all of them in
+    one (W, 13) pair of arrays."""
 
     def __init__(
         self,
@@ -72,9 +76,9 @@ class PosedProduct:
             parts, list(range(self.n_parts)), T
         )
         self.labels = list(static_names) + list(part_names)
-        # (W, 13) bounds of every object (the static cell's plain objects unbounded): one
-        # query tests them all in a single numpy expression, cheaper than an index's levels
-        # for one query object against a few hundred
+        # (W, 13) bounds of every object (a plain fcl object is unbounded: always a
+        # candidate): one query tests them all in a single numpy expression, cheaper than
+        # a hierarchical index for one query object against a few hundred
         bounds = object_bounds(self.objects)
         self.lo = np.ascontiguousarray(bounds[:, 0])
         self.hi = np.ascontiguousarray(bounds[:, 1])
