@@ -19,7 +19,8 @@ compares the two on random populations with ties and duplicates.
 from __future__ import annotations
 
 import random
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any, Literal
 
 import numpy as np
@@ -66,23 +67,36 @@ def _select_deap(
     nd: Literal["standard", "log"],
 ) -> list[int]:
     """``deap.tools.selNSGA3`` itself on individuals holding their index (the reference)."""
+    with _seeded_globals(py_seed, np_seed):
+        chosen = tools.selNSGA3(individuals(vectors), k, ref_points, nd=nd)
+    return [int(ind[0]) for ind in chosen]
+
+
+def individuals(vectors: Sequence[Sequence[float]]) -> list[Any]:
+    """DEAP individuals holding their index in ``vectors``, with those objectives (minimised)."""
     cls = _individual_class(len(vectors[0]))
     inds = []
     for i, v in enumerate(vectors):
         ind = cls([i])
         ind.fitness.values = tuple(v)
         inds.append(ind)
+    return inds
+
+
+@contextmanager
+def _seeded_globals(py_seed: int, np_seed: int) -> Iterator[None]:
+    """Python's and numpy's global generators seeded for DEAP's niching, their states restored
+    afterwards; floating-point warnings of the normalisation (a zero intercept) silenced."""
     py_state = random.getstate()
     np_state = np.random.get_state()
     random.seed(py_seed)
     np.random.seed(np_seed)
     try:
         with np.errstate(divide="ignore", invalid="ignore"):
-            chosen = tools.selNSGA3(inds, k, ref_points, nd=nd)
+            yield
     finally:
         random.setstate(py_state)
         np.random.set_state(np_state)
-    return [int(ind[0]) for ind in chosen]
 
 
 def nondominated_fronts(F: FloatArray, k: int) -> list[list[int]]:
@@ -127,23 +141,15 @@ def _select_fast(F: FloatArray, k: int, ref_points: FloatArray, py_seed: int, np
     fitnesses = F[order]
     best_point = np.min(fitnesses, axis=0)
     worst_point = np.max(fitnesses, axis=0)
-    py_state = random.getstate()
-    np_state = np.random.get_state()
-    random.seed(py_seed)
-    np.random.seed(np_seed)
-    try:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            extreme_points = emo.find_extreme_points(fitnesses, best_point)
-            front_worst = np.max(fitnesses[: len(order), :], axis=0)
-            intercepts = emo.find_intercepts(extreme_points, best_point, worst_point, front_worst)
-            niches, dist = emo.associate_to_niche(fitnesses, ref_points, best_point, intercepts)
-            niche_counts = np.zeros(len(ref_points), dtype=np.int64)
-            index, counts = np.unique(niches[: -len(fronts[-1])], return_counts=True)
-            niche_counts[index] = counts
-            chosen = order[: len(order) - len(fronts[-1])]
-            sel = len(chosen)
-            chosen += emo.niching(fronts[-1], k - sel, niches[sel:], dist[sel:], niche_counts)
-    finally:
-        random.setstate(py_state)
-        np.random.set_state(np_state)
+    with _seeded_globals(py_seed, np_seed):
+        extreme_points = emo.find_extreme_points(fitnesses, best_point)
+        # selNSGA3's "front worst" is taken over every member of the fronts, all of ``fitnesses``
+        intercepts = emo.find_intercepts(extreme_points, best_point, worst_point, worst_point)
+        niches, dist = emo.associate_to_niche(fitnesses, ref_points, best_point, intercepts)
+        niche_counts = np.zeros(len(ref_points), dtype=np.int64)
+        index, counts = np.unique(niches[: -len(fronts[-1])], return_counts=True)
+        niche_counts[index] = counts
+        chosen = order[: len(order) - len(fronts[-1])]
+        sel = len(chosen)
+        chosen += emo.niching(fronts[-1], k - sel, niches[sel:], dist[sel:], niche_counts)
     return [int(i) for i in chosen]

@@ -9,7 +9,7 @@ import pytest
 from deap import tools
 
 from planning_core.moea import das_dennis, select_nsga3
-from planning_core.moea.niching import _individual_class, _select_deap, nondominated_fronts
+from planning_core.moea.niching import _select_deap, individuals, nondominated_fronts
 
 
 def _population(rng: np.random.Generator, n: int, m: int) -> np.ndarray:
@@ -23,13 +23,7 @@ def _population(rng: np.random.Generator, n: int, m: int) -> np.ndarray:
 
 
 def _deap_fronts(F: np.ndarray, k: int) -> list[list[int]]:
-    cls = _individual_class(F.shape[1])
-    inds = []
-    for i, v in enumerate(F.tolist()):
-        ind = cls([i])
-        ind.fitness.values = tuple(v)
-        inds.append(ind)
-    return [[int(ind[0]) for ind in f] for f in tools.sortLogNondominated(inds, k)]
+    return [[int(ind[0]) for ind in f] for f in tools.sortLogNondominated(individuals(F.tolist()), k)]
 
 
 @pytest.mark.parametrize("m", [2, 3, 4])
