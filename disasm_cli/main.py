@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -102,6 +103,20 @@ def _options(args: argparse.Namespace) -> Any:
     return opts
 
 
+DEFAULT_PROCESSES_CAP = 2
+"""The CLI's default worker processes: the cores, at most this (the parallel parts of a plan
+are a minority of its time; more processes add memory, not speed, on a laptop)."""
+
+
+def _processes(args: argparse.Namespace) -> int:
+    n = getattr(args, "processes", None)
+    if n is None:
+        return min(DEFAULT_PROCESSES_CAP, os.cpu_count() or 1)
+    if n < 1:
+        raise InputError(f"--processes must be at least 1, got {n}", code="invalid-options", field="processes")
+    return int(n)
+
+
 def _emit(doc: Any, as_json: bool, text: str) -> None:
     if as_json:
         json.dump(doc, sys.stdout, indent=2)
@@ -152,7 +167,9 @@ def _run_levels(args: argparse.Namespace, upto: str) -> Any:
 
     assembly = _load_assembly(args.path, args.manifest, args.flat)
     cell = _load_cell(getattr(args, "cell", None), getattr(args, "robot_flip", False))
-    return plan(assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto)
+    return plan(
+        assembly, cell, _options(args), progress=_ProgressBar(), stop_after=upto, processes=_processes(args)
+    )
 
 
 def _level_command(args: argparse.Namespace, level: str, keys: tuple[str, ...]) -> int:
@@ -200,7 +217,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         opts = _options(args)
         opts.rotary_stage = stage  # the pipeline fixes the stage of the cell for "without"
         sys.stderr.write(f"planning {label}\n")
-        results[stage] = plan(assembly, cell, opts, progress=_ProgressBar())
+        results[stage] = plan(assembly, cell, opts, progress=_ProgressBar(), processes=_processes(args))
     comparison = compare_plans(results[True], results[False])
     if args.json:
         sys.stdout.write(json.dumps(comparison.to_json(), indent=2) + "\n")
@@ -348,6 +365,14 @@ def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
         "--no-unit-removal",
         action="store_true",
         help="interlocked groups stay (they are not removed as one body)",
+    )
+    p.add_argument(
+        "--processes",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes for independent questions (default: the CPU cores, at most 2); "
+        "the plan is the same for any N",
     )
     if cell:
         p.add_argument(

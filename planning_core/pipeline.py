@@ -320,12 +320,15 @@ def plan(
     progress: ProgressCallback | None = None,
     cancel: CancelCheck | None = None,
     stop_after: str = "schedule",
+    processes: int = 1,
 ) -> Plan:
     """Run the whole hierarchy; see the module docstring for the contract.
 
     ``stop_after`` names the last level to run (the CLI's ``sequence`` and ``motion``
     commands stop early); the plan's ``levels_run`` lists what ran. Re-fixturing (later
-    fixture poses) runs only in a whole plan (``stop_after="schedule"``).
+    fixture poses) runs only in a whole plan (``stop_after="schedule"``). ``processes``:
+    worker processes for the levels' independent questions (:mod:`planning_core.parallel`);
+    the plan is the same for any value.
     """
     if stop_after not in LEVELS:
         raise InputError(f"unknown level {stop_after!r}", code="invalid-options", field="stop_after")
@@ -342,7 +345,9 @@ def plan(
         from planning_core.cell import product_on_stage
 
         cell = product_on_stage(cell, assembly.bounds)
-    result = Plan(assembly=assembly, cell=cell, options=options, versions=library_versions())
+    result = Plan(
+        assembly=assembly, cell=cell, options=options, versions=library_versions(), processes=max(1, processes)
+    )
     rep = _Reporter(progress, cancel)
     rep.check()
     upto = "motion" if stop_after == "schedule" else stop_after
@@ -475,6 +480,7 @@ def _refixture_phases(result: Plan, unplaced: CellConfig, rep: _Reporter) -> Non
                 versions=result.versions,
                 orientation=chosen,
                 replanning=True,
+                processes=result.processes,
             )
             ok = _run_pose(sub, rep, "motion", derived=derived, report=False)
             for level, secs in sub.timings.items():

@@ -30,6 +30,7 @@ from planning_core.units import RemovalUnit
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
+    from planning_core.motion.reach import ReachMemo
 
 T = TypeVar("T")
 
@@ -136,6 +137,11 @@ class Plan:
     units: list[RemovalUnit] = field(default_factory=list)
     imported: Assembly | None = None
     unit_members: list[list[int]] = field(default_factory=list)
+    # how the run is executed, not what it plans (the plan is the same for any value):
+    # worker processes for the levels' independent questions (planning_core.parallel), and
+    # the reachability rows kept across the feedback rounds of one pose
+    processes: int = 1
+    reach_memo: ReachMemo | None = field(default=None, repr=False)
 
     # -- what each level has produced (typed: a level that needs an earlier one's result
     # asks for it here and gets a clear error when that level has not run) ---------------

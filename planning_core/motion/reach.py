@@ -42,6 +42,7 @@ from planning_core.errors import PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
 from planning_core.motion.options import MotionOptions
+from planning_core.parallel import map_parts
 from planning_core.motion.reach_worlds import BoundedTool, PosedProduct, mover_bounds
 from planning_core.motion.scene import CollisionWorld, SceneWorlds, ToolSpec
 from planning_core.motion.scene_fast import MovingBoxes
@@ -96,14 +97,20 @@ def reachability(
     progress: Callable[[float, dict[str, Any]], None] | None = None,
     cancel: Callable[[], bool] | None = None,
     sampler: GraspSampler | None = None,
+    memo: ReachMemo | None = None,
+    processes: int = 1,
 ) -> Reachability:
     """Reachability of every part by every arm (see the module docstring).
 
     The worlds "cell + every part but p and its blockers along d" are views of the product
     posed once per stage angle (:mod:`planning_core.motion.reach_worlds`): the same verdicts
     as one world built per question (:func:`_reachability_reference`), without the O(n^2)
-    building."""
-    return _reachability(assembly, structure, cell, options, progress, cancel, sampler, shared=True)
+    building. Each part draws from its own random stream (:func:`part_rng`), so the result
+    is the same whether parts come from ``memo`` (rows of an earlier call in the same pose)
+    or are asked in ``processes`` worker processes (:func:`planning_core.parallel.map_parts`)."""
+    return _reachability(
+        assembly, structure, cell, options, progress, cancel, sampler, shared=True, memo=memo, processes=processes
+    )
 
 
 def _reachability_reference(
@@ -203,6 +210,52 @@ class _Worlds:
         return SceneWorlds(self.product(T).near_world(excluded, lo, hi))
 
 
+@dataclass(frozen=True)
+class PartReach:
+    """One part's row of the reachability: per arm, whether it can remove the part, why not
+    (``None`` where it can), a witnessing stage angle (radians, ``None`` where it cannot) and
+    the cheap-rule angle mask (:attr:`Reachability.angle_masks`)."""
+
+    reachable: tuple[bool, ...]
+    reasons: tuple[str | None, ...]
+    angles: tuple[float | None, ...]
+    masks: tuple[int, ...]
+
+
+class ReachMemo:
+    """Rows of :func:`reachability` kept across calls in one fixture pose (the motion feedback
+    rounds re-run the sequence level with a few learned precedences, which change the blocking
+    of a few parts only). A row is reused when the part's inputs are the same: its blocking in
+    every direction, its tool kind and the base part, for the same assembly and cell objects
+    and equal options (otherwise the memo starts empty). Exact because each part draws from
+    its own random stream (:func:`part_rng`): a row does not depend on which others ran."""
+
+    def __init__(self) -> None:
+        self._scope: tuple[Assembly, Cell, str] | None = None
+        self._rows: dict[tuple[object, ...], PartReach] = {}
+        self.hits = 0
+
+    def scoped(self, assembly: Assembly, cell: Cell, options: str) -> ReachMemo:
+        s = self._scope
+        if s is None or s[0] is not assembly or s[1] is not cell or s[2] != options:
+            self._scope, self._rows = (assembly, cell, options), {}
+        return self
+
+    def get(self, key: tuple[object, ...]) -> PartReach | None:
+        row = self._rows.get(key)
+        self.hits += row is not None
+        return row
+
+    def put(self, key: tuple[object, ...], row: PartReach) -> None:
+        self._rows[key] = row
+
+
+def part_rng(seed: int, part: int) -> np.random.Generator:
+    """Part ``part``'s own random stream (grasp sampling, IK restarts): the same draws whatever
+    other parts are asked, in which order, or in which worker process."""
+    return np.random.default_rng(np.random.SeedSequence([seed, part]))
+
+
 def _reachability(
     assembly: Assembly,
     structure: StructureAnalysis,
@@ -212,44 +265,104 @@ def _reachability(
     cancel: Callable[[], bool] | None,
     sampler: GraspSampler | None,
     shared: bool,
+    memo: ReachMemo | None = None,
+    processes: int = 1,
 ) -> Reachability:
     o = options or MotionOptions()
     t0 = time.perf_counter()
-    ctx = MotionContext.build(assembly, structure, cell, o, sampler)
-    worlds = _Worlds(ctx, shared)
-    rng = np.random.default_rng(o.seed)
     n, m = structure.n, len(cell.arms)
+    if memo is not None:
+        memo = memo.scoped(assembly, cell, f"{shared}:{o!r}")
+
+    def key(p: int) -> tuple[object, ...]:
+        return (p, structure.base, structure.tools[p].value, structure.blocking[:, p, :].tobytes())
+
+    rows: dict[int, PartReach] = {}
+    todo: list[int] = []
+    for p in range(n):
+        row = None if memo is None else memo.get(key(p))
+        if row is None:
+            todo.append(p)
+        else:
+            rows[p] = row
+    if todo:
+        job = _PartJob(MotionContext.build(assembly, structure, cell, o, sampler), structure, cell, o, shared)
+        for p, row in map_parts(job, todo, processes, cancel):
+            rows[p] = row
+            if memo is not None:
+                memo.put(key(p), row)
+            if progress is not None:
+                progress(len(rows) / n, {"part": p})
     matrix = np.zeros((n, m), dtype=bool)
     reasons: dict[tuple[int, int], str] = {}
     witness: dict[tuple[int, int], float] = {}
     masks = np.zeros((n, m), dtype=np.int64)
-    angles = allowed_angles(cell)
-    T0 = cell.product_transform(0.0)
-    T0_inv = np.linalg.inv(T0)
-    transforms = {a: cell.product_transform(a) for a in angles}
     for p in range(n):
-        if cancel is not None and cancel():
-            raise PlanningCancelled()
+        row = rows[p]
+        matrix[p] = row.reachable
+        masks[p] = row.masks
+        for a in range(m):
+            why, angle = row.reasons[a], row.angles[a]
+            if why is not None:
+                reasons[(p, a)] = why
+            if angle is not None:
+                witness[(p, a)] = angle
+    elapsed = time.perf_counter() - t0
+    log.info(
+        "reachability: %d/%d pairs in %.2f s (%d parts asked, %d processes)",
+        int(matrix.sum()), n * m, elapsed, len(todo), processes,
+    )
+    return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
+
+
+class _PartJob:
+    """The question "which arms can remove part p" for every p of one product, one callable
+    (``job(p) -> PartReach``) so that :func:`map_parts` may run it in worker processes."""
+
+    def __init__(
+        self, ctx: MotionContext, structure: StructureAnalysis, cell: Cell, o: MotionOptions, shared: bool
+    ) -> None:
+        self.ctx, self.structure, self.cell, self.o, self.shared = ctx, structure, cell, o, shared
+        self.worlds = _Worlds(ctx, shared)
+        self.angles = allowed_angles(cell)
+        self.T0 = cell.product_transform(0.0)
+        self.T0_inv = np.linalg.inv(self.T0)
+        self.transforms = {a: cell.product_transform(a) for a in self.angles}
+
+    def warm(self) -> None:
+        """Build what every part shares (the posed product at each stage angle) once, before
+        worker processes are forked, so that they inherit it instead of each building it."""
+        if self.shared:
+            for T in [self.T0, *self.transforms.values()]:
+                self.worlds.product(T)
+
+    def __call__(self, p: int) -> PartReach:
+        structure, cell, o, ctx, worlds = self.structure, self.cell, self.o, self.ctx, self.worlds
+        n, m = structure.n, len(cell.arms)
+        angles, transforms, T0, T0_inv = self.angles, self.transforms, self.T0, self.T0_inv
+        reachable = [False] * m
+        reasons: list[str | None] = [None] * m
+        witness: list[float | None] = [None] * m
+        masks = [0] * m
         if p == structure.base:
-            for a in range(m):
-                reasons[(p, a)] = "base part: held by the fixture, not removed"
-            continue
+            return PartReach(tuple(reachable), ("base part: held by the fixture, not removed",) * m,
+                             tuple(witness), tuple(masks))
         kind = structure.tools[p]
         dirs = _least_blocked(structure, p, o.reach_directions)
         if not dirs:
-            for a in range(m):
-                reasons[(p, a)] = "blocked by the base part in every direction"
-            continue
-        grasp_cache: dict[tuple[int, str, object], tuple[list[Grasp], str]] = {}  # per part
+            return PartReach(tuple(reachable), ("blocked by the base part in every direction",) * m,
+                             tuple(witness), tuple(masks))
+        rng = part_rng(o.seed, p)
+        grasp_cache: dict[tuple[int, str, object], tuple[list[Grasp], str]] = {}
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point
         for a in range(m):
             hand, tools = cell.hand_tools_for(a, kind)
             if not tools:
-                reasons[(p, a)] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
+                reasons[a] = f"arm {cell.arms[a].name!r} has no {kind.value} tool"
                 continue
             arm = cell.arms[a]
-            masks[p, a] = _cheap_angle_mask(structure, cell, o, a, dirs, point, head, transforms, angles)
+            masks[a] = _cheap_angle_mask(structure, cell, o, a, dirs, point, head, transforms, angles)
             failures: dict[float, str] = {}  # per stage angle: why the arm cannot do it there
             for angle in angles:
                 T = transforms[angle]
@@ -270,7 +383,7 @@ def _reachability(
                     blockers = set(np.flatnonzero(structure.blocking[d, p]).tolist())
                     excluded = blockers | {p}  # the shared worlds' exclusion
                     # the reference's own list, as the motion level always built it
-                    others = [] if shared else [j for j in range(n) if j != p and j not in blockers]
+                    others = [] if self.shared else [j for j in range(n) if j != p and j not in blockers]
                     tool = tools[0]
                     tc = cell.config.tool(tool)
                     # a library driver: its fittings for the head, first that reaches wins
@@ -281,8 +394,8 @@ def _reachability(
                     for fit in [None] if choice is None else choice.fittings:
                         # arms with identical tools (other names) share the sampled grasps
                         fkey = None if fit is None else (fit.kind, fit.index, fit.extension)
-                        key = (d, tc.model_dump_json(exclude={"name"}), fkey)
-                        if key not in grasp_cache:
+                        gkey = (d, tc.model_dump_json(exclude={"name"}), fkey)
+                        if gkey not in grasp_cache:
                             # sampled once at angle 0 against the product and the cell (the
                             # stage body is rotation-symmetric); the cell check is redone per angle
                             world0 = worlds.tool_world(others, excluded, T0)
@@ -294,32 +407,28 @@ def _reachability(
                                 rng,
                                 o.reach_grasp_candidates,
                             )
-                            grasp_cache[key] = (found, getattr(ctx.sampler, "last_reason", ""))
-                        grasps, none_reason = grasp_cache[key]
+                            grasp_cache[gkey] = (found, getattr(ctx.sampler, "last_reason", ""))
+                        grasps, none_reason = grasp_cache[gkey]
                         if not grasps:
                             why = "grasp: " + (none_reason or f"no collision-free {hand.value} grasp")
                             continue
                         arm_worlds = worlds.arm_worlds(others, excluded, T, a)
                         ok, why_g = _any_reachable(ctx, a, tool, p, grasps, T @ T0_inv, rng, fit, arm_worlds)
                         if ok:
-                            matrix[p, a] = True
-                            witness[(p, a)] = angle
-                            masks[p, a] |= 1 << angles.index(angle)
+                            reachable[a] = True
+                            witness[a] = angle
+                            masks[a] |= 1 << angles.index(angle)
                             break
                         why = why_g
-                    if matrix[p, a]:
+                    if reachable[a]:
                         break
-                if matrix[p, a]:
+                if reachable[a]:
                     break
                 failures[angle] = why
-            if not matrix[p, a]:
-                reasons[(p, a)] = angle_failures(failures, len(angles))
-                masks[p, a] = 0
-        if progress is not None:
-            progress((p + 1) / n, {"part": p, "reachable_pairs": int(matrix.sum())})
-    elapsed = time.perf_counter() - t0
-    log.info("reachability: %d/%d pairs in %.2f s", int(matrix.sum()), n * m, elapsed)
-    return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
+            if not reachable[a]:
+                reasons[a] = angle_failures(failures, len(angles))
+                masks[a] = 0
+        return PartReach(tuple(reachable), tuple(reasons), tuple(witness), tuple(masks))
 
 
 def angle_failures(failures: dict[float, str], n_angles: int) -> str:

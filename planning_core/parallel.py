@@ -1,0 +1,88 @@
+"""Run one job per item in worker processes, with the same results as running them in turn.
+
+The planning levels are CPU-bound Python (the GIL rules out threads), and some of their work
+is a set of independent questions over one large, unpicklable context (fcl objects, meshes):
+the reachability of each part, for example. :func:`map_parts` forks worker processes that
+inherit the job (copy-on-write, nothing is pickled but the items and the results) and yields
+the results in item order. A job whose result depends only on its item (its own random
+stream, no shared mutable state) gives byte-identical plans with 1 or N processes; that is
+the contract for every caller, and the tests check it.
+
+Where forking is not possible (no ``fork`` start method, or a daemonic process, such as a
+pool worker, which may not have children) the items run in turn in this process.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, Protocol, TypeVar
+
+from planning_core.errors import PlanningCancelled
+
+log = logging.getLogger(__name__)
+
+R = TypeVar("R")
+R_co = TypeVar("R_co", covariant=True)
+
+
+class PartJob(Protocol[R_co]):
+    """``job(item) -> result``; optional ``warm()`` builds shared state before the fork."""
+
+    def __call__(self, item: int) -> R_co: ...
+
+
+# the job the forked workers run: set just before the pool forks, read only in the children
+_JOB: Callable[[int], Any] | None = None
+
+CHUNK_ITEMS = 4
+"""Items per task sent to a worker: small, because items differ a lot in cost (a part no arm
+has a tool for is instant, a part with many grasps takes seconds), large enough that the
+round trips stay negligible."""
+
+
+def can_fork() -> bool:
+    """Whether worker processes can be forked from this process."""
+    return "fork" in multiprocessing.get_all_start_methods() and not multiprocessing.current_process().daemon
+
+
+def _run_chunk(items: list[int]) -> list[tuple[int, Any]]:
+    assert _JOB is not None, "map_parts' worker runs without its job"
+    return [(i, _JOB(i)) for i in items]
+
+
+
+
+def map_parts(
+    job: PartJob[R],
+    items: Sequence[int],
+    processes: int = 1,
+    cancel: Callable[[], bool] | None = None,
+) -> Iterator[tuple[int, R]]:
+    """``(item, job(item))`` for every item, in item order.
+
+    ``processes`` > 1 forks that many workers (when :func:`can_fork`; fewer when there are
+    few items); ``cancel`` is asked between results and raises :class:`PlanningCancelled`
+    (the workers are terminated). An exception in a worker is raised here."""
+    global _JOB
+    n = min(processes, (len(items) + CHUNK_ITEMS - 1) // CHUNK_ITEMS)
+    if n <= 1 or not can_fork():
+        for i in items:
+            if cancel is not None and cancel():
+                raise PlanningCancelled()
+            yield i, job(i)
+        return
+    warm = getattr(job, "warm", None)
+    if warm is not None:
+        warm()
+    chunks = [list(items[k : k + CHUNK_ITEMS]) for k in range(0, len(items), CHUNK_ITEMS)]
+    _JOB = job
+    try:
+        with multiprocessing.get_context("fork").Pool(n) as pool:
+            for chunk in pool.imap(_run_chunk, chunks):
+                if cancel is not None and cancel():
+                    raise PlanningCancelled()
+                yield from chunk
+    finally:
+        _JOB = None
