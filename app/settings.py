@@ -131,6 +131,13 @@ class Settings(BaseSettings):
     worker_concurrency: int | None = Field(
         None, ge=1, description="Planning processes per worker; default: the number of CPU cores."
     )
+    plan_processes: int = Field(
+        1,
+        ge=1,
+        description="Processes one job forks for its independent questions (the parts' reachability): "
+        "the plan is the same for any value. 1 by default, since the worker already plans one job per "
+        "core; more makes a single job finish sooner on an otherwise idle worker.",
+    )
 
     worker_nice: int = Field(
         10,

@@ -113,7 +113,9 @@ def _processes(args: argparse.Namespace) -> int:
     if n is None:
         return min(DEFAULT_PROCESSES_CAP, os.cpu_count() or 1)
     if n < 1:
-        raise InputError(f"--processes must be at least 1, got {n}", code="invalid-options", field="processes")
+        raise InputError(
+            f"--processes must be at least 1, got {n}", code="invalid-options", field="processes"
+        )
     return int(n)
 
 
@@ -156,7 +158,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from planning_core.structure.summary import summary_text
 
     assembly = _load_assembly(args.path, args.manifest, args.flat)
-    analysis = analyze(assembly)
+    analysis = analyze(assembly, processes=_processes(args))
     _emit(analysis.to_json(), args.json, summary_text(analysis))
     return 0
 
@@ -347,6 +349,17 @@ def _flat(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _processes_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--processes",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes for independent questions (default: the CPU cores, at most 2); "
+        "the result is the same for any N",
+    )
+
+
 def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
     p.add_argument("path", metavar="PATH", help="CAD file, ZIP, folder of part meshes, or sample:NAME")
     p.add_argument("--manifest", metavar="FILE", help="JSON manifest (units, up axis, base, targets, labels)")
@@ -366,14 +379,7 @@ def _common(p: argparse.ArgumentParser, cell: bool = True) -> None:
         action="store_true",
         help="interlocked groups stay (they are not removed as one body)",
     )
-    p.add_argument(
-        "--processes",
-        type=int,
-        default=None,
-        metavar="N",
-        help="worker processes for independent questions (default: the CPU cores, at most 2); "
-        "the plan is the same for any N",
-    )
+    _processes_option(p)
     if cell:
         p.add_argument(
             "--cell",
@@ -398,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--manifest", metavar="FILE")
     _flat(p)
     p.add_argument("--json", action="store_true", help="full JSON instead of the summary")
+    _processes_option(p)
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("sequence", help="structure -> sequence (NSGA-III)")

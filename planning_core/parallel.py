@@ -30,7 +30,7 @@ R_co = TypeVar("R_co", covariant=True)
 class PartJob(Protocol[R_co]):
     """``job(item) -> result``; optional ``warm()`` builds shared state before the fork."""
 
-    def __call__(self, item: int) -> R_co: ...
+    def __call__(self, item: int, /) -> R_co: ...
 
 
 # the job the forked workers run: set just before the pool forks, read only in the children
@@ -52,31 +52,34 @@ def _run_chunk(items: list[int]) -> list[tuple[int, Any]]:
     return [(i, _JOB(i)) for i in items]
 
 
-
-
 def map_parts(
     job: PartJob[R],
     items: Sequence[int],
     processes: int = 1,
     cancel: Callable[[], bool] | None = None,
+    chunk: int = CHUNK_ITEMS,
 ) -> Iterator[tuple[int, R]]:
     """``(item, job(item))`` for every item, in item order.
 
     ``processes`` > 1 forks that many workers (when :func:`can_fork`; fewer when there are
-    few items); ``cancel`` is asked between results and raises :class:`PlanningCancelled`
-    (the workers are terminated). An exception in a worker is raised here."""
+    few items), each taking ``chunk`` consecutive items at a time (larger chunks: a worker
+    reuses more of what it built for its neighbours); ``cancel`` is asked between results and
+    raises :class:`PlanningCancelled` (the workers are terminated). An exception in a worker
+    is raised here."""
     global _JOB
-    n = min(processes, (len(items) + CHUNK_ITEMS - 1) // CHUNK_ITEMS)
+    chunk = max(1, chunk)
+    n = min(processes, (len(items) + chunk - 1) // chunk)
     if n <= 1 or not can_fork():
         for i in items:
             if cancel is not None and cancel():
                 raise PlanningCancelled()
             yield i, job(i)
         return
+    log.debug("map_parts: %d items in %d worker processes", len(items), n)
     warm = getattr(job, "warm", None)
     if warm is not None:
         warm()
-    chunks = [list(items[k : k + CHUNK_ITEMS]) for k in range(0, len(items), CHUNK_ITEMS)]
+    chunks = [list(items[k : k + chunk]) for k in range(0, len(items), chunk)]
     _JOB = job
     try:
         with multiprocessing.get_context("fork").Pool(n) as pool:

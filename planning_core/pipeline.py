@@ -255,6 +255,7 @@ def _run_pose(
     for r in range(rounds + 1):
         result.structure = with_precedences(base, [(c.first, c.then) for c in learned])
         result.replanning = replanning or r > 0
+        result.feedback_round = r
         ok = _run_levels(result, names, rep if r == 0 else _muted(rep._cancel), report and r == 0)
         # a motion level that planned nothing still teaches which parts are in the tool's way
         nothing_planned = not ok and result.failed_level == "motion" and result.motion is not None
@@ -346,7 +347,11 @@ def plan(
 
         cell = product_on_stage(cell, assembly.bounds)
     result = Plan(
-        assembly=assembly, cell=cell, options=options, versions=library_versions(), processes=max(1, processes)
+        assembly=assembly,
+        cell=cell,
+        options=options,
+        versions=library_versions(),
+        processes=max(1, processes),
     )
     rep = _Reporter(progress, cancel)
     rep.check()

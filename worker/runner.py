@@ -244,7 +244,14 @@ class JobRunner:
             self.cancel_requested()
             if self._cancel_seen or self._lost.is_set():
                 raise PlanningCancelled("cancelled before planning started")
-            plan = run_plan(assembly, cell, options, progress=self.progress, cancel=self.cancel_requested)
+            plan = run_plan(
+                assembly,
+                cell,
+                options,
+                progress=self.progress,
+                cancel=self.cancel_requested,
+                processes=self.settings.plan_processes,
+            )
         except PlanningCancelled:
             if self._lost.is_set() and not self._cancel_seen:
                 log.warning("job %s: stopped, another run owns it now", self.job_id)

@@ -38,15 +38,14 @@ import numpy.typing as npt
 
 from planning_core.assembly.model import Assembly
 from planning_core.cell.library import Fitting
-from planning_core.errors import PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
 from planning_core.motion.options import MotionOptions
-from planning_core.parallel import map_parts
 from planning_core.motion.reach_worlds import BoundedTool, PosedProduct, mover_bounds
 from planning_core.motion.scene import CollisionWorld, SceneWorlds, ToolSpec
 from planning_core.motion.scene_fast import MovingBoxes
 from planning_core.motion.stage import allowed_angles, arm_facing, facing_camera
+from planning_core.parallel import map_parts
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
@@ -97,7 +96,7 @@ def reachability(
     progress: Callable[[float, dict[str, Any]], None] | None = None,
     cancel: Callable[[], bool] | None = None,
     sampler: GraspSampler | None = None,
-    memo: ReachMemo | None = None,
+    draw: int = 0,
     processes: int = 1,
 ) -> Reachability:
     """Reachability of every part by every arm (see the module docstring).
@@ -105,11 +104,25 @@ def reachability(
     The worlds "cell + every part but p and its blockers along d" are views of the product
     posed once per stage angle (:mod:`planning_core.motion.reach_worlds`): the same verdicts
     as one world built per question (:func:`_reachability_reference`), without the O(n^2)
-    building. Each part draws from its own random stream (:func:`part_rng`), so the result
-    is the same whether parts come from ``memo`` (rows of an earlier call in the same pose)
-    or are asked in ``processes`` worker processes (:func:`planning_core.parallel.map_parts`)."""
+    building. Each part draws from its own random stream (:func:`part_rng` of the seed, the
+    part and ``draw``), so the result is the same whether the parts are asked in turn or in
+    ``processes`` worker processes (:func:`planning_core.parallel.map_parts`).
+
+    ``draw`` numbers the estimate: the check samples grasps and IK restarts, so a part whose
+    free grasps are rare is judged reachable by some draws and not by others. The motion
+    feedback rounds pass their round number, so that each round re-estimates (a part a lucky
+    grasp made look reachable, which the motion level then failed, gets a fresh verdict)."""
     return _reachability(
-        assembly, structure, cell, options, progress, cancel, sampler, shared=True, memo=memo, processes=processes
+        assembly,
+        structure,
+        cell,
+        options,
+        progress,
+        cancel,
+        sampler,
+        shared=True,
+        draw=draw,
+        processes=processes,
     )
 
 
@@ -222,38 +235,10 @@ class PartReach:
     masks: tuple[int, ...]
 
 
-class ReachMemo:
-    """Rows of :func:`reachability` kept across calls in one fixture pose (the motion feedback
-    rounds re-run the sequence level with a few learned precedences, which change the blocking
-    of a few parts only). A row is reused when the part's inputs are the same: its blocking in
-    every direction, its tool kind and the base part, for the same assembly and cell objects
-    and equal options (otherwise the memo starts empty). Exact because each part draws from
-    its own random stream (:func:`part_rng`): a row does not depend on which others ran."""
-
-    def __init__(self) -> None:
-        self._scope: tuple[Assembly, Cell, str] | None = None
-        self._rows: dict[tuple[object, ...], PartReach] = {}
-        self.hits = 0
-
-    def scoped(self, assembly: Assembly, cell: Cell, options: str) -> ReachMemo:
-        s = self._scope
-        if s is None or s[0] is not assembly or s[1] is not cell or s[2] != options:
-            self._scope, self._rows = (assembly, cell, options), {}
-        return self
-
-    def get(self, key: tuple[object, ...]) -> PartReach | None:
-        row = self._rows.get(key)
-        self.hits += row is not None
-        return row
-
-    def put(self, key: tuple[object, ...], row: PartReach) -> None:
-        self._rows[key] = row
-
-
-def part_rng(seed: int, part: int) -> np.random.Generator:
-    """Part ``part``'s own random stream (grasp sampling, IK restarts): the same draws whatever
-    other parts are asked, in which order, or in which worker process."""
-    return np.random.default_rng(np.random.SeedSequence([seed, part]))
+def part_rng(seed: int, part: int, draw: int = 0) -> np.random.Generator:
+    """Part ``part``'s own random stream (grasp sampling, IK restarts) in estimate ``draw``:
+    the same draws whatever other parts are asked, in which order, or in which process."""
+    return np.random.default_rng(np.random.SeedSequence([seed, part, draw]))
 
 
 def _reachability(
@@ -265,34 +250,19 @@ def _reachability(
     cancel: Callable[[], bool] | None,
     sampler: GraspSampler | None,
     shared: bool,
-    memo: ReachMemo | None = None,
+    draw: int = 0,
     processes: int = 1,
 ) -> Reachability:
     o = options or MotionOptions()
     t0 = time.perf_counter()
     n, m = structure.n, len(cell.arms)
-    if memo is not None:
-        memo = memo.scoped(assembly, cell, f"{shared}:{o!r}")
-
-    def key(p: int) -> tuple[object, ...]:
-        return (p, structure.base, structure.tools[p].value, structure.blocking[:, p, :].tobytes())
-
+    ctx = MotionContext.build(assembly, structure, cell, o, sampler)
+    job = _PartJob(ctx, structure, cell, o, shared, draw)
     rows: dict[int, PartReach] = {}
-    todo: list[int] = []
-    for p in range(n):
-        row = None if memo is None else memo.get(key(p))
-        if row is None:
-            todo.append(p)
-        else:
-            rows[p] = row
-    if todo:
-        job = _PartJob(MotionContext.build(assembly, structure, cell, o, sampler), structure, cell, o, shared)
-        for p, row in map_parts(job, todo, processes, cancel):
-            rows[p] = row
-            if memo is not None:
-                memo.put(key(p), row)
-            if progress is not None:
-                progress(len(rows) / n, {"part": p})
+    for p, row in map_parts(job, range(n), processes, cancel):
+        rows[p] = row
+        if progress is not None:
+            progress(len(rows) / n, {"part": p})
     matrix = np.zeros((n, m), dtype=bool)
     reasons: dict[tuple[int, int], str] = {}
     witness: dict[tuple[int, int], float] = {}
@@ -309,8 +279,12 @@ def _reachability(
                 witness[(p, a)] = angle
     elapsed = time.perf_counter() - t0
     log.info(
-        "reachability: %d/%d pairs in %.2f s (%d parts asked, %d processes)",
-        int(matrix.sum()), n * m, elapsed, len(todo), processes,
+        "reachability: %d/%d pairs in %.2f s (draw %d, %d processes)",
+        int(matrix.sum()),
+        n * m,
+        elapsed,
+        draw,
+        processes,
     )
     return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
 
@@ -320,9 +294,22 @@ class _PartJob:
     (``job(p) -> PartReach``) so that :func:`map_parts` may run it in worker processes."""
 
     def __init__(
-        self, ctx: MotionContext, structure: StructureAnalysis, cell: Cell, o: MotionOptions, shared: bool
+        self,
+        ctx: MotionContext,
+        structure: StructureAnalysis,
+        cell: Cell,
+        o: MotionOptions,
+        shared: bool,
+        draw: int,
     ) -> None:
-        self.ctx, self.structure, self.cell, self.o, self.shared = ctx, structure, cell, o, shared
+        self.ctx, self.structure, self.cell, self.o, self.shared, self.draw = (
+            ctx,
+            structure,
+            cell,
+            o,
+            shared,
+            draw,
+        )
         self.worlds = _Worlds(ctx, shared)
         self.angles = allowed_angles(cell)
         self.T0 = cell.product_transform(0.0)
@@ -345,14 +332,22 @@ class _PartJob:
         witness: list[float | None] = [None] * m
         masks = [0] * m
         if p == structure.base:
-            return PartReach(tuple(reachable), ("base part: held by the fixture, not removed",) * m,
-                             tuple(witness), tuple(masks))
+            return PartReach(
+                tuple(reachable),
+                ("base part: held by the fixture, not removed",) * m,
+                tuple(witness),
+                tuple(masks),
+            )
         kind = structure.tools[p]
         dirs = _least_blocked(structure, p, o.reach_directions)
         if not dirs:
-            return PartReach(tuple(reachable), ("blocked by the base part in every direction",) * m,
-                             tuple(witness), tuple(masks))
-        rng = part_rng(o.seed, p)
+            return PartReach(
+                tuple(reachable),
+                ("blocked by the base part in every direction",) * m,
+                tuple(witness),
+                tuple(masks),
+            )
+        rng = part_rng(o.seed, p, self.draw)
         grasp_cache: dict[tuple[int, str, object], tuple[list[Grasp], str]] = {}
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point

@@ -106,8 +106,12 @@ def analyze(
     options: StructureOptions | None = None,
     progress: Progress | None = None,
     cancel: Callable[[], bool] | None = None,
+    processes: int = 1,
 ) -> StructureAnalysis:
     """Contact, blocking, connection and constraint relations of ``assembly``.
+
+    ``processes``: worker processes for the contact pairs (:mod:`planning_core.parallel`);
+    the analysis is the same for any number.
 
     See :class:`planning_core.structure.model.StructureAnalysis` for the matrix
     semantics and the module docstrings of this package for the rules used.
@@ -143,7 +147,7 @@ def analyze(
 
     # ---- contact
     t0 = time.perf_counter()
-    contacts = compute_contacts(meshes, bounds, tol.contact, scenes, check_cancel)
+    contacts = compute_contacts(meshes, bounds, tol.contact, scenes, check_cancel, processes)
     timings["contact"] = time.perf_counter() - t0
     report("contact", 1.0, contacts=int(contacts.contact.sum() // 2))
 

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 import trimesh
 
+from planning_core.parallel import map_parts
 from planning_core.structure.raycast import SceneSet, aabb_overlap
 
 
@@ -219,14 +220,43 @@ def point_inside(scenes: SceneSet, point: npt.NDArray[np.float64], part: int, ow
     return True
 
 
+class _PairTest:
+    """Candidate pair ``k``'s surfaces: ``(True, 0)`` when they intersect, else ``(False, d)``
+    with their distance (m; inf when no triangle of one is near the other). fcl only, so that
+    :func:`planning_core.parallel.map_parts` may run it in worker processes (each builds the
+    BVHs its pairs need)."""
+
+    def __init__(
+        self,
+        tri: dict[int, _PartTriangles],
+        bounds: npt.NDArray[np.float64],
+        ii: Index,
+        jj: Index,
+        tol: float,
+    ) -> None:
+        self.tri, self.bounds, self.ii, self.jj, self.tol = tri, bounds, ii, jj, tol
+        self.creq, self.dreq = fcl.CollisionRequest(), fcl.DistanceRequest()
+
+    def __call__(self, k: int) -> tuple[bool, float]:
+        i, j = int(self.ii[k]), int(self.jj[k])
+        objs = _pair_objects(self.tri[i], self.tri[j], self.bounds[j], self.tol)
+        if objs is None:
+            return False, float(np.inf)
+        if fcl.collide(objs[0], objs[1], self.creq, fcl.CollisionResult()) > 0:
+            return True, 0.0
+        return False, float(fcl.distance(objs[0], objs[1], self.dreq, fcl.DistanceResult()))
+
+
 def compute_contacts(
     meshes: list[trimesh.Trimesh],
     bounds: npt.NDArray[np.float64],
     tol: float,
     scenes: SceneSet,
     check_cancel: Callable[[], None],
+    processes: int = 1,
 ) -> ContactResult:
-    """Contacts between all parts (see module docstring). ``tol`` in metres."""
+    """Contacts between all parts (see module docstring). ``tol`` in metres. ``processes``:
+    the pairs' fcl tests in that many worker processes (the same result for any number)."""
     n = len(meshes)
     cand = np.triu(aabb_overlap(bounds, tol))
     ii, jj = np.nonzero(cand)
@@ -245,19 +275,17 @@ def compute_contacts(
     contact = np.zeros((n, n), dtype=bool)
     overlap = np.zeros((n, n), dtype=bool)
     dist = np.full((n, n), np.inf)
-    creq = fcl.CollisionRequest()
-    dreq = fcl.DistanceRequest()
-    for k, (i, j) in enumerate(zip(ii.tolist(), jj.tolist(), strict=True)):
+    pairs = _PairTest(tri, bounds, ii, jj, tol)
+    # about 8 chunks per process: consecutive pairs share a part, whose BVH a worker reuses
+    chunk = max(8, len(ii) // (8 * max(processes, 1)))
+    for k, (collided, d) in map_parts(pairs, range(len(ii)), processes, chunk=chunk):
         if k % 32 == 0:
             check_cancel()
-        objs = _pair_objects(tri[i], tri[j], bounds[j], tol)
-        cres = fcl.CollisionResult()
-        if objs is not None and fcl.collide(objs[0], objs[1], creq, cres) > 0:
+        i, j = int(ii[k]), int(jj[k])
+        if collided:
             overlap[i, j] = contact[i, j] = True
             dist[i, j] = 0.0
             continue
-        dres = fcl.DistanceResult()
-        d = float(fcl.distance(objs[0], objs[1], dreq, dres)) if objs is not None else np.inf
         dist[i, j] = max(d, 0.0)
         if d <= tol:
             contact[i, j] = True

@@ -14,9 +14,12 @@ import os
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from planning_core.assembly import load_assembly
 from planning_core.cell import default_cell
 from planning_core.options import PlanOptions
+from planning_core.parallel import can_fork
 from planning_core.pipeline import plan
 from planning_core.samples import fig3_example
 
@@ -75,6 +78,21 @@ def test_fig3_plan_is_reproduced() -> None:
 
 def test_step_as1_plan_is_reproduced(real_assemblies: Path) -> None:
     _check("step_as1", lambda: load_assembly(real_assemblies / "step_as1" / "as1-oc-214.stp"))
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork start method on this platform")
+def test_the_plan_is_the_same_with_one_or_two_worker_processes(real_assemblies: Path) -> None:
+    """The issue's determinism contract: processes change how long a plan takes, not what it is
+    (Sprinkler: real CAD with a stage turn, fasteners and several feedback rounds)."""
+    from planning_core.assembly import load_assembly as load
+
+    asm = load(real_assemblies / "cr10" / "Sprinkler_assembly")
+    docs = [
+        _stable(json.loads(json.dumps(plan(asm, default_cell(), _options(), processes=n).to_json())))
+        for n in (1, 2)
+    ]
+    assert docs[0]["coverage"]["planned"] > 5  # type: ignore[index]
+    assert docs[0] == docs[1]
 
 
 def test_level_options_take_every_shared_field_from_the_section() -> None:

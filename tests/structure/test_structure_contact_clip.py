@@ -3,8 +3,13 @@ could be within the tolerance of the other part (so contacts equal whole-mesh fc
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
+import numpy as np
+import pytest
+
+from planning_core.assembly import load_assembly
+from planning_core.parallel import can_fork
 from planning_core.structure.contact import _near_cells
 
 
@@ -36,3 +41,18 @@ def test_near_cells_flat_and_disjoint_regions() -> None:
     b_hi = np.array([[0.7], [1.0], [0.0]])
     assert _near_cells(a_lo, a_hi, b_lo, b_hi, 0.2).tolist() == [True, False]
     assert _near_cells(a_lo, a_hi, b_lo + 5.0, b_hi + 5.0, 0.2).tolist() == [False, False]
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork start method on this platform")
+def test_contacts_in_two_processes_equal_those_in_one(real_assemblies: Path) -> None:
+    """Controller_Box (real CAD: screws inside their hosts, 81 contacts): the pairs' fcl tests
+    in worker processes give the contact, overlap and distance matrices of the serial run."""
+    from planning_core.structure.analyze import analyze
+
+    asm = load_assembly(real_assemblies / "cr10" / "Controller_Box")
+    one, two = analyze(asm, processes=1), analyze(asm, processes=2)
+    assert one.contact.sum() // 2 > 50
+    assert np.array_equal(one.contact, two.contact)
+    assert np.array_equal(one.blocking, two.blocking)
+    assert np.array_equal(one.connection, two.connection)
+    assert one.constraint_edges == two.constraint_edges
