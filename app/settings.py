@@ -134,9 +134,9 @@ class Settings(BaseSettings):
     plan_processes: int = Field(
         1,
         ge=1,
-        description="Processes one job forks for its independent questions (the parts' reachability): "
-        "the plan is the same for any value. 1 by default, since the worker already plans one job per "
-        "core; more makes a single job finish sooner on an otherwise idle worker.",
+        description="Processes one job forks for its independent questions (the structure level's "
+        "contact pairs): the plan is the same for any value. 1 by default, since the worker already "
+        "plans one job per core; more makes a single job finish sooner on an otherwise idle worker.",
     )
 
     worker_nice: int = Field(

@@ -9,6 +9,9 @@ before and the after in the same run, interleaved size by size, since on a share
 ratios taken in the same minutes mean anything. Sizes 74 and 133 are the bundled condenser and
 television; other sizes are generated enclosures (``disasm generate --parts N``, seed 0).
 
+``--processes 1 2`` plans each size with 1 and with 2 worker processes in every checkout whose
+CLI has ``--processes`` (the plans must be equal: ``python -m bench.plan_diff``).
+
 Prints, per size and checkout, the seconds of each level (the plan's own ``timings``), the
 process's user CPU and peak RSS, and the removals planned; ``--json FILE`` also writes them.
 ``--feedback-rounds`` defaults to 0 (one pass of every level: the motion -> sequence feedback
@@ -43,8 +46,9 @@ try:
     rc = main(sys.argv[1:])
 finally:
     r = resource.getrusage(resource.RUSAGE_SELF)
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)  # forked planning workers (--processes)
     with open(os.environ["DISASM_BENCH_USAGE"], "w") as f:
-        json.dump({"maxrss_kb": r.ru_maxrss, "user_s": r.ru_utime, "sys_s": r.ru_stime}, f)
+        json.dump({"maxrss_kb": r.ru_maxrss, "user_s": r.ru_utime + c.ru_utime, "sys_s": r.ru_stime}, f)
 sys.exit(rc)
 """
 
@@ -69,8 +73,17 @@ def _product(size: int, work: Path, seed: int) -> str:
     return str(out)
 
 
-def run_case(repo: Path, product: str, args: argparse.Namespace, work: Path) -> dict[str, Any]:
-    """Plan ``product`` with ``repo``'s CLI; the plan's timings, CPU, peak RSS, coverage."""
+def _has_processes(repo: Path) -> bool:
+    """Whether ``repo``'s CLI has ``--processes`` (older checkouts plan in one process)."""
+    text = (repo / "disasm_cli" / "main.py").read_text()
+    return '"--processes"' in text
+
+
+def run_case(
+    repo: Path, product: str, args: argparse.Namespace, work: Path, processes: int | None = None
+) -> dict[str, Any]:
+    """Plan ``product`` with ``repo``'s CLI; the plan's timings, CPU (with its worker
+    processes'), peak RSS (of the main process), coverage."""
     out = Path(tempfile.mkdtemp(dir=work))
     usage = out / "usage.json"
     cmd = [
@@ -85,6 +98,7 @@ def run_case(repo: Path, product: str, args: argparse.Namespace, work: Path) -> 
         str(args.feedback_rounds),
         "--out",
         str(out),
+        *([] if processes is None else ["--processes", str(processes)]),
     ]
     env = dict(os.environ, DISASM_BENCH_USAGE=str(usage), OMP_NUM_THREADS="1", PYTHONPATH=str(repo))
     t0 = time.perf_counter()
@@ -116,6 +130,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--feedback-rounds", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per plan")
+    ap.add_argument(
+        "--processes",
+        type=int,
+        nargs="+",
+        default=[1],
+        help="worker process counts to run with each checkout that has --processes (others: once, 1)",
+    )
     ap.add_argument("--json", type=Path, help="also write the figures here")
     args = ap.parse_args(argv)
     load0 = os.getloadavg()
@@ -125,10 +146,12 @@ def main(argv: list[str] | None = None) -> int:
         for size in args.sizes:
             product = _product(size, work, args.seed)
             for repo in args.repo:  # interleaved: the checkouts of one size in the same minutes
-                r = run_case(repo.resolve(), product, args, work)
-                r.update(size=size, repo=str(repo))
-                rows.append(r)
-                _print_row(r)
+                counts: list[int | None] = list(args.processes) if _has_processes(repo) else [None]
+                for n in counts:
+                    r = run_case(repo.resolve(), product, args, work, n)
+                    r.update(size=size, repo=str(repo), processes=n or 1)
+                    rows.append(r)
+                    _print_row(r)
     load1 = os.getloadavg()
     print(f"load average at start {load0[0]:.2f} / {load0[1]:.2f}, at end {load1[0]:.2f} / {load1[1]:.2f}")
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
@@ -140,12 +163,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def _print_row(r: dict[str, Any]) -> None:
     if "error" in r:
-        print(f"{r['size']:>5} {r['repo']}: {r['error']}", flush=True)
+        print(f"{r['size']:>5} {r['repo']} x{r['processes']}: {r['error']}", flush=True)
         return
     t = r["timings"]
     levels = " ".join(f"{k} {t.get(k, float('nan')):7.1f}" for k in LEVELS)
     print(
-        f"{r['size']:>5} {r['repo']}: {levels} | user {r['user_s']:7.1f} s, "
+        f"{r['size']:>5} {r['repo']} x{r['processes']}: {levels} | user {r['user_s']:7.1f} s, "
         f"peak {r['maxrss_mb']:6.0f} MB, planned {r['planned']}/{r['parts']} ({r['status']})",
         flush=True,
     )

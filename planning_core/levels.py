@@ -89,13 +89,15 @@ def driver_corridor_of(cell: CellConfig) -> tuple[DriverCorridor, ...]:
 
 def run_sequence(plan: Plan, progress: Progress, cancel: Cancel) -> None:
     from planning_core.motion import reachability
+    from planning_core.motion.reach import ReachMemo
     from planning_core.sequence import SequenceOptions, plan_sequence
     from planning_core.task import make_allocation_evaluator
 
     structure = plan.structure_done
     cell = _cell_runtime(plan)
-    # each feedback round re-estimates (reachability's ``draw``)
-    reach = reachability(plan.assembly, structure, cell, draw=plan.feedback_round, processes=plan.processes)
+    if plan.reach_memo is None:
+        plan.reach_memo = ReachMemo()
+    reach = reachability(plan.assembly, structure, cell, memo=plan.reach_memo)
     plan.reachable = reach.matrix
     plan.angle_masks = reach.angle_masks
     plan.reachability_reasons = {

@@ -2,11 +2,16 @@
 
 The planning levels are CPU-bound Python (the GIL rules out threads), and some of their work
 is a set of independent questions over one large, unpicklable context (fcl objects, meshes):
-the reachability of each part, for example. :func:`map_parts` forks worker processes that
-inherit the job (copy-on-write, nothing is pickled but the items and the results) and yields
-the results in item order. A job whose result depends only on its item (its own random
-stream, no shared mutable state) gives byte-identical plans with 1 or N processes; that is
-the contract for every caller, and the tests check it.
+the structure level's contact pairs, for example. :func:`map_parts` forks worker processes
+that inherit the job (copy-on-write, nothing is pickled but the items and the results) and
+yields the results in item order. A job whose result depends only on its item (no random
+draws shared with other items, no shared mutable state) gives byte-identical plans with 1 or
+N processes; that is the contract for every caller, and the tests check it.
+
+Not every loop over parts qualifies: the reachability check draws grasps and IK restarts from
+one generator part after part, so a part's verdict depends on the draws of the parts before
+it. Giving each part its own stream would make it parallel, but changes the plans, and on
+the condenser it planned fewer removals in 6 of 7 seeds (``bench/RESULTS.md``, session 12).
 
 Where forking is not possible (no ``fork`` start method, or a daemonic process, such as a
 pool worker, which may not have children) the items run in turn in this process.
@@ -83,9 +88,9 @@ def map_parts(
     _JOB = job
     try:
         with multiprocessing.get_context("fork").Pool(n) as pool:
-            for chunk in pool.imap(_run_chunk, chunks):
+            for done in pool.imap(_run_chunk, chunks):
                 if cancel is not None and cancel():
                     raise PlanningCancelled()
-                yield from chunk
+                yield from done
     finally:
         _JOB = None

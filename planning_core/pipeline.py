@@ -255,7 +255,6 @@ def _run_pose(
     for r in range(rounds + 1):
         result.structure = with_precedences(base, [(c.first, c.then) for c in learned])
         result.replanning = replanning or r > 0
-        result.feedback_round = r
         ok = _run_levels(result, names, rep if r == 0 else _muted(rep._cancel), report and r == 0)
         # a motion level that planned nothing still teaches which parts are in the tool's way
         nothing_planned = not ok and result.failed_level == "motion" and result.motion is not None

@@ -30,6 +30,7 @@ from planning_core.units import RemovalUnit
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
+    from planning_core.motion.reach import ReachMemo
 
 T = TypeVar("T")
 
@@ -127,7 +128,6 @@ class Plan:
     versions: dict[str, str] = field(default_factory=dict)
     orientation: str = "upright"
     replanning: bool = False  # a feedback round or a later pose (levels may stop their search sooner)
-    feedback_round: int = 0  # the motion feedback round of this pose being planned (0: the first)
     feedback: list[FeedbackRound] = field(default_factory=list)
     phases: list[FixturePhase] = field(default_factory=list)
     fixture_notes: list[str] = field(default_factory=list)
@@ -138,8 +138,10 @@ class Plan:
     imported: Assembly | None = None
     unit_members: list[list[int]] = field(default_factory=list)
     # how the run is executed, not what it plans (the plan is the same for any value):
-    # worker processes for the levels' independent questions (planning_core.parallel)
+    # worker processes for the levels' independent questions (planning_core.parallel), and
+    # the reachability rows kept across the feedback rounds of this pose
     processes: int = 1
+    reach_memo: ReachMemo | None = field(default=None, repr=False)
 
     # -- what each level has produced (typed: a level that needs an earlier one's result
     # asks for it here and gets a clear error when that level has not run) ---------------

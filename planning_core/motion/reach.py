@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -38,6 +38,7 @@ import numpy.typing as npt
 
 from planning_core.assembly.model import Assembly
 from planning_core.cell.library import Fitting
+from planning_core.errors import PlanningCancelled
 from planning_core.motion.context import MotionContext
 from planning_core.motion.grasps import Grasp, GraspSampler
 from planning_core.motion.options import MotionOptions
@@ -45,7 +46,6 @@ from planning_core.motion.reach_worlds import BoundedTool, PosedProduct, mover_b
 from planning_core.motion.scene import CollisionWorld, SceneWorlds, ToolSpec
 from planning_core.motion.scene_fast import MovingBoxes
 from planning_core.motion.stage import allowed_angles, arm_facing, facing_camera
-from planning_core.parallel import map_parts
 
 if TYPE_CHECKING:
     from planning_core.cell.runtime import Cell
@@ -96,34 +96,18 @@ def reachability(
     progress: Callable[[float, dict[str, Any]], None] | None = None,
     cancel: Callable[[], bool] | None = None,
     sampler: GraspSampler | None = None,
-    draw: int = 0,
-    processes: int = 1,
+    memo: ReachMemo | None = None,
 ) -> Reachability:
     """Reachability of every part by every arm (see the module docstring).
 
     The worlds "cell + every part but p and its blockers along d" are views of the product
     posed once per stage angle (:mod:`planning_core.motion.reach_worlds`): the same verdicts
     as one world built per question (:func:`_reachability_reference`), without the O(n^2)
-    building. Each part draws from its own random stream (:func:`part_rng` of the seed, the
-    part and ``draw``), so the result is the same whether the parts are asked in turn or in
-    ``processes`` worker processes (:func:`planning_core.parallel.map_parts`).
-
-    ``draw`` numbers the estimate: the check samples grasps and IK restarts, so a part whose
-    free grasps are rare is judged reachable by some draws and not by others. The motion
-    feedback rounds pass their round number, so that each round re-estimates (a part a lucky
-    grasp made look reachable, which the motion level then failed, gets a fresh verdict)."""
-    return _reachability(
-        assembly,
-        structure,
-        cell,
-        options,
-        progress,
-        cancel,
-        sampler,
-        shared=True,
-        draw=draw,
-        processes=processes,
-    )
+    building. Grasp sampling and IK restarts draw from one generator seeded by
+    ``options.seed``, part after part. ``memo`` keeps rows across calls (the motion feedback
+    rounds): a part whose inputs and generator state equal an earlier call's gets that row
+    and that call's state after it, so the result equals a fresh call's (:class:`ReachMemo`)."""
+    return _reachability(assembly, structure, cell, options, progress, cancel, sampler, True, memo)
 
 
 def _reachability_reference(
@@ -235,10 +219,36 @@ class PartReach:
     masks: tuple[int, ...]
 
 
-def part_rng(seed: int, part: int, draw: int = 0) -> np.random.Generator:
-    """Part ``part``'s own random stream (grasp sampling, IK restarts) in estimate ``draw``:
-    the same draws whatever other parts are asked, in which order, or in which process."""
-    return np.random.default_rng(np.random.SeedSequence([seed, part, draw]))
+class ReachMemo:
+    """Rows of :func:`reachability` kept across the calls of one fixture pose.
+
+    The motion feedback rounds re-run the sequence level with a few learned precedences,
+    which change the blocking of a few parts only. The parts draw from one generator in part
+    order, so part p's row depends on its own inputs (its blocking in every direction, its
+    tool kind, the base part) and on the generator's state when p's turn comes. A row is
+    reused when both equal an earlier call's, and the generator is then set to the state that
+    call left after p: every part before the first changed one is reused and the result is
+    the fresh call's, bit for bit. The assembly and cell must be the same objects and the
+    options equal, otherwise the memo starts empty."""
+
+    def __init__(self) -> None:
+        self._scope: tuple[Assembly, Cell, str] | None = None
+        self._rows: dict[tuple[object, ...], tuple[PartReach, Mapping[str, Any]]] = {}
+        self.hits = 0
+
+    def scoped(self, assembly: Assembly, cell: Cell, options: str) -> ReachMemo:
+        s = self._scope
+        if s is None or s[0] is not assembly or s[1] is not cell or s[2] != options:
+            self._scope, self._rows = (assembly, cell, options), {}
+        return self
+
+    def get(self, key: tuple[object, ...]) -> tuple[PartReach, Mapping[str, Any]] | None:
+        hit = self._rows.get(key)
+        self.hits += hit is not None
+        return hit
+
+    def put(self, key: tuple[object, ...], row: PartReach, state_after: Mapping[str, Any]) -> None:
+        self._rows[key] = (row, state_after)
 
 
 def _reachability(
@@ -250,19 +260,41 @@ def _reachability(
     cancel: Callable[[], bool] | None,
     sampler: GraspSampler | None,
     shared: bool,
-    draw: int = 0,
-    processes: int = 1,
+    memo: ReachMemo | None = None,
 ) -> Reachability:
     o = options or MotionOptions()
     t0 = time.perf_counter()
     n, m = structure.n, len(cell.arms)
-    ctx = MotionContext.build(assembly, structure, cell, o, sampler)
-    job = _PartJob(ctx, structure, cell, o, shared, draw)
-    rows: dict[int, PartReach] = {}
-    for p, row in map_parts(job, range(n), processes, cancel):
-        rows[p] = row
+    if memo is not None:
+        memo = memo.scoped(assembly, cell, f"{shared}:{o!r}")
+    job: _PartJob | None = None  # built on the first part the memo does not hold
+    rng = np.random.default_rng(o.seed)
+    rows: list[PartReach] = []
+    for p in range(n):
+        if cancel is not None and cancel():
+            raise PlanningCancelled()
+        # the part's own inputs and the generator's state at its turn (module: ReachMemo)
+        key: tuple[object, ...] = (
+            p,
+            structure.base,
+            structure.tools[p].value,
+            structure.blocking[:, p, :].tobytes(),
+            repr(rng.bit_generator.state),
+        )
+        hit = None if memo is None else memo.get(key)
+        if hit is not None:
+            row, after = hit
+            rng.bit_generator.state = after
+        else:
+            if job is None:
+                ctx = MotionContext.build(assembly, structure, cell, o, sampler)
+                job = _PartJob(ctx, structure, cell, o, shared)
+            row = job(p, rng)
+            if memo is not None:
+                memo.put(key, row, rng.bit_generator.state)
+        rows.append(row)
         if progress is not None:
-            progress(len(rows) / n, {"part": p})
+            progress((p + 1) / n, {"part": p, "reachable_pairs": int(sum(sum(r.reachable) for r in rows))})
     matrix = np.zeros((n, m), dtype=bool)
     reasons: dict[tuple[int, int], str] = {}
     witness: dict[tuple[int, int], float] = {}
@@ -279,51 +311,27 @@ def _reachability(
                 witness[(p, a)] = angle
     elapsed = time.perf_counter() - t0
     log.info(
-        "reachability: %d/%d pairs in %.2f s (draw %d, %d processes)",
-        int(matrix.sum()),
-        n * m,
-        elapsed,
-        draw,
-        processes,
+        "reachability: %d/%d pairs in %.2f s (%d rows kept)",
+        *(int(matrix.sum()), n * m, elapsed, 0 if memo is None else memo.hits),
     )
     return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
 
 
 class _PartJob:
-    """The question "which arms can remove part p" for every p of one product, one callable
-    (``job(p) -> PartReach``) so that :func:`map_parts` may run it in worker processes."""
+    """The question "which arms can remove part p" for the parts of one product: ``job(p,
+    rng) -> PartReach``, drawing from ``rng`` (the call's one generator, in part order)."""
 
     def __init__(
-        self,
-        ctx: MotionContext,
-        structure: StructureAnalysis,
-        cell: Cell,
-        o: MotionOptions,
-        shared: bool,
-        draw: int,
+        self, ctx: MotionContext, structure: StructureAnalysis, cell: Cell, o: MotionOptions, shared: bool
     ) -> None:
-        self.ctx, self.structure, self.cell, self.o, self.shared, self.draw = (
-            ctx,
-            structure,
-            cell,
-            o,
-            shared,
-            draw,
-        )
+        self.ctx, self.structure, self.cell, self.o, self.shared = ctx, structure, cell, o, shared
         self.worlds = _Worlds(ctx, shared)
         self.angles = allowed_angles(cell)
         self.T0 = cell.product_transform(0.0)
         self.T0_inv = np.linalg.inv(self.T0)
         self.transforms = {a: cell.product_transform(a) for a in self.angles}
 
-    def warm(self) -> None:
-        """Build what every part shares (the posed product at each stage angle) once, before
-        worker processes are forked, so that they inherit it instead of each building it."""
-        if self.shared:
-            for T in [self.T0, *self.transforms.values()]:
-                self.worlds.product(T)
-
-    def __call__(self, p: int) -> PartReach:
+    def __call__(self, p: int, rng: np.random.Generator) -> PartReach:
         structure, cell, o, ctx, worlds = self.structure, self.cell, self.o, self.ctx, self.worlds
         n, m = structure.n, len(cell.arms)
         angles, transforms, T0, T0_inv = self.angles, self.transforms, self.T0, self.T0_inv
@@ -347,7 +355,6 @@ class _PartJob:
                 tuple(witness),
                 tuple(masks),
             )
-        rng = part_rng(o.seed, p, self.draw)
         grasp_cache: dict[tuple[int, str, object], tuple[list[Grasp], str]] = {}
         head = ctx.heads.get(p) if ctx.needs_camera(p) else None
         point = structure.centroids[p] if head is None else head.point

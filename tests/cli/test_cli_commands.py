@@ -94,6 +94,7 @@ def test_plan_writes_outputs(
         (["analyze", "/nonexistent/thing.stp"], "thing.stp"),
         (["analyze", "sample:nope"], "nope"),
         (["plan", "sample:fig3", "--target", "P99"], "P99"),
+        (["analyze", "sample:fig3", "--processes", "0"], "--processes must be at least 1"),
     ],
 )
 def test_bad_input_exits_2_with_a_named_problem(

@@ -4,9 +4,9 @@
 blockers along d" against the product posed once per stage angle
 (:mod:`planning_core.motion.reach_worlds`); ``_reachability_reference`` builds a new fcl world
 of those parts for every question, as the motion level always did. Both must give the same
-matrix, angle masks, reasons and witnessing angles (the grasp sampler and IK draw from the
-part's own generator, so a differing verdict would also shift the part's later draws), and the
-worlds must give the same verdicts question by question.
+matrix, angle masks, reasons and witnessing angles (the grasp sampler and IK draw from one
+shared generator, so any differing verdict would also shift every later draw), and the worlds
+must give the same verdicts question by question.
 """
 
 from __future__ import annotations
