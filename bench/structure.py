@@ -68,6 +68,13 @@ _DENSE_LEVEL = (
     "a = dense_controller_box(); w, c = time.perf_counter(), time.process_time(); analyze(a); "
     "print(time.perf_counter() - w, time.process_time() - c)"
 )
+# the same with 2 worker processes where the checkout has them (older ones: 1); the CPU
+# figure is then the main process's only
+_DENSE_LEVEL_2 = _DENSE_LEVEL.replace(
+    "analyze(a);",
+    "import inspect; kw = {'processes': 2} if 'processes' in inspect.signature(analyze).parameters else {}; "
+    "analyze(a, **kw);",
+)
 
 
 def _commands(dense: str) -> dict[str, list[str]]:
@@ -76,8 +83,10 @@ def _commands(dense: str) -> dict[str, list[str]]:
         "disasm --help": ["-m", "disasm_cli.main", "--help"],
         "disasm analyze --help": ["-m", "disasm_cli.main", "analyze", "--help"],
         "imports of analyze": ["-c", _IMPORTS],
+        # each checkout's default: 1 process before --processes existed, the cores (2) after
         "disasm analyze Controller_Box": ["-m", "disasm_cli.main", "analyze", box],
         "structure level, 1 M faces (wall)": ["-c", _DENSE_LEVEL],
+        "same, 2 processes (wall)": ["-c", _DENSE_LEVEL_2],
         "disasm analyze 1 M faces": ["-m", "disasm_cli.main", "analyze", dense],
     }
 
