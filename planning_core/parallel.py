@@ -10,13 +10,11 @@ N processes; that is the contract for every caller, and the tests check it.
 
 Not every loop over parts qualifies: the reachability check draws grasps and IK restarts from
 one generator part after part, so a part's verdict depends on the draws of the parts before
-it. Giving each part its own stream would make it parallel, but changes the plans: on the
-condenser they planned fewer removals in 6 of 7 seeds (mean 68.7 against 72.0 of 73; with a
-fresh stream per feedback round, fewer in 4 of 5: 71.2 against 71.6), so it stays serial
-(``bench/RESULTS.md``, session 12).
-
-Where forking is not possible (no ``fork`` start method, or a daemonic process, such as a
-pool worker, which may not have children) the items run in turn in this process.
+it. Giving each part its own stream would make it parallel, but changes the draws and so the
+plans; with the per-part draw the condenser planned fewer removals in 6 of 7 seeds. Those
+seeds share one reachability draw, though (the pipeline runs the check with the default
+motion options, seed 0), so that compares two draws, not two methods: it stays serial until
+the check is seeded per plan (``bench/RESULTS.md``, session 12).
 """
 
 from __future__ import annotations
