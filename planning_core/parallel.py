@@ -33,7 +33,7 @@ R_co = TypeVar("R_co", covariant=True)
 
 
 class PartJob(Protocol[R_co]):
-    """``job(item) -> result``; optional ``warm()`` builds shared state before the fork."""
+    """``job(item) -> result``; what it reads it holds itself (inherited by the workers)."""
 
     def __call__(self, item: int, /) -> R_co: ...
 
@@ -42,9 +42,8 @@ class PartJob(Protocol[R_co]):
 _JOB: Callable[[int], Any] | None = None
 
 CHUNK_ITEMS = 4
-"""Items per task sent to a worker: small, because items differ a lot in cost (a part no arm
-has a tool for is instant, a part with many grasps takes seconds), large enough that the
-round trips stay negligible."""
+"""Items per task sent to a worker by default: small, so that workers stay balanced when items
+differ a lot in cost; a caller whose neighbouring items share work passes a larger ``chunk``."""
 
 
 def can_fork() -> bool:
@@ -81,9 +80,6 @@ def map_parts(
             yield i, job(i)
         return
     log.debug("map_parts: %d items in %d worker processes", len(items), n)
-    warm = getattr(job, "warm", None)
-    if warm is not None:
-        warm()
     chunks = [list(items[k : k + chunk]) for k in range(0, len(items), chunk)]
     _JOB = job
     try:

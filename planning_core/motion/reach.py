@@ -270,6 +270,7 @@ def _reachability(
     job: _PartJob | None = None  # built on the first part the memo does not hold
     rng = np.random.default_rng(o.seed)
     rows: list[PartReach] = []
+    kept = pairs = 0  # rows this call took from the memo; reachable pairs so far
     for p in range(n):
         if cancel is not None and cancel():
             raise PlanningCancelled()
@@ -285,6 +286,7 @@ def _reachability(
         if hit is not None:
             row, after = hit
             rng.bit_generator.state = after
+            kept += 1
         else:
             if job is None:
                 ctx = MotionContext.build(assembly, structure, cell, o, sampler)
@@ -293,8 +295,9 @@ def _reachability(
             if memo is not None:
                 memo.put(key, row, rng.bit_generator.state)
         rows.append(row)
+        pairs += sum(row.reachable)
         if progress is not None:
-            progress((p + 1) / n, {"part": p, "reachable_pairs": int(sum(sum(r.reachable) for r in rows))})
+            progress((p + 1) / n, {"part": p, "reachable_pairs": pairs})
     matrix = np.zeros((n, m), dtype=bool)
     reasons: dict[tuple[int, int], str] = {}
     witness: dict[tuple[int, int], float] = {}
@@ -312,7 +315,7 @@ def _reachability(
     elapsed = time.perf_counter() - t0
     log.info(
         "reachability: %d/%d pairs in %.2f s (%d rows kept)",
-        *(int(matrix.sum()), n * m, elapsed, 0 if memo is None else memo.hits),
+        *(int(matrix.sum()), n * m, elapsed, kept),
     )
     return Reachability(matrix=matrix, reasons=reasons, angles=witness, elapsed_s=elapsed, angle_masks=masks)
 

@@ -68,16 +68,22 @@ def _questions(s: StructureAnalysis, count: int) -> list[tuple[int, set[int]]]:
     return out[:count]
 
 
-def test_excluding_world_answers_like_the_per_part_world(condenser) -> None:  # type: ignore[no-untyped-def]
+@pytest.fixture(scope="module")
+def posed(condenser) -> tuple[MotionContext, np.ndarray, PosedProduct]:  # type: ignore[no-untyped-def]
+    """The condenser's motion context and its product posed at stage angle 0."""
+    asm, s, cell = condenser
+    ctx = MotionContext.build(asm, s, cell, MotionOptions())
+    T = cell.product_transform(0.0)
+    names = [p.name for p in asm.parts]
+    return ctx, T, PosedProduct(list(cell.static_objects), list(cell.static_names), ctx.parts, names, T)
+
+
+def test_excluding_world_answers_like_the_per_part_world(condenser, posed) -> None:  # type: ignore[no-untyped-def]
     """Random tool poses around parts with blockers: the shared world's ``collides`` and
     ``hits`` equal those of a world built of the static cell and the kept parts, for the
     bounded tool pieces and for plain (unbounded) fcl objects alike."""
     asm, s, cell = condenser
-    ctx = MotionContext.build(asm, s, cell, MotionOptions())
-    T = cell.product_transform(0.0)
-    product = PosedProduct(
-        list(cell.static_objects), list(cell.static_names), ctx.parts, [p.name for p in asm.parts], T
-    )
+    ctx, T, product = posed
     rng = np.random.default_rng(7)
     names = [t.name for t in cell.config.tools]
     hits = misses = 0
@@ -113,15 +119,11 @@ def test_excluding_world_answers_like_the_per_part_world(condenser) -> None:  # 
     assert hits > 20 and misses > 20  # both verdicts exercised
 
 
-def test_near_world_gives_the_arm_check_the_full_worlds_verdict(condenser) -> None:  # type: ignore[no-untyped-def]
+def test_near_world_gives_the_arm_check_the_full_worlds_verdict(condenser, posed) -> None:  # type: ignore[no-untyped-def]
     """Random arm configurations: the arm (with a tool) checked against the static cell and
     only the kept parts near it is valid exactly when it is against every kept part."""
-    asm, s, cell = condenser
-    ctx = MotionContext.build(asm, s, cell, MotionOptions())
-    T = cell.product_transform(0.0)
-    product = PosedProduct(
-        list(cell.static_objects), list(cell.static_names), ctx.parts, [p.name for p in asm.parts], T
-    )
+    _, s, cell = condenser
+    ctx, T, product = posed
     rng = np.random.default_rng(11)
     valid = invalid = 0
     for p, excluded in _questions(s, 10):

@@ -18,10 +18,6 @@ class _Draws:
 
     def __init__(self) -> None:
         self.scale = lambda x: 3.0 * x  # inherited by fork, never pickled
-        self.warmed_in: int | None = None
-
-    def warm(self) -> None:
-        self.warmed_in = os.getpid()
 
     def __call__(self, item: int) -> tuple[int, float, int]:
         rng = np.random.default_rng([11, item])
@@ -35,14 +31,11 @@ needs_fork = pytest.mark.skipif(not can_fork(), reason="no fork start method on 
 def test_results_equal_in_turn_and_in_two_processes_in_item_order() -> None:
     items = [5, 0, 17, 3, 9, 12, 1, 8, 30, 2]
     serial = list(map_parts(_Draws(), items, processes=1))
-    job = _Draws()
-    forked = list(map_parts(job, items, processes=2))
+    forked = list(map_parts(_Draws(), items, processes=2))
     assert [i for i, _ in forked] == items
     assert [r[:2] for _, r in forked] == [r[:2] for _, r in serial]
     assert {r[2] for _, r in serial} == {os.getpid()}
-    # the work did run in other processes, and the shared state was built once, before the fork
-    assert os.getpid() not in {r[2] for _, r in forked}
-    assert job.warmed_in == os.getpid()
+    assert os.getpid() not in {r[2] for _, r in forked}  # the work did run in other processes
     assert parallel._JOB is None  # the parent keeps no reference to the job
 
 
